@@ -1,0 +1,1 @@
+"""Converters between the ZRP description and URDF, MJCF and DH tables."""

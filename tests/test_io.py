@@ -1,0 +1,213 @@
+"""The ZRP file format: reading, writing, units, and one test per bad-input class."""
+
+from __future__ import annotations
+
+import re
+import warnings
+
+import numpy as np
+import pytest
+
+import zrp
+from zrp.units import FORCE_UNITS, LENGTH_UNITS, STANDARD_GRAVITY, Units
+
+GOOD = """
+name = "two-link"
+units = { length = "in", force = "lbf" }
+
+[hand]
+axial = [0.0, 0.0, -1.0]
+transverse = [0.0, -1.0, 0.0]
+
+[[joint]]
+name = "waist"
+type = "R"
+axis = [0.0, 0.0, 1.0]
+c = [0.0, 5.0, 0.0]
+d = [0.0, 5.0, 0.0]
+b = [0.0, 10.0, 0.0]
+weight = 10.0
+inertia = [0.230, 0.005, 0.230, 0.0, 0.0, 0.0]
+
+[[joint]]
+name = "slide"
+type = "P"
+axis = [1.0, 0.0, 0.0]
+c = [4.0, 0.0, 0.0]
+d = [1.0, 0.0, 0.0]
+mass = 0.02
+inertia = [0.01, 0.02, 0.02, 0.001, 0.0, 0.0]
+collar = "distal"
+limits = [-2.0, 6.0]
+"""
+
+
+def _bad(replace_from: str, replace_to: str) -> str:
+    assert replace_from in GOOD, replace_from
+    return GOOD.replace(replace_from, replace_to, 1)
+
+
+def test_paper_arm_tables_as_printed(puma):
+    """Tables 1 and 2: weights in lbf, lengths in inches, hand at (17, 10, -22)."""
+    assert puma.n == 6 and puma.joint_types == ("R",) * 6
+    assert puma.units == Units("in", "lbf")
+    np.testing.assert_array_equal(puma.hand_point, [17.0, 10.0, -22.0])
+    np.testing.assert_allclose(puma.mass * 386.08858267716535, [10, 16, 12, 1, 1, 6], rtol=1e-15)
+    np.testing.assert_array_equal(puma.b[1], [17.0, 0.0, 0.0])
+    np.testing.assert_array_equal(np.diag(puma.inertia[2]), [1.405, 1.585, 0.034])
+    np.testing.assert_array_equal(puma.gravity, [0.0, 0.0, -386.08858267716535])
+
+
+def test_paper_arm_warns_about_link_4():
+    """Link 4 (joint 3) violates the triangle inequality: a warning naming it, as printed."""
+    with pytest.warns(zrp.NonPhysicalInertiaWarning, match=r"joint 3 \(elbow\).*link 4.*1\.405"):
+        zrp.load(zrp.examples.path())
+    with pytest.raises(zrp.ModelError, match=r"link 4 violates the triangle inequality"):
+        zrp.load(zrp.examples.path(), strict=True)
+
+
+def test_round_trip_is_exact(tmp_path):
+    arm = zrp.loads(GOOD)
+    path = tmp_path / "arm.toml"
+    zrp.dump(arm, path)
+    back = zrp.load(path)
+    assert back.isclose(arm, rtol=0.0)
+    assert back.joint_names == ("waist", "slide")
+    assert back.collars == ("proximal", "distal")
+    np.testing.assert_array_equal(back.limits[1], [-2.0, 6.0])
+    assert back.units == arm.units and back.name == "two-link"
+    paper = zrp.examples.puma_type()
+    assert zrp.loads(zrp.dumps(paper)).isclose(paper, rtol=0.0)
+
+
+def test_weight_converts_with_standard_gravity_in_file_units():
+    arm = zrp.loads(GOOD)
+    assert arm.mass[0] == pytest.approx(10.0 / 386.08858267716535, rel=1e-15)
+    si = zrp.loads(GOOD.replace('units = { length = "in", force = "lbf" }', ""))
+    assert si.mass[0] == pytest.approx(10.0 / STANDARD_GRAVITY, rel=1e-15)
+    np.testing.assert_allclose(si.gravity, [0, 0, -STANDARD_GRAVITY])
+
+
+def test_unit_conversion_factors():
+    """The one place units change: 1 in = 0.0254 m, 1 lbf = 4.4482216152605 N (exact)."""
+    assert LENGTH_UNITS["in"] == 0.0254 and LENGTH_UNITS["ft"] == 0.3048
+    assert FORCE_UNITS["lbf"] == pytest.approx(4.4482216152605, rel=1e-15)
+    u = Units("in", "lbf")
+    assert u.standard_gravity == pytest.approx(386.08858267716535, rel=1e-15)
+    # a weight of 1 lbf is 0.45359237 kg
+    assert (1.0 / u.standard_gravity) * u.mass_to_si == pytest.approx(0.45359237, rel=1e-14)
+    # 1 lb-in-s^2 = 0.1129848290276167 kg m^2
+    assert u.inertia_to_si == pytest.approx(0.1129848290276167, rel=1e-14)
+    arm = zrp.loads(GOOD)
+    si = arm.to_si()
+    np.testing.assert_allclose(si.c, arm.c * 0.0254, rtol=1e-15)
+    np.testing.assert_allclose(si.limits[1], arm.limits[1] * 0.0254, rtol=1e-15)
+    np.testing.assert_allclose(si.gravity, [0, 0, -STANDARD_GRAVITY], rtol=1e-15)
+    assert si.to_units(arm.units).isclose(arm, rtol=1e-14)
+
+
+BAD_INPUTS = [
+    # (description, replace this, with that, message must match)
+    ("non-unit axis", "axis = [0.0, 0.0, 1.0]", "axis = [0.0, 0.0, 2.0]",
+     r"joint 1 \(waist\): axis: must be a unit vector, got \[0.0, 0.0, 2.0\]"),
+    ("zero axis", "axis = [0.0, 0.0, 1.0]", "axis = [0.0, 0.0, 0.0]",
+     r"joint 1 \(waist\): axis: zero vector"),
+    ("b != c + d", "b = [0.0, 10.0, 0.0]", "b = [0.0, 11.0, 0.0]",
+     r"joint 1 \(waist\): b: must equal c \+ d = \[0.0, 10.0, 0.0\]"),
+    ("non-symmetric inertia", "inertia = [0.230, 0.005, 0.230, 0.0, 0.0, 0.0]",
+     "inertia = [[0.23, 0.1, 0.0], [0.0, 0.005, 0.0], [0.0, 0.0, 0.23]]",
+     r"joint 1 \(waist\): inertia: not symmetric"),
+    ("non-positive-definite inertia", "inertia = [0.230, 0.005, 0.230, 0.0, 0.0, 0.0]",
+     "inertia = [0.230, -0.005, 0.230, 0.0, 0.0, 0.0]",
+     r"joint 1 \(waist\): inertia: not positive definite"),
+    ("non-positive mass", "mass = 0.02", "mass = 0.0",
+     r"joint 2 \(slide\): mass: must be positive, got 0.0"),
+    ("negative weight", "weight = 10.0", "weight = -1.0",
+     r"joint 1 \(waist\): weight: must be positive, got -1.0"),
+    ("wrong vector length", "c = [0.0, 5.0, 0.0]", "c = [0.0, 5.0]",
+     r"joint 1 \(waist\): c: expected a list of 3 numbers"),
+    ("NaN", "d = [0.0, 5.0, 0.0]", "d = [0.0, nan, 0.0]",
+     r"joint 1 \(waist\): d: NaN or inf"),
+    ("inf", "d = [0.0, 5.0, 0.0]", "d = [0.0, inf, 0.0]",
+     r"joint 1 \(waist\): d: NaN or inf"),
+    ("unknown type", 'type = "P"', 'type = "S"',
+     r"joint 2 \(slide\): type: unknown joint type 'S'; valid: \['R', 'P'\]"),
+    ("unknown unit", 'length = "in"', 'length = "furlong"',
+     r"units.length: unknown unit 'furlong'; valid: \['m', 'mm', 'in', 'ft'\]"),
+    ("unknown force unit", 'force = "lbf"', 'force = "kgf"',
+     r"units.force: unknown unit 'kgf'; valid: \['N', 'lbf'\]"),
+    ("unknown key", 'collar = "distal"', 'collar = "distal"\nspring = 3.0',
+     r"joint 2 \(slide\): joint: unknown key 'spring'"),
+    ("unknown top-level key", 'name = "two-link"', 'name = "two-link"\ncolour = "red"',
+     r"unknown key 'colour'"),
+    ("hand not orthonormal", "transverse = [0.0, -1.0, 0.0]", "transverse = [0.0, -0.6, -0.8]",
+     r"hand: axial .* and transverse .* are not orthogonal"),
+    ("hand not unit", "axial = [0.0, 0.0, -1.0]", "axial = [0.0, 0.0, -2.0]",
+     r"hand.axial: must be a unit vector"),
+    ("both weight and mass", "weight = 10.0", "weight = 10.0\nmass = 1.0",
+     r"joint 1 \(waist\): weight: give exactly one of 'weight' and 'mass'"),
+    ("missing field", "d = [1.0, 0.0, 0.0]\n", "",
+     r"joint 2 \(slide\): d: missing"),
+    ("unknown collar", 'collar = "distal"', 'collar = "middle"',
+     r"joint 2 \(slide\): collar: unknown collar 'middle'; valid: \['proximal', 'distal'\]"),
+    ("collar on a revolute joint", "weight = 10.0", 'weight = 10.0\ncollar = "distal"',
+     r"joint 1 \(waist\): collar: only prismatic joints have a collar"),
+    ("limits reversed", "limits = [-2.0, 6.0]", "limits = [6.0, -2.0]",
+     r"joint 2 \(slide\): limits: lower > upper"),
+    ("not a number", "weight = 10.0", 'weight = "ten"',
+     r"joint 1 \(waist\): weight: expected a number, got 'ten'"),
+    ("malformed TOML", "[[joint]]", "[[joint]",
+     r"not valid TOML"),
+]
+
+
+@pytest.mark.parametrize("what,old,new,message", BAD_INPUTS, ids=[b[0] for b in BAD_INPUTS])
+def test_bad_input_names_file_joint_and_field(tmp_path, what, old, new, message):
+    path = tmp_path / "bad_arm.toml"
+    path.write_text(_bad(old, new))
+    with pytest.raises(zrp.ModelError, match=message) as info:
+        zrp.load(path)
+    assert str(info.value).startswith(str(path)), "the message must name the file"
+    assert isinstance(info.value, ValueError)
+
+
+def test_no_joints_and_missing_file(tmp_path):
+    with pytest.raises(zrp.ModelError, match=r"expected one or more \[\[joint\]\] tables"):
+        zrp.loads('name = "empty"')
+    missing = tmp_path / "nope.toml"
+    with pytest.raises(zrp.ModelError, match=re.escape(f"{missing}: cannot read")):
+        zrp.load(missing)
+
+
+def test_arm_constructor_validates_shapes_and_values():
+    arm = zrp.loads(GOOD)
+    with pytest.raises(zrp.ModelError, match=r"axes: expected shape \(n, 3\)"):
+        arm.replace(axes=np.ones((2, 2)))
+    with pytest.raises(zrp.ModelError, match=r"c: expected shape \(2, 3\)"):
+        arm.replace(c=np.ones((3, 3)))
+    with pytest.raises(zrp.ModelError, match=r"joint 2 \(slide\): axis: must be a unit vector"):
+        arm.replace(axes=np.array([[0, 0, 1.0], [1.0, 1.0, 0]]))
+    with pytest.raises(zrp.ModelError, match=r"mass: must be >= 0"):
+        arm.replace(mass=np.array([1.0, -1.0]))
+    with pytest.raises(zrp.ModelError, match=r"NaN or inf"):
+        arm.replace(gravity=np.array([0, 0, np.nan]))
+    # a massless link is allowed in code (vendor files have them), a negative-definite one not
+    massless = arm.replace(mass=np.array([1.0, 0.0]),
+                           inertia=np.array([arm.inertia[0], 0 * arm.inertia[1]]))
+    assert massless.mass[1] == 0.0
+    with pytest.raises(zrp.ModelError, match=r"not positive semi-definite"):
+        arm.replace(inertia=-arm.inertia)
+
+
+def test_arm_is_immutable():
+    arm = zrp.loads(GOOD)
+    with pytest.raises(ValueError):
+        arm.c[0, 0] = 1.0
+    with pytest.raises(AttributeError):
+        arm.name = "other"  # type: ignore[misc]
+
+
+def test_loads_is_quiet_for_physical_arms():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        zrp.loads(GOOD, strict=True)

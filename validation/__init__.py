@@ -1,0 +1,1 @@
+"""Cross-validation of zrp against Pinocchio and MuJoCo."""

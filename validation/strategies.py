@@ -1,0 +1,132 @@
+"""Hypothesis strategies for random, physically valid arms, for zrp's tests and for yours.
+
+>>> from hypothesis import given
+>>> from validation.strategies import arms
+>>> @given(arms(max_joints=3))
+... def test_something(arm): ...
+
+Every number is drawn from a strategy (not from a numpy seed), so hypothesis can shrink a
+failing arm to a small one. Arms are SI: lengths up to about a metre, masses from 0.01 to
+10 kg (three orders of magnitude), inertias from random principal moments that satisfy the
+triangle inequality, in random orientations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import strategies as st
+
+from zrp.arm import Arm
+
+_FINITE = {"allow_nan": False, "allow_infinity": False}
+
+
+@st.composite
+def unit_vectors(draw) -> np.ndarray:
+    """A random unit vector (normalised Gaussian-ish draw, away from zero)."""
+    v = np.array(draw(st.lists(st.floats(-1, 1, **_FINITE), min_size=3, max_size=3)))
+    norm = np.linalg.norm(v)
+    return v / norm if norm > 0.1 else np.array([1.0, 0.0, 0.0])
+
+
+@st.composite
+def rotations(draw) -> np.ndarray:
+    """A random rotation matrix (from a unit quaternion)."""
+    qv = np.array(draw(st.lists(st.floats(-1, 1, **_FINITE), min_size=4, max_size=4)))
+    norm = np.linalg.norm(qv)
+    w, x, y, z = qv / norm if norm > 0.1 else (1.0, 0.0, 0.0, 0.0)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@st.composite
+def inertias(draw, mass: float = 1.0, size: float = 0.3) -> np.ndarray:
+    """Inertia about the mass centre of a body of ``mass`` and about ``size`` across.
+
+    Principal moments A, B, C satisfy the triangle inequality (built from a random positive
+    distribution of mass along three principal axes: A = m(y2 + z2) and so on), rotated
+    into a random orientation.
+    """
+    spread = np.array(draw(st.lists(st.floats(0.05, 1.0, **_FINITE), min_size=3, max_size=3)))
+    x2, y2, z2 = (size * spread) ** 2
+    moments = mass * np.array([y2 + z2, x2 + z2, x2 + y2])
+    R = draw(rotations())
+    inertia = R @ np.diag(moments) @ R.T
+    return 0.5 * (inertia + inertia.T)
+
+
+@st.composite
+def axes_sequences(draw, n: int) -> np.ndarray:
+    """n joint axes: random, or parallel, or nearly parallel (1e-6..1e-3 rad) to the previous."""
+    out = [draw(unit_vectors())]
+    for _ in range(n - 1):
+        kind = draw(st.sampled_from(["random", "random", "parallel", "nearly", "antiparallel"]))
+        prev = out[-1]
+        if kind == "random":
+            u = draw(unit_vectors())
+        elif kind in ("parallel", "antiparallel"):
+            u = prev.copy() if kind == "parallel" else -prev
+        else:
+            tilt = draw(st.floats(1e-6, 1e-3, **_FINITE))
+            perp = np.cross(prev, draw(unit_vectors()))
+            if np.linalg.norm(perp) < 1e-3:
+                perp = np.cross(prev, [1.0, 0.0, 0.0] if abs(prev[0]) < 0.9 else [0, 1.0, 0])
+            perp /= np.linalg.norm(perp)
+            u = np.cos(tilt) * prev + np.sin(tilt) * perp
+        out.append(u / np.linalg.norm(u))
+    return np.array(out)
+
+
+@st.composite
+def arms(
+    draw,
+    min_joints: int = 1,
+    max_joints: int = 8,
+    joint_types: str = "RP",
+    gravity: bool | None = None,
+) -> Arm:
+    """A random physically valid SI arm.
+
+    Args:
+        min_joints, max_joints: number of joints (1 to 8 by default).
+        joint_types: "R", "P" or "RP" (mixed).
+        gravity: True for standard gravity in a random direction, False for none, None for
+            either.
+    """
+    n = draw(st.integers(min_joints, max_joints))
+    axes = draw(axes_sequences(n))
+    vec = st.lists(st.floats(-0.5, 0.5, **_FINITE), min_size=3, max_size=3)
+    c = np.array([draw(vec) for _ in range(n)])
+    d = np.array([draw(vec) for _ in range(n)])
+    # masses spanning three orders of magnitude: 10^U(-2, 1) kg
+    mass = np.array([10.0 ** draw(st.floats(-2.0, 1.0, **_FINITE)) for _ in range(n)])
+    size = np.maximum(np.linalg.norm(c + d, axis=1), 0.05)
+    inertia = np.array([draw(inertias(mass[j], size[j])) for j in range(n)])
+    prismatic = np.array([draw(st.sampled_from(sorted(joint_types))) == "P" for _ in range(n)])
+    distal = np.array([bool(p) and draw(st.booleans()) for p in prismatic])
+    with_gravity = draw(st.booleans()) if gravity is None else gravity
+    g = 9.80665 * draw(unit_vectors()) if with_gravity else np.zeros(3)
+    origin = np.array(draw(vec))
+    axial = draw(unit_vectors())
+    transverse = np.cross(axial, draw(unit_vectors()))
+    if np.linalg.norm(transverse) < 1e-3:
+        transverse = np.cross(axial, [1.0, 0.0, 0.0] if abs(axial[0]) < 0.9 else [0, 1.0, 0])
+    transverse /= np.linalg.norm(transverse)
+    return Arm(
+        axes=axes,
+        c=c,
+        d=d,
+        mass=mass,
+        inertia=inertia,
+        prismatic=prismatic,
+        distal=distal,
+        joint_names=tuple(f"j{k + 1}" for k in range(n)),
+        name=f"random-{n}{''.join('P' if p else 'R' for p in prismatic)}",
+        origin=origin,
+        gravity=g,
+        hand_axial=axial,
+        hand_transverse=transverse,
+    )

@@ -1,0 +1,102 @@
+"""The ``zrp`` command line.
+
+Each command's work lives beside the algorithm it uses; this module only parses arguments and
+turns bad input into one line on stderr and exit status 2 (no traceback, no partial output).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .errors import IKError, ModelError, StateError
+
+#: command -> "module:function"; the function takes the parsed arguments, returns the exit code
+_HANDLERS = {
+    "show": "zrp.show:show_command",
+    "convert": "converters.cli:convert_command",
+    "validate": "validation.cli:validate_command",
+    "example": "zrp.example:example_command",
+    "simulate": "zrp.simulate:simulate_command",
+    "opcount": "zrp.opcount:opcount_command",
+}
+
+
+class BadInput(Exception):
+    """Raised by a command for input it refuses; printed as one line, exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="zrp",
+        description="Manipulator kinematics and dynamics in the zero reference position "
+        "description, cross-validated against Pinocchio and MuJoCo.",
+    )
+    parser.add_argument("--version", action="version", version="zrp 0.1.0")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("show", help="print an arm as the paper's Tables 1 and 2")
+    p.add_argument("arm", nargs="?", help="ZRP, URDF or MJCF file (default: the paper's arm)")
+
+    p = sub.add_parser("convert", help="convert between ZRP (.toml), URDF and MJCF (.xml)")
+    p.add_argument("input", help="input file: .toml, .urdf, .xml or .mjcf")
+    p.add_argument("output", help="output file: .toml, .urdf, .xml or .mjcf")
+    p.add_argument("--base-link", help="URDF/MJCF: link (body) the chain starts from")
+    p.add_argument("--tip-link", help="URDF/MJCF: link (body) the chain ends at")
+
+    p = sub.add_parser(
+        "validate", help="compare zrp, Pinocchio and MuJoCo on random states, write a report"
+    )
+    p.add_argument("models", nargs="*", metavar="MODEL",
+                   help="ZRP, URDF or MJCF descriptions of the same arm (default: the paper's)")
+    p.add_argument("--robot", help="a robot from example-robot-data (ur5, panda, ...)")
+    p.add_argument("--states", type=int, default=10_000, help="random states (default 10000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--tolerance", type=float, default=1e-9,
+                   help="relative tolerance (default 1e-9)")
+    p.add_argument("--report", default="reports", metavar="DIR",
+                   help="directory for the HTML report (default reports/)")
+    p.add_argument("--base-link", help="URDF/MJCF: link (body) the chain starts from")
+    p.add_argument("--tip-link", help="URDF/MJCF: link (body) the chain ends at")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("example", help="the paper's worked example (section 3)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+
+    p = sub.add_parser("simulate", help="simulate an arm under given joint torques")
+    p.add_argument("arm", help="ZRP, URDF or MJCF file")
+    p.add_argument("--t-end", type=float, required=True, help="end time, s")
+    p.add_argument("--dt", type=float, required=True, help="time step, s")
+    p.add_argument("--torque", help="constant joint torques, comma separated (default 0)")
+    p.add_argument("--q0", help="initial joint values, comma separated (default 0)")
+    p.add_argument("--qd0", help="initial joint rates, comma separated (default 0)")
+    p.add_argument("--method", default="abm4", choices=["abm4", "rk4"])
+    p.add_argument("--out", required=True, metavar="FILE.csv")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("opcount", help="count operations of zrp's dynamics per state")
+    p.add_argument("arm", nargs="?", help="ZRP, URDF or MJCF file (default: the paper's arm)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    module, func = _HANDLERS[args.command].split(":")
+    try:
+        handler = getattr(importlib.import_module(module), func)
+        return int(handler(args) or 0)
+    except (BadInput, ModelError, StateError, IKError) as exc:
+        print(f"zrp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        name = f"{exc.filename}: " if exc.filename else ""
+        print(f"zrp {args.command}: error: {name}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # pragma: no cover
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
