@@ -1,1 +1,153 @@
-"""Converters between the ZRP description and URDF, MJCF and DH tables."""
+"""Converters between the ZRP description and URDF, MJCF and DH tables.
+
+=============================  ==========================================================
+function                       what
+=============================  ==========================================================
+``to_urdf(arm)``               URDF text, SI (:mod:`converters.urdf`)
+``from_urdf(src, ...)``        the serial chain of a URDF (yourdfpy parses it)
+``to_mjcf(arm)``               MJCF text, SI (:mod:`converters.mjcf`)
+``from_mjcf(src, ...)``        the serial chain of an MJCF model (MuJoCo compiles it)
+``pinocchio_model(arm)``       Pinocchio's model of ``to_urdf(arm)`` and the hand frame id
+``mujoco_model(arm)``          MuJoCo's model of ``to_mjcf(arm)``, exact inertias restored
+``from_dh(table)``             an arm from Denavit-Hartenberg parameters (:mod:`converters.dh`)
+``to_dh(arm)``                 DH parameters of an arm (warns when ill-conditioned)
+``load_model(path)``           any of ``.toml``, ``.urdf``, ``.xml``/``.mjcf`` by extension
+``save_model(arm, path)``      the same, writing
+``chain(path)``                which chain an import takes (base, tip, joints, lumped links)
+``load_robot(name)``           a robot of example-robot-data (:mod:`converters.robots`)
+=============================  ==========================================================
+
+>>> import converters, zrp
+>>> converters.to_urdf(zrp.examples.puma_type()).splitlines()[1]
+'<robot name="puma-type">'
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from pathlib import Path
+
+from zrp.arm import Arm
+from zrp.errors import ModelError
+
+_LAZY = {
+    "to_urdf": "urdf",
+    "from_urdf": "urdf",
+    "pinocchio_model": "urdf",
+    "pinocchio_configuration": "urdf",
+    "to_mjcf": "mjcf",
+    "from_mjcf": "mjcf",
+    "mujoco_model": "mjcf",
+    "MujocoModel": "mjcf",
+    "from_dh": "dh",
+    "to_dh": "dh",
+    "DHRow": "dh",
+    "DHTable": "dh",
+    "DHConditioningWarning": "dh",
+    "Chain": "tree",
+    "ConversionWarning": "tree",
+    "load_robot": "robots",
+    "robot_path": "robots",
+    "robot_names": "robots",
+}
+
+#: file extension -> format
+FORMATS = {".toml": "zrp", ".urdf": "urdf", ".xml": "mjcf", ".mjcf": "mjcf"}
+
+__all__ = ["FORMATS", "chain", "dumps_model", "load_model", "save_model", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        module = importlib.import_module(f".{_LAZY[name]}", __name__)
+        value = getattr(module, name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'converters' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)
+
+
+def _format(path: Path) -> str:
+    fmt = FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise ModelError(
+            f"{path}: unknown file type {path.suffix or '(none)'!r}; valid: "
+            + ", ".join(FORMATS)
+        )
+    return fmt
+
+
+def load_model(path: str | os.PathLike, *, base_link: str | None = None,
+               tip_link: str | None = None) -> Arm:
+    """An arm from a file, by extension: ``.toml`` (:func:`zrp.load`), ``.urdf``
+    (:func:`from_urdf`), ``.xml``/``.mjcf`` (:func:`from_mjcf`; ``base_link``/``tip_link`` name
+    bodies).
+
+    Raises:
+        ModelError: unknown extension (listing the valid ones), or whatever the reader refuses.
+    """
+    path = Path(path)
+    fmt = _format(path)
+    if fmt == "zrp":
+        if base_link is not None or tip_link is not None:
+            raise ModelError(f"{path}: base and tip links (--base-link, --tip-link) apply to "
+                             f"URDF and MJCF files only")
+        from zrp.io import load
+
+        return load(path)
+    if not path.is_file():
+        raise ModelError(f"{path}: no such file")
+    reader = __getattr__("from_urdf" if fmt == "urdf" else "from_mjcf")
+    return reader(path, base_link=base_link, tip_link=tip_link)
+
+
+def dumps_model(arm: Arm, fmt: str) -> str:
+    """The arm as text in a format of :data:`FORMATS` ("zrp", "urdf" or "mjcf")."""
+    if fmt == "zrp":
+        from zrp.io import dumps
+
+        return dumps(arm)
+    if fmt == "urdf":
+        return __getattr__("to_urdf")(arm)
+    if fmt == "mjcf":
+        return __getattr__("to_mjcf")(arm)
+    raise ModelError(f"unknown format {fmt!r}; valid: zrp, urdf, mjcf")
+
+
+def save_model(arm: Arm, path: str | os.PathLike) -> None:
+    """Write an arm to a file, the format by extension (``.toml``, ``.urdf``, ``.xml``,
+    ``.mjcf``). URDF and MJCF are written in SI."""
+    path = Path(path)
+    Path(path).write_text(dumps_model(arm, _format(path)))
+
+
+def chain(source, *, base_link: str | None = None, tip_link: str | None = None):
+    """The chain :func:`from_urdf` / :func:`from_mjcf` take from a file: a :class:`Chain` with
+    the base and tip links, the chain's joints, the links lumped into each ZRP link and the
+    joints locked in branches. URDF or MJCF is told by the extension (``.urdf``) or, for text,
+    by the root element (``<robot>``)."""
+    from .tree import read_source
+
+    is_path = not (isinstance(source, (str, bytes)) and
+                   (source.lstrip()[:1] in ("<", b"<")))
+    if is_path:
+        urdf = _format(Path(source)) == "urdf"
+    else:
+        from lxml import etree
+
+        data, _, _ = read_source(source)
+        try:
+            urdf = etree.fromstring(data).tag == "robot"
+        except etree.XMLSyntaxError:
+            urdf = True  # the URDF reader says what is malformed
+    if urdf:
+        from .urdf import import_urdf
+
+        return import_urdf(source, base_link=base_link, tip_link=tip_link)[1]
+    from .mjcf import import_mjcf
+
+    return import_mjcf(source, base_link=base_link, tip_link=tip_link)[1]

@@ -1,6 +1,17 @@
-"""Reproducible random joint states."""
+"""Reproducible random joint states.
+
+Every state set is drawn from ``numpy.random.default_rng(seed)`` in a fixed order, so that a
+state named in a report by its seed and index can be drawn again:
+
+>>> from zrp.examples import puma_type
+>>> s = state_set(puma_type().to_si(), 100, seed=7)
+>>> s.state(42)["q"] == random_states(puma_type().to_si(), 100, 7)[0][42].tolist()
+True
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -14,7 +25,11 @@ def random_states(arm: Arm, count: int, seed: int = 0, scale: float = 1.0):
     revolute joints and [-0.5, 0.5] length units (SI: m) for prismatic ones; rates and
     accelerations are normal with standard deviation ``scale`` (rad/s, rad/s^2 or length).
     """
-    rng = np.random.default_rng(seed)
+    return _draw(arm, count, np.random.default_rng(seed), scale)
+
+
+def _draw(arm: Arm, count: int, rng: np.random.Generator, scale: float = 1.0):
+    """q, qd, qdd as in :func:`random_states`, from ``rng``."""
     n = arm.n
     default = np.where(arm.prismatic, 0.5 / arm.units.length_to_si, np.pi)
     lo = np.where(np.isfinite(arm.limits[:, 0]), arm.limits[:, 0], -default)
@@ -23,3 +38,64 @@ def random_states(arm: Arm, count: int, seed: int = 0, scale: float = 1.0):
     qd = scale * rng.standard_normal((count, n))
     qdd = scale * rng.standard_normal((count, n))
     return q, qd, qdd
+
+
+def effort_scale(arm: Arm) -> np.ndarray:
+    """Typical effort per joint, shape (n,), in the arm's units.
+
+    What a joint needs to hold up and accelerate (at 1 rad/s^2 or 1 length/s^2) everything it
+    carries: for a revolute joint m g r + (I + m r^2) x 1, for a prismatic one m g + m x 1, with
+    m the carried mass, r the reach beyond the joint (sum of body vector lengths), I the sum of
+    the carried links' largest principal moments and g the gravity's magnitude. Random efforts
+    of this size neither vanish against the bias forces nor swamp them.
+    """
+    g = float(np.linalg.norm(arm.gravity))
+    unit = 1.0  # length/s^2 or rad/s^2
+    carried = np.cumsum(arm.mass[::-1])[::-1]
+    reach = np.cumsum(np.linalg.norm(arm.b, axis=1)[::-1])[::-1]
+    moments = np.linalg.eigvalsh(arm.inertia)[:, -1]
+    spin = np.cumsum(moments[::-1])[::-1]
+    revolute = carried * g * reach + (spin + carried * reach**2) * unit
+    prismatic = carried * (g + unit)
+    scale = np.where(arm.prismatic, prismatic, revolute)
+    # a joint carrying nothing (massless tail): the arm's own scale, so that tau is not 0
+    return np.where(scale > 0, scale, max(float(scale.max()), 1.0))
+
+
+@dataclass(frozen=True)
+class StateSet:
+    """N reproducible random states of an arm, in its units (SI when drawn on ``arm.to_si()``).
+
+    ``q``, ``qd``, ``qdd`` are exactly :func:`random_states` ``(arm, count, seed)``; ``tau`` is
+    drawn after them from the same generator, normal with standard deviation
+    :func:`effort_scale` per joint (for forward dynamics).
+    """
+
+    seed: int
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return self.q.shape[0]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """``{"q": ..., "qd": ..., "qdd": ..., "tau": ...}``."""
+        return {"q": self.q, "qd": self.qd, "qdd": self.qdd, "tau": self.tau}
+
+    def state(self, index: int) -> dict[str, list[float]]:
+        """State ``index`` as lists."""
+        return {k: v[index].tolist() for k, v in self.arrays().items()}
+
+
+def state_set(arm: Arm, count: int, seed: int = 0) -> StateSet:
+    """Draw a :class:`StateSet` (see there); ``count`` >= 1."""
+    if count < 1:
+        raise ValueError(f"count must be >= 1, got {count}")
+    rng = np.random.default_rng(seed)
+    # Same draws, same order as random_states, so that its q, qd, qdd are reproduced exactly.
+    q, qd, qdd = _draw(arm, count, rng)
+    tau = effort_scale(arm) * rng.standard_normal((count, arm.n))
+    return StateSet(seed=int(seed), q=q, qd=qd, qdd=qdd, tau=tau)

@@ -12,8 +12,6 @@ extended zero reference position description", following the paper equation by e
 
 from __future__ import annotations
 
-import importlib
-
 from . import examples
 from .arm import Arm
 from .errors import IKError, ModelError, NonPhysicalInertiaWarning, StateError
@@ -22,43 +20,22 @@ from .units import SI, Units
 
 __version__ = "0.1.0"
 
-# Public functions, imported on first use so that `import zrp` stays fast (the dynamics
-# kernels are compiled by numba when their module is first imported).
-_LAZY = {
-    "forward_kinematics": "kinematics",
-    "joint_frames": "kinematics",
-    "link_poses": "kinematics",
-    "jacobian": "jacobian",
-    "jacobian_dot": "jacobian",
-    "inverse_kinematics": "ik",
-    "joint_rates": "ik",
-    "joint_accelerations": "ik",
-    "follow_path": "ik",
-    "hand_trajectory": "trajectory",
-    "inverse_dynamics": "inverse_dynamics",
-    "hand_driven_inverse_dynamics": "inverse_dynamics",
-    "joint_reactions": "inverse_dynamics",
-    "mass_matrix": "direct_dynamics",
-    "bias_forces": "direct_dynamics",
-    "mass_matrix_and_bias": "direct_dynamics",
-    "forward_dynamics": "direct_dynamics",
-    "simulate": "simulate",
-}
+# Several modules share their name with their main function (zrp.inverse_dynamics is both);
+# importing the functions here makes the package attribute the function, always.
+from .direct_dynamics import bias_forces, forward_dynamics, mass_matrix, mass_matrix_and_bias
+from .ik import follow_path, inverse_kinematics, joint_accelerations, joint_rates
+from .inverse_dynamics import hand_driven_inverse_dynamics, inverse_dynamics, joint_reactions
+from .jacobian import jacobian, jacobian_dot
+from .kinematics import forward_kinematics, joint_frames, link_poses
+from .simulate import simulate
+from .trajectory import hand_trajectory
 
 __all__ = [
     "Arm", "IKError", "ModelError", "NonPhysicalInertiaWarning", "SI", "StateError", "Units",
-    "dump", "dumps", "examples", "load", "loads", *_LAZY,
+    "dump", "dumps", "examples", "load", "loads",
+    "bias_forces", "forward_dynamics", "mass_matrix", "mass_matrix_and_bias",
+    "follow_path", "inverse_kinematics", "joint_accelerations", "joint_rates",
+    "hand_driven_inverse_dynamics", "inverse_dynamics", "joint_reactions",
+    "jacobian", "jacobian_dot", "forward_kinematics", "joint_frames", "link_poses",
+    "simulate", "hand_trajectory",
 ]
-
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        module = importlib.import_module(f".{_LAZY[name]}", __name__)
-        value = getattr(module, name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'zrp' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(__all__)

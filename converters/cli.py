@@ -1,0 +1,86 @@
+"""``zrp convert IN OUT [--base-link L] [--tip-link L]``: formats by extension.
+
+``.toml`` (ZRP), ``.urdf``, ``.xml``/``.mjcf`` (MJCF). The output is written to a temporary file
+beside OUT and renamed onto it once the conversion has succeeded, so bad input leaves no file
+(and never a half-written one). One line is printed on success, with what the conversion did
+(locked branches, lumped links, inertias MuJoCo would refuse, ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+from zrp.errors import ModelError
+
+from . import FORMATS, _format, dumps_model
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same directory (renamed)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def convert(src: Path, dst: Path, *, base_link: str | None = None,
+            tip_link: str | None = None) -> tuple[object, list[str]]:
+    """Convert ``src`` to ``dst`` (see the module docstring).
+
+    Returns:
+        (the arm, notes on what the conversion did).
+
+    Raises:
+        ModelError: unknown extensions, unreadable or invalid input.
+    """
+    in_fmt, out_fmt = _format(src), _format(dst)
+    notes: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if in_fmt == "zrp":
+            from . import load_model
+
+            arm = load_model(src, base_link=base_link, tip_link=tip_link)
+        else:
+            if not src.is_file():
+                raise ModelError(f"{src}: no such file")
+            if in_fmt == "urdf":
+                from .urdf import import_urdf as reader
+            else:
+                from .mjcf import import_mjcf as reader
+            arm, chain = reader(src, base_link=base_link, tip_link=tip_link)
+            notes.append(f"chain {chain.base} -> {chain.tip}")
+            if chain.locked:
+                notes.append("locked at zero: " + ", ".join(chain.locked))
+            lumped = [f"{'+'.join(b)}" for b in chain.links if len(b) > 1]
+            if lumped:
+                notes.append("lumped: " + ", ".join(lumped))
+            notes.extend(chain.notes)
+        text = dumps_model(arm, out_fmt)
+        if out_fmt == "mjcf":
+            from .mjcf import file_notes
+
+            notes.extend(file_notes(arm))
+    notes = [str(w.message) for w in caught] + notes
+    write_atomically(dst, text)
+    return arm, notes
+
+
+def convert_command(args: argparse.Namespace) -> int:
+    """Handler of ``zrp convert`` (arguments: see :func:`zrp.cli.build_parser`)."""
+    src, dst = Path(args.input), Path(args.output)
+    arm, notes = convert(src, dst, base_link=args.base_link, tip_link=args.tip_link)
+    line = (f"{src} -> {dst}: {arm.name!r}, {arm.n} joints ({''.join(arm.joint_types)}), "
+            f"{FORMATS[dst.suffix.lower()].upper()}")
+    if notes:
+        line += " (" + "; ".join(n.replace("\n", " ") for n in notes) + ")"
+    print(line)
+    return 0

@@ -1,0 +1,558 @@
+"""ZRP <-> MJCF, and the exact MuJoCo model of an arm.
+
+Writing (:func:`to_mjcf`): the same tree as the URDF, in SI. Body ``link{k+1}`` (the link joint k
+moves) has its frame at the joint centre, base-aligned at the zero position, with the ``hinge`` or
+``slide`` joint k at its origin along u_0k and an explicit ``<inertial pos=c mass fullinertia>``;
+a massless body ``hand`` with a site ``hand`` carries the tool frame (x = u_0t, z = u_0a). The
+compiler is told everything it would otherwise default: ``angle="radian"``,
+``inertiafromgeom="false"``, ``autolimits="false"``; gravity is set; contacts are off; armature,
+damping, friction loss and stiffness are zero, so the model's dynamics is exactly the arm's.
+Limits are written (``limited="true" range=...``) where known, unless ``limits=False``.
+
+Where MuJoCo's compiler refuses an exact arm, the file says so in a comment and
+:func:`mujoco_model` compiles it and then restores the exact numbers in the compiled model:
+
+- an inertia violating the triangle inequality (the paper's link 4): the compiler is asked to
+  ``balanceinertia``; the exact tensor stays in the file's ``fullinertia``;
+- a moving body whose mass or a principal moment is below the compiler's minimum (``mjMINVAL``;
+  "mass and inertia of moving bodies must be larger than mjMINVAL"), e.g. a point mass or a
+  massless link: a placeholder (mass 1e-6 kg, 1e-9 kg m^2 added to each moment) is written.
+
+A massless link (mass and inertia exactly 0) that has another link after it is written exactly
+instead: its joint goes into the next link's body, ahead of that link's own joint, with the joint
+centre as the joint's ``pos``. MuJoCo applies a body's joints one after the other, each moving
+the later joints' axes and anchors, which is a serial chain with massless links between the
+joints. :func:`from_mjcf` reads such bodies back as massless links (mass centre at the joint
+centre, since a massless link has none).
+
+A prismatic joint's collar on the moved link (``distal``) is recorded as
+``<custom><text name="zrp.collar.JOINT" data="distal"/></custom>``.
+
+Reading (:func:`from_mjcf`): MuJoCo's own compiler (``MjSpec``) compiles the file and the
+compiled model is read at ``qpos0``: the zero position is the model as written, and q is
+``qpos - qpos0`` (zero unless a joint has ``ref``). Then :mod:`converters.tree` walks the chain.
+"""
+
+from __future__ import annotations
+
+import warnings
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from zrp.arm import Arm
+from zrp.errors import ModelError
+
+from .tree import (
+    Chain,
+    ConversionWarning,
+    Inertial,
+    TreeBody,
+    TreeJoint,
+    arm_from_tree,
+    check_names,
+    fmt,
+    fmt_vec,
+    principal_axes,
+    read_limit,
+    read_source,
+    rigid,
+    triangle_notes,
+    write_limit,
+)
+
+#: name of the body and of the site carrying the tool frame in :func:`to_mjcf`'s model
+HAND = "hand"
+#: custom text naming the collar of a prismatic joint: ``COLLAR_TEXT + joint name``
+COLLAR_TEXT = "zrp.collar."
+
+# A moving body needs mass and principal moments above mjMINVAL = 1e-15 (MuJoCo's compiler);
+# below this (with a margin for its own eigen-decomposition round-off) a placeholder is written.
+_MIN_MASS = 1e-14
+_MIN_MOMENT = 1e-14
+_MOMENT_RTOL = 1e-12
+# Placeholder mass (kg) and moment (kg m^2) for such bodies: far above MuJoCo's minimum and
+# small beside any real link; mujoco_model() replaces them by the exact values.
+PLACEHOLDER_MASS = 1e-6
+PLACEHOLDER_MOMENT = 1e-9
+# Triangle inequality margin, relative to the trace, below which the compiler is asked to
+# balance (MuJoCo's eigen-decomposition may put an inertia at the limit just over it).
+_TRIANGLE_MARGIN = 1e-12
+
+
+@dataclass
+class _Body:
+    """A body of the MJCF being written."""
+
+    name: str
+    link: int  # arm index j of the link it carries (its last joint)
+    joints: list[int]  # arm indices of its joints, in order
+    pos: np.ndarray  # body frame origin in the parent body's frame
+    mass: float  # as written
+    inertia: np.ndarray  # as written
+    placeholder: bool = False
+    balanced: bool = False
+    notes: list[str] = field(default_factory=list)
+
+
+def _is_zero_link(arm: Arm, j: int) -> bool:
+    return arm.mass[j] == 0.0 and not np.any(arm.inertia[j])
+
+
+def _plan(arm: Arm) -> list[_Body]:
+    """The bodies of the arm's MJCF (arm in SI)."""
+    centres = arm.joint_centres
+    bodies: list[_Body] = []
+    pending: list[int] = []
+    parent_origin = np.zeros(3)
+    for j in range(arm.n):
+        if _is_zero_link(arm, j) and j < arm.n - 1:
+            pending.append(j)  # exact: goes into the next body ahead of its joint
+            continue
+        joints = pending + [j]
+        pending = []
+        mass, inertia = float(arm.mass[j]), arm.inertia[j].copy()
+        moments = np.linalg.eigvalsh(inertia)
+        body = _Body(f"link{j + 2}", j, joints, centres[j] - parent_origin, mass, inertia)
+        tiny = _MIN_MOMENT + _MOMENT_RTOL * max(moments.sum(), 0.0)
+        if mass < _MIN_MASS or moments[0] < tiny:
+            body.placeholder = True
+            body.mass = max(mass, PLACEHOLDER_MASS)
+            body.inertia = inertia + PLACEHOLDER_MOMENT * np.eye(3)
+            body.notes.append(
+                f"link {j + 2} (joint {arm.joint_names[j]!r}): mass {mass:.6g} kg, principal "
+                f"moments {', '.join(f'{x:.6g}' for x in moments)} kg m^2 are below what "
+                f"MuJoCo's compiler accepts for a moving body; written with a placeholder "
+                f"(mass >= {PLACEHOLDER_MASS:g} kg, {PLACEHOLDER_MOMENT:g} kg m^2 added to each "
+                f"moment)"
+            )
+        a, b, c = np.linalg.eigvalsh(body.inertia)
+        if a + b < c + _TRIANGLE_MARGIN * (a + b + c):
+            body.balanced = True
+            body.notes.append(
+                f"link {j + 2} (joint {arm.joint_names[j]!r}): principal moments "
+                f"{a:.6g} + {b:.6g} < {c:.6g} (violating or at the limit of the triangle "
+                f"inequality); written as it is, compiled with balanceinertia"
+            )
+        for k in joints[:-1]:
+            body.notes.append(
+                f"link {k + 2} (joint {arm.joint_names[k]!r}) is massless: its joint is in body "
+                f"{body.name!r} ahead of joint {arm.joint_names[j]!r} (exact)"
+            )
+        bodies.append(body)
+        parent_origin = centres[j]
+    return bodies
+
+
+def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
+    si = arm.to_si()
+    check_names(si, "MJCF")
+    plan = _plan(si)
+    centres = si.joint_centres
+    root = ET.Element("mujoco", model=si.name or "arm")
+    root.append(ET.Comment(
+        f" {si.name}: written by zrp from its zero reference position description, SI units "
+        f"(m, kg, kg m^2, rad). Every body frame sits at its joint centre, base-aligned at the "
+        f"zero position; explicit inertials at the mass centres; no contacts, armature, damping "
+        f"or friction: the dynamics is exactly the arm's. "
+    ))
+    balanced = [b for b in plan if b.balanced]
+    if balanced:
+        for msg in triangle_notes(si):
+            root.append(ET.Comment(f" {msg} "))
+        root.append(ET.Comment(
+            " MuJoCo's compiler refuses such an inertia, so it is asked to balance it "
+            "(balanceinertia): a model compiled from this file has the balanced inertia of "
+            + ", ".join(repr(b.name) for b in balanced)
+            + ". converters.mujoco_model(arm) compiles it and restores the exact inertia "
+            "written here in the compiled model. "
+        ))
+    for b in plan:
+        if b.placeholder:
+            root.append(ET.Comment(
+                f" {b.notes[0]}. converters.mujoco_model(arm) restores the exact values in the "
+                f"compiled model. "
+            ))
+    compiler = {"angle": "radian", "inertiafromgeom": "false", "autolimits": "false"}
+    if balanced:
+        compiler["balanceinertia"] = "true"
+    ET.SubElement(root, "compiler", compiler)
+    option = ET.SubElement(root, "option", gravity=fmt_vec(si.gravity))
+    ET.SubElement(option, "flag", contact="disable")
+    default = ET.SubElement(root, "default")
+    ET.SubElement(default, "joint", armature="0", damping="0", frictionloss="0", stiffness="0")
+    distal = [si.joint_names[j] for j in range(si.n) if si.prismatic[j] and si.distal[j]]
+    if distal:
+        custom = ET.SubElement(root, "custom")
+        for name in distal:
+            ET.SubElement(custom, "text", name=COLLAR_TEXT + name, data="distal")
+    parent = ET.SubElement(root, "worldbody")
+    for b in plan:
+        body = ET.SubElement(parent, "body", name=b.name, pos=fmt_vec(b.pos))
+        origin = centres[b.link]
+        for j in b.joints:
+            attrs = {
+                "name": si.joint_names[j],
+                "type": "slide" if si.prismatic[j] else "hinge",
+                "pos": fmt_vec(centres[j] - origin),
+                "axis": fmt_vec(si.axes[j]),
+            }
+            lo, hi = si.limits[j]
+            if limits and (np.isfinite(lo) or np.isfinite(hi)):
+                attrs.update(limited="true", range=f"{fmt(write_limit(lo))} {fmt(write_limit(hi))}")
+            else:
+                attrs["limited"] = "false"
+            ET.SubElement(body, "joint", attrs)
+        I = b.inertia
+        ET.SubElement(body, "inertial", pos=fmt_vec(si.c[b.link]), mass=fmt(b.mass),
+                      fullinertia=fmt_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+        parent = body
+    R = si.hand_rotation
+    hand = ET.SubElement(parent, "body", name=HAND, pos=fmt_vec(si.b[-1]),
+                         xyaxes=fmt_vec(np.concatenate([R[:, 0], R[:, 1]])))
+    hand.append(ET.Comment(" the tool frame: x = u_0t, z = u_0a, at the hand point h "))
+    ET.SubElement(hand, "site", name=HAND)
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n", plan
+
+
+def to_mjcf(arm: Arm, *, limits: bool = True) -> str:
+    """The arm as MJCF text, in SI units (see the module docstring for the layout).
+
+    Args:
+        arm: the arm (any units; written in SI).
+        limits: write the known joint limits (``limited="true" range=...``); with ``False``
+            every joint is unlimited, as dynamics comparisons want.
+
+    Raises:
+        ModelError: duplicate joint names.
+    """
+    return _write(arm, limits)[0]
+
+
+# -- the exact MuJoCo model ------------------------------------------------------------------
+
+
+class MujocoModel(NamedTuple):
+    """:func:`mujoco_model`'s result: the compiled model (tool frame: body and site ``hand``)
+    and what was done to make it exact."""
+
+    model: object  # mujoco.MjModel
+    notes: list[str]
+
+
+def mujoco_model(arm: Arm, *, limits: bool = True) -> MujocoModel:
+    """MuJoCo's compiled model of ``to_mjcf(arm)``, with the arm's exact mass properties.
+
+    Every link body's ``body_mass``, ``body_ipos``, and the principal moments and axes of the
+    exact inertia tensor (``body_inertia``, ``body_iquat``) are set in the compiled model, and
+    its ``body_sameframe`` flag is cleared, for three reasons:
+
+    - bodies the compiler refuses (see the module docstring) were compiled with a balanced
+      inertia or a placeholder;
+    - the compiler flags an inertial frame that is within a small tolerance of the body frame as
+      the same frame (``body_sameframe``), and MuJoCo's kinematics then ignores ``body_iquat``
+      (and ``body_ipos``): a product of inertia of 2e-9 relative was seen to vanish that way;
+    - with the flag left set, restored values would be ignored for the same reason.
+
+    ``mj_setConst`` recomputes the derived constants (``body_subtreemass``, ...). The flags
+    ``body_simple``/``dof_simplenum`` (shortcuts chosen for the compiled inertias) are cleared
+    before it (it refuses a "simple" body whose frames no longer agree) and ``body_sameframe``
+    after it too (it derives the flag anew, with the compiler's tolerance).
+
+    Args:
+        arm: the arm (any units; the model is SI).
+        limits: as for :func:`to_mjcf`.
+
+    Returns:
+        ``(model, notes)``; the notes say what was balanced or replaced and restored.
+    """
+    import mujoco
+
+    xml, plan = _write(arm, limits)
+    try:
+        model = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:  # pragma: no cover - the writer's job is to avoid this
+        raise ModelError(f"{arm.source}: MuJoCo refuses the MJCF written for it: {exc}") from None
+    si = arm.to_si()
+    notes: list[str] = []
+    patched: list[int] = []
+    for b in plan:
+        fixes = int(b.placeholder) + int(b.balanced)
+        if fixes:
+            notes.append(f"{'; '.join(b.notes[:fixes])}; the compiled model's mass properties "
+                         f"of body {b.name!r} were restored to the exact values")
+        notes.extend(b.notes[fixes:])  # massless links merged into the body: exact
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name)
+        j = b.link
+        moments, axes = principal_axes(si.inertia[j])
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, axes.ravel())
+        model.body_mass[i] = si.mass[j]
+        model.body_ipos[i] = si.c[j]
+        model.body_inertia[i] = np.maximum(moments, 0.0)
+        model.body_iquat[i] = quat
+        patched.append(i)
+
+    def clear_flags():
+        model.body_sameframe[patched] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
+        model.body_simple[patched] = 0
+        model.dof_simplenum[:] = 0
+
+    clear_flags()  # mj_setConst refuses a body flagged simple whose frames no longer agree
+    mujoco.mj_setConst(model, mujoco.MjData(model))
+    clear_flags()  # mj_setConst derives body_sameframe anew, with the compiler's tolerance
+    notes.append("every link's mass, mass centre and inertia (principal moments and axes of the "
+                 "exact tensor) were set in the compiled model, body_sameframe cleared")
+    return MujocoModel(model, notes)
+
+
+# -- reading --------------------------------------------------------------------------------
+
+
+def _mujoco_error(exc: Exception) -> str:
+    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+
+
+def _compile(source):
+    """(spec, model, source name) of an MJCF path or text, compiled by MuJoCo."""
+    import mujoco
+
+    data, src, directory = read_source(source)
+    try:
+        if src != "<string>" and src.lower().endswith(".xml"):
+            spec = mujoco.MjSpec.from_file(src)  # assets and includes relative to the file
+        else:  # MuJoCo reads files by extension and knows no .mjcf
+            spec = mujoco.MjSpec.from_string(data.decode())
+            if directory is not None:
+                for attr in ("meshdir", "texturedir"):
+                    value = getattr(spec, attr) or ""
+                    if not Path(value).is_absolute():
+                        setattr(spec, attr, str(Path(directory) / value))
+        model = spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"{src}: MuJoCo cannot compile it: {_mujoco_error(exc)}") from None
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{src}: not text: {exc}") from None
+    return spec, model, src
+
+
+def mjcf_tree(source):
+    """A compiled MJCF model as a tree of bodies at ``qpos0`` (world frame).
+
+    Returns:
+        (bodies, model name, gravity, source name, notes, model, body names, joint ids by
+        the names the bodies' joints carry).
+    """
+    import mujoco
+
+    spec, m, src = _compile(source)
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_kinematics(m, d)
+    collars = {}
+    for t in range(m.ntext):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TEXT, t) or ""
+        if name.startswith(COLLAR_TEXT):
+            adr, size = m.text_adr[t], m.text_size[t]
+            collars[name[len(COLLAR_TEXT):]] = bytes(m.text_data[adr:adr + size - 1]).decode()
+    kinds = {
+        int(mujoco.mjtJoint.mjJNT_HINGE): "revolute",
+        int(mujoco.mjtJoint.mjJNT_SLIDE): "prismatic",
+        int(mujoco.mjtJoint.mjJNT_BALL): "ball",
+        int(mujoco.mjtJoint.mjJNT_FREE): "free",
+    }
+    names = [m.body(i).name or f"<body {i}>" for i in range(m.nbody)]
+    # Mass properties from the compiled model's stored values (body_ipos, body_iquat,
+    # body_inertia), not from d.xipos/d.ximat: the kinematics skips body_iquat and body_ipos of a
+    # body flagged body_sameframe, which the compiler sets within a tolerance.
+    com_world, inertia_world = [], []
+    for i in range(m.nbody):
+        R = d.xmat[i].reshape(3, 3)
+        Q = np.zeros(9)
+        mujoco.mju_quat2Mat(Q, m.body_iquat[i])
+        Ri = R @ Q.reshape(3, 3)
+        com_world.append(d.xpos[i] + R @ m.body_ipos[i])
+        inertia_world.append(Ri @ np.diag(m.body_inertia[i]) @ Ri.T)
+    notes = []
+    if not spec.compiler.fusestatic:
+        # An explicit fullinertia is exact in the file; the compiled principal moments and axes
+        # are its eigen-decomposition (or, with balanceinertia, a balanced substitute).
+        for sb in spec.bodies:
+            full = np.asarray(sb.fullinertia, dtype=float)
+            if not sb.explicitinertial or not np.isfinite(full[0]) or sb.name not in names:
+                continue
+            i = names.index(sb.name)
+            ixx, iyy, izz, ixy, ixz, iyz = full
+            F = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+            R = d.xmat[i].reshape(3, 3)
+            exact = R @ F @ R.T
+            scale = max(np.abs(exact).max(), 1e-300)
+            moments = np.linalg.eigvalsh(F)
+            if np.abs(exact - inertia_world[i]).max() <= 1e-6 * scale:
+                inertia_world[i] = exact
+            elif spec.compiler.balanceinertia and moments[0] + moments[1] < moments[2]:
+                inertia_world[i] = exact
+                notes.append(f"body {sb.name!r}: MuJoCo's compiler balanced its inertia "
+                             f"(balanceinertia); the file's exact fullinertia was used")
+    bodies = []
+    joint_ids = {}
+    for i in range(m.nbody):
+        joints = []
+        adr = m.body_jntadr[i]
+        for jid in range(adr, adr + m.body_jntnum[i]) if adr >= 0 else ():
+            jname = m.joint(jid).name or f"<joint {jid}>"
+            joint_ids[jname] = jid
+            kind = kinds[int(m.jnt_type[jid])]
+            limits = (-np.inf, np.inf)
+            if kind in ("revolute", "prismatic") and m.jnt_limited[jid]:
+                q0 = m.qpos0[m.jnt_qposadr[jid]]
+                lo, hi = read_limit(*m.jnt_range[jid])
+                limits = (lo - q0, hi - q0)
+            joints.append(TreeJoint(
+                name=jname, kind=kind, axis=d.xaxis[jid].copy(), anchor=d.xanchor[jid].copy(),
+                element=f"joint {jname!r} (in body {names[i]!r})", limits=limits,
+                distal=collars.get(jname) == "distal",
+            ))
+        bodies.append(TreeBody(
+            name=names[i],
+            parent=-1 if i == 0 else int(m.body_parentid[i]),
+            frame=rigid(d.xmat[i].reshape(3, 3), d.xpos[i]),
+            element=f"body {names[i]!r}",
+            joints=joints,
+            inertial=Inertial(float(m.body_mass[i]), com_world[i], inertia_world[i]),
+        ))
+    gravity = np.array(m.opt.gravity, dtype=float)
+    if m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY):
+        gravity = np.zeros(3)
+    return bodies, spec.modelname or "arm", gravity, src, notes, m, names, joint_ids
+
+
+def _check_dropped(m, chain: Chain, names: list[str], joint_ids: list[int], src: str) -> None:
+    """Warn about what the ZRP description cannot hold; refuse loops through the chain."""
+    import mujoco
+
+    dropped = []
+    for field_name, what in (("dof_armature", "armature"), ("dof_damping", "damping"),
+                             ("dof_frictionloss", "friction loss")):
+        values = getattr(m, field_name)[m.jnt_dofadr[joint_ids]]
+        dropped += [f"{what} {v:.6g} of joint {chain.joints[k]!r}"
+                    for k, v in enumerate(values) if v != 0]
+    dropped += [f"stiffness {m.jnt_stiffness[jid]:.6g} of joint {chain.joints[k]!r}"
+                for k, jid in enumerate(joint_ids) if m.jnt_stiffness[jid] != 0]
+    group = {}
+    for k, bodies in enumerate(chain.links):
+        for b in bodies:
+            group[b] = k
+    dropped += [f"gravity compensation of body {b!r}" for b in group
+                if m.body_gravcomp[names.index(b)] != 0]
+    if dropped:
+        warnings.warn(f"{src}: the ZRP description has no place for: {'; '.join(dropped)}; "
+                      f"dropped", ConversionWarning, stacklevel=4)
+    in_chain = set(joint_ids)
+    for e in range(m.neq):
+        if not m.eq_active0[e]:
+            continue
+        ename = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_EQUALITY, e) or f"<equality {e}>"
+        etype = int(m.eq_type[e])
+        if etype == int(mujoco.mjtEq.mjEQ_JOINT):
+            ids = [i for i in (m.eq_obj1id[e], m.eq_obj2id[e]) if i >= 0]
+            coupled = [chain.joints[joint_ids.index(i)] for i in ids if i in in_chain]
+        elif etype == int(mujoco.mjtEq.mjEQ_TENDON):
+            coupled = []
+            for t in (m.eq_obj1id[e], m.eq_obj2id[e]):
+                if t < 0:
+                    continue
+                for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t]):
+                    jid = m.wrap_objid[w]
+                    if m.wrap_type[w] == int(mujoco.mjtWrap.mjWRAP_JOINT) and jid in in_chain:
+                        coupled.append(chain.joints[joint_ids.index(jid)])
+        elif etype in (int(mujoco.mjtEq.mjEQ_CONNECT), int(mujoco.mjtEq.mjEQ_WELD)):
+            ends = []
+            for obj in (m.eq_obj1id[e], m.eq_obj2id[e]):
+                body = 0 if obj < 0 else obj
+                if int(m.eq_objtype[e]) == int(mujoco.mjtObj.mjOBJ_SITE) and obj >= 0:
+                    body = m.site_bodyid[obj]
+                ends.append(group.get(names[body], -1))
+            if ends[0] != ends[1]:
+                raise ModelError(
+                    f"{src}: equality constraint {ename!r} joins two bodies that move "
+                    f"differently along the chain: it closes a loop, and zrp describes serial "
+                    f"chains"
+                )
+            continue
+        else:
+            continue
+        if coupled:
+            raise ModelError(
+                f"{src}: equality constraint {ename!r} couples chain joint {coupled[0]!r}; the "
+                f"joints of a ZRP arm are independent"
+            )
+
+
+def import_mjcf(source, *, base_body: str | None = None, tip_body: str | None = None,
+                base_link: str | None = None, tip_link: str | None = None) -> tuple[Arm, Chain]:
+    """:func:`from_mjcf` that also returns the chain it found."""
+    import mujoco
+
+    base = base_body if base_body is not None else base_link
+    tip = tip_body if tip_body is not None else tip_link
+    bodies, name, gravity, src, notes, m, names, joint_ids = mjcf_tree(source)
+    tip_frame = tip_name = None
+    if tip is not None and tip not in names:
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, tip)
+        if site >= 0:
+            d = mujoco.MjData(m)
+            d.qpos[:] = m.qpos0
+            mujoco.mj_kinematics(m, d)
+            tip_frame = rigid(d.site_xmat[site].reshape(3, 3), d.site_xpos[site])
+            tip, tip_name = names[m.site_bodyid[site]], tip
+    arm, chain = arm_from_tree(bodies, base=base, tip=tip, name=name, gravity=gravity,
+                               source=src, kind="body", tip_frame=tip_frame, tip_name=tip_name,
+                               notes=tuple(notes))
+    _check_dropped(m, chain, names, [joint_ids[j] for j in chain.joints], src)
+    return arm, chain
+
+
+def from_mjcf(source, *, base_body: str | None = None, tip_body: str | None = None,
+              base_link: str | None = None, tip_link: str | None = None) -> Arm:
+    """The ZRP arm (SI) of an MJCF model's serial chain of hinge and slide joints.
+
+    The file is compiled by MuJoCo and the compiled model read at ``qpos0`` (the model as
+    written): joint anchors (``jnt_pos``, the joint centres) and axes, body mass centres and
+    inertias, limits (``jnt_range - qpos0`` where ``jnt_limited``), gravity (``opt.gravity``, or
+    zero when disabled), all expressed in the base body's frame. The locking rules are
+    :func:`converters.from_urdf`'s: bodies fixed to the chain are folded into their links,
+    branches are locked at ``qpos0`` and lumped; a body with several hinge/slide joints is a
+    chain with massless links between its joints. The hand frame is the tip body's frame, or
+    a site's frame when ``tip_body`` names a site.
+
+    Armature, damping, friction loss, stiffness and gravity compensation of the chain, which the
+    ZRP description has no place for, are dropped with a :class:`ConversionWarning`.
+
+    Args:
+        source: a path, or the MJCF text itself.
+        base_body: the body whose frame is the base frame (default: the world body).
+        tip_body: the hand body, or a site (default: the only leaf body below the base).
+        base_link, tip_link: the same, under the names the URDF importer uses.
+
+    Raises:
+        ModelError: MuJoCo's compiler refuses the file (malformed XML, ...), a ball or free
+            joint on the chain or in a branch of it, an equality constraint coupling chain
+            joints or closing a loop, an ambiguous tip.
+    """
+    return import_mjcf(source, base_body=base_body, tip_body=tip_body, base_link=base_link,
+                       tip_link=tip_link)[0]
+
+
+def file_notes(arm: Arm) -> list[str]:
+    """What :func:`to_mjcf` had to do for MuJoCo's compiler (balanced inertias, placeholders,
+    massless links merged into the next body), as the file's comments say."""
+    plan = _plan(arm.to_si())
+    notes = [note for b in plan for note in b.notes]
+    if any(b.balanced or b.placeholder for b in plan):
+        notes.append("converters.mujoco_model restores the exact values in the compiled model")
+    return notes

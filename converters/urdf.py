@@ -1,0 +1,443 @@
+"""ZRP <-> URDF.
+
+Writing (:func:`to_urdf`): one link per ZRP link, all frames base-aligned at the zero position.
+The base link ``base`` carries joint 1 at ``arm.origin``; joint k's origin in link k's frame is
+the body vector b_0k (identity rotation), its axis u_0k; link k+1's ``<inertial>`` sits at the
+mass centre (origin c_0,k+1) with the inertia tensor in base axes; the hand is a fixed child link
+``hand`` at b_0,n+1 whose frame is the tool frame (x = u_0t, z = u_0a). Floats are written with
+``repr`` (lossless), always in SI.
+
+URDF cannot say everything the ZRP description does; this is how the gaps are filled:
+
+- an unlimited revolute joint is ``continuous`` (Pinocchio then uses an unbounded joint with two
+  configuration entries, cos q and sin q);
+- a prismatic joint must have ``<limit lower upper>``: an unknown limit is written as
+  +-1.7976931348623157e308 (the largest double; Pinocchio's own value for "unbounded"), and any
+  limit of magnitude >= 1e300 is read back as unknown; ``effort`` and ``velocity``, which ZRP does
+  not know, are written the same way;
+- gravity has no URDF element: it is written as the extension element ``<zrp gravity="..."/>``
+  in ``<robot>`` (read back by :func:`from_urdf`; :func:`pinocchio_model` sets it in the model);
+  a URDF without it has standard gravity along -z of its root link;
+- a prismatic joint's collar on the moved link (``distal``) is written as the extension element
+  ``<zrp collar="distal"/>`` inside the ``<joint>``.
+
+URDF parsers ignore elements they do not know (urdfdom, hence Pinocchio, yourdfpy, MuJoCo), as
+they do ``<gazebo>`` and ``<transmission>``.
+
+Reading (:func:`from_urdf`): yourdfpy parses the file (no meshes loaded) after a strict XML
+parse, so malformed XML is refused rather than recovered; :mod:`converters.tree` walks the chain.
+"""
+
+from __future__ import annotations
+
+import io
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from zrp.arm import Arm
+from zrp.errors import ModelError
+
+from .tree import (
+    UNLIMITED,
+    Chain,
+    Inertial,
+    TreeBody,
+    TreeJoint,
+    arm_from_tree,
+    check_names,
+    fmt,
+    fmt_vec,
+    matrix_rpy,
+    read_limit,
+    read_source,
+    triangle_notes,
+    write_limit,
+)
+
+#: name of the base link and of the hand link in the URDF that :func:`to_urdf` writes
+BASE_LINK = "base"
+HAND_LINK = "hand"
+
+_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+
+
+def link_name(j: int) -> str:
+    """URDF name of ZRP link k+1 (moved by joint k = j + 1), numbered as in the paper."""
+    return f"link{j + 2}"
+
+
+# -- writing --------------------------------------------------------------------------------
+
+
+def to_urdf(arm: Arm, *, continuous: bool = True) -> str:
+    """The arm as URDF text, in SI units (see the module docstring for the layout).
+
+    Args:
+        arm: the arm (any units; written in SI).
+        continuous: write revolute joints without limits as ``continuous`` (URDF's type for
+            them); ``False`` writes ``revolute`` with limits +-1.7976931348623157e308 instead,
+            so that Pinocchio gives every joint one configuration entry.
+
+    Raises:
+        ModelError: duplicate joint names.
+    """
+    si = arm.to_si()
+    check_names(si, "URDF")
+    robot = ET.Element("robot", name=si.name or "arm")
+    robot.append(ET.Comment(
+        f" {si.name}: written by zrp from its zero reference position description, SI units "
+        f"(m, kg, kg m^2, rad). Every frame is base-aligned at the zero position: joint k's "
+        f"origin is the body vector b_0k, its axis u_0k; each inertial sits at the link's mass "
+        f"centre. URDF has no element for gravity: it is in zrp's extension element <zrp>. "
+    ))
+    ET.SubElement(robot, "zrp", gravity=fmt_vec(si.gravity))
+    for msg in triangle_notes(si):
+        robot.append(ET.Comment(f" {msg} (written as given; Pinocchio accepts it, MuJoCo's "
+                                f"compiler does not) "))
+    ET.SubElement(robot, "link", name=BASE_LINK)
+    parent, offset = BASE_LINK, si.origin
+    for j in range(si.n):
+        child = link_name(j)
+        lo, hi = si.limits[j]
+        known = np.isfinite(lo) or np.isfinite(hi)
+        if si.prismatic[j]:
+            jtype = "prismatic"
+        else:
+            jtype = "revolute" if known or not continuous else "continuous"
+        joint = ET.SubElement(robot, "joint", name=si.joint_names[j], type=jtype)
+        ET.SubElement(joint, "parent", link=parent)
+        ET.SubElement(joint, "child", link=child)
+        ET.SubElement(joint, "origin", xyz=fmt_vec(offset), rpy="0.0 0.0 0.0")
+        ET.SubElement(joint, "axis", xyz=fmt_vec(si.axes[j]))
+        if jtype != "continuous":
+            ET.SubElement(joint, "limit", lower=fmt(write_limit(lo)), upper=fmt(write_limit(hi)),
+                          effort=fmt(UNLIMITED), velocity=fmt(UNLIMITED))
+        if si.prismatic[j] and si.distal[j]:
+            ET.SubElement(joint, "zrp", collar="distal")
+        link = ET.SubElement(robot, "link", name=child)
+        inertial = ET.SubElement(link, "inertial")
+        ET.SubElement(inertial, "origin", xyz=fmt_vec(si.c[j]), rpy="0.0 0.0 0.0")
+        ET.SubElement(inertial, "mass", value=fmt(si.mass[j]))
+        I = si.inertia[j]
+        ET.SubElement(inertial, "inertia", ixx=fmt(I[0, 0]), ixy=fmt(I[0, 1]), ixz=fmt(I[0, 2]),
+                      iyy=fmt(I[1, 1]), iyz=fmt(I[1, 2]), izz=fmt(I[2, 2]))
+        parent, offset = child, si.b[j]
+    hand_joint = "hand_joint"
+    while hand_joint in si.joint_names:
+        hand_joint += "_"
+    robot.append(ET.Comment(" the hand: tool frame x = u_0t, z = u_0a at the hand point h "))
+    joint = ET.SubElement(robot, "joint", name=hand_joint, type="fixed")
+    ET.SubElement(joint, "parent", link=parent)
+    ET.SubElement(joint, "child", link=HAND_LINK)
+    ET.SubElement(joint, "origin", xyz=fmt_vec(offset), rpy=fmt_vec(matrix_rpy(si.hand_rotation)))
+    ET.SubElement(robot, "link", name=HAND_LINK)
+    ET.indent(robot, space="  ")
+    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+
+
+# -- reading --------------------------------------------------------------------------------
+
+
+def _where(el, what: str | None = None) -> str:
+    """'joint 'elbow' (line 12)' for messages."""
+    tag = el.tag if isinstance(el.tag, str) else "element"
+    name = el.get("name")
+    label = f"{tag} {name!r}" if name is not None else f"<{tag}>"
+    if what:
+        label += f": {what}"
+    return label + (f" (line {el.sourceline})" if el.sourceline else "")
+
+
+def _numbers(el, attr: str, count: int, src: str, owner, default: str | None = None):
+    """Check that attribute ``attr`` of ``el`` holds ``count`` finite numbers."""
+    text = el.get(attr, default)
+    if text is None:
+        return None
+    try:
+        values = [float(x) for x in text.split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(np.isfinite(values)):
+        raise ModelError(
+            f"{src}: {_where(owner, f'<{el.tag} {attr}>')}: expected {count} finite "
+            f"number{'s' if count > 1 else ''}, got {text!r}"
+        )
+    return values
+
+
+def _parse_xml(data: bytes, src: str):
+    from lxml import etree
+
+    try:
+        parser = etree.XMLParser(remove_blank_text=True, resolve_entities=False, no_network=True)
+        return etree.fromstring(data, parser=parser)
+    except etree.XMLSyntaxError as exc:
+        raise ModelError(f"{src}: malformed XML: {exc}") from None
+
+
+def _check_document(root, src: str) -> tuple[dict, dict]:
+    """Everything yourdfpy would trip over, with messages naming the element and line.
+
+    Returns the ``<link>`` and ``<joint>`` elements by name.
+    """
+    if root.tag != "robot":
+        raise ModelError(f"{src}: not a URDF: the root element is <{root.tag}>, not <robot>")
+    if not root.get("name"):
+        raise ModelError(f"{src}: <robot> (line {root.sourceline}): no name attribute")
+    links: dict = {}
+    for el in root.findall("link"):
+        name = el.get("name")
+        if not name:
+            raise ModelError(f"{src}: {_where(el)}: no name attribute")
+        if name in links:
+            raise ModelError(f"{src}: {_where(el)}: a second link named {name!r}")
+        links[name] = el
+        inertial = el.find("inertial")
+        if inertial is not None:
+            origin = inertial.find("origin")
+            if origin is not None:
+                _numbers(origin, "xyz", 3, src, el, "0 0 0")
+                _numbers(origin, "rpy", 3, src, el, "0 0 0")
+            mass = inertial.find("mass")
+            if mass is None:
+                raise ModelError(f"{src}: {_where(el, '<inertial>')}: no <mass>")
+            (m,) = _numbers(mass, "value", 1, src, el, "")
+            if m < 0:
+                raise ModelError(f"{src}: {_where(el, '<mass>')}: negative mass {m!r}")
+            inertia = inertial.find("inertia")
+            if inertia is None:
+                raise ModelError(f"{src}: {_where(el, '<inertial>')}: no <inertia>")
+            for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                if inertia.get(a) is None:
+                    raise ModelError(f"{src}: {_where(el, '<inertia>')}: no {a} attribute")
+                _numbers(inertia, a, 1, src, el)
+    joints: dict = {}
+    for el in root.findall("joint"):
+        name = el.get("name")
+        if not name:
+            raise ModelError(f"{src}: {_where(el)}: no name attribute")
+        if name in joints:
+            raise ModelError(f"{src}: {_where(el)}: a second joint named {name!r}")
+        joints[name] = el
+        jtype = el.get("type")
+        if jtype not in _JOINT_TYPES:
+            raise ModelError(
+                f"{src}: {_where(el)}: unknown joint type {jtype!r}; valid: {list(_JOINT_TYPES)}"
+            )
+        for tag in ("parent", "child"):
+            sub = el.find(tag)
+            if sub is None or not sub.get("link"):
+                raise ModelError(f"{src}: {_where(el)}: no <{tag} link=...>")
+            if sub.get("link") not in links:
+                raise ModelError(
+                    f"{src}: {_where(el)}: <{tag}> names link {sub.get('link')!r}, which the "
+                    f"file does not have"
+                )
+        origin = el.find("origin")
+        if origin is not None:
+            _numbers(origin, "xyz", 3, src, el, "0 0 0")
+            _numbers(origin, "rpy", 3, src, el, "0 0 0")
+        axis = el.find("axis")
+        if axis is not None:
+            xyz = _numbers(axis, "xyz", 3, src, el, "1 0 0")
+            if jtype in ("revolute", "continuous", "prismatic") and not np.any(xyz):
+                raise ModelError(f"{src}: {_where(el, '<axis>')}: zero axis {axis.get('xyz')!r}")
+        limit = el.find("limit")
+        if limit is not None:
+            for a in ("lower", "upper", "effort", "velocity"):
+                _numbers(limit, a, 1, src, el)
+        elif jtype in ("revolute", "prismatic"):
+            raise ModelError(
+                f"{src}: {_where(el)}: a {jtype} joint needs <limit> (URDF requires it; an "
+                f"unlimited revolute joint is type 'continuous')"
+            )
+        collar = el.find("zrp")
+        if collar is not None and collar.get("collar", "proximal") not in ("proximal", "distal"):
+            raise ModelError(
+                f"{src}: {_where(el, '<zrp collar>')}: expected 'proximal' or 'distal', got "
+                f"{collar.get('collar')!r}"
+            )
+    for el in root.findall("zrp"):
+        if el.get("gravity") is not None:
+            _numbers(el, "gravity", 3, src, el)
+    for el in joints.values():
+        mimic = el.find("mimic")
+        if mimic is not None and mimic.get("joint") not in joints:
+            raise ModelError(
+                f"{src}: {_where(el, '<mimic>')}: mimics joint {mimic.get('joint')!r}, which "
+                f"the file does not have"
+            )
+    return links, joints
+
+
+def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
+    """A URDF (path or text) as a tree of bodies at the zero position (root frame).
+
+    Returns:
+        (bodies with the root first, robot name, gravity in root axes, source name).
+    """
+    import yourdfpy
+
+    data, src, _ = read_source(source)
+    root = _parse_xml(data, src)
+    link_el, joint_el = _check_document(root, src)
+    try:
+        robot = yourdfpy.URDF.load(
+            io.BytesIO(data), build_scene_graph=False, load_meshes=False,
+            build_collision_scene_graph=False, load_collision_meshes=False,
+        ).robot
+    except Exception as exc:  # yourdfpy raises whatever its parser met
+        raise ModelError(f"{src}: yourdfpy cannot read it: {exc}") from None
+
+    parent_joint: dict[str, object] = {}
+    for joint in robot.joints:
+        if joint.child in parent_joint:
+            raise ModelError(
+                f"{src}: {_where(link_el[joint.child])}: child of both joint "
+                f"{parent_joint[joint.child].name!r} and joint {joint.name!r}: the joints form a "
+                f"loop, and zrp (like URDF) describes trees"
+            )
+        if joint.child == joint.parent:
+            raise ModelError(f"{src}: {_where(joint_el[joint.name])}: a link's joint to itself")
+        parent_joint[joint.child] = joint
+    roots = [link.name for link in robot.links if link.name not in parent_joint]
+    if not roots:
+        raise ModelError(f"{src}: no root link: every link is some joint's child, so the joints "
+                         f"form a loop")
+    if len(roots) > 1:
+        raise ModelError(
+            f"{src}: several root links ({', '.join(map(repr, roots))}): a URDF must be one "
+            f"tree; connect them with joints"
+        )
+    children: dict[str, list] = {link.name: [] for link in robot.links}
+    for joint in robot.joints:
+        children[joint.parent].append(joint)
+    by_name = {link.name: link for link in robot.links}
+
+    bodies: list[TreeBody] = []
+    index: dict[str, int] = {}
+    queue = [(roots[0], -1, None, np.eye(4))]
+    while queue:
+        name, parent, joint, frame = queue.pop(0)
+        link = by_name[name]
+        joints = []
+        if joint is not None and joint.type != "fixed":
+            el = joint_el[joint.name]
+            axis = frame[:3, :3] @ np.asarray(joint.axis, dtype=float)
+            axis = axis / np.linalg.norm(axis)
+            if joint.type in ("revolute", "prismatic"):
+                limits = read_limit(joint.limit.lower or 0.0, joint.limit.upper or 0.0)
+                if limits[0] > limits[1]:
+                    raise ModelError(
+                        f"{src}: {_where(el, '<limit>')}: lower {limits[0]!r} > upper "
+                        f"{limits[1]!r}"
+                    )
+            else:
+                limits = (-np.inf, np.inf)
+            collar = el.find("zrp")
+            joints.append(TreeJoint(
+                name=joint.name,
+                kind={"continuous": "revolute"}.get(joint.type, joint.type),
+                axis=axis,
+                anchor=frame[:3, 3].copy(),
+                element=_where(el),
+                limits=limits,
+                mimic=joint.mimic.joint if joint.mimic is not None else None,
+                distal=collar is not None and collar.get("collar") == "distal",
+            ))
+        inertial = None
+        if link.inertial is not None:
+            T = frame @ (np.eye(4) if link.inertial.origin is None else link.inertial.origin)
+            R = T[:3, :3]
+            inertial = Inertial(
+                mass=float(link.inertial.mass),
+                com=T[:3, 3].copy(),
+                inertia=R @ np.asarray(link.inertial.inertia, dtype=float) @ R.T,
+            )
+        index[name] = len(bodies)
+        bodies.append(TreeBody(name=name, parent=parent, frame=frame, element=_where(link_el[name]),
+                               joints=joints, inertial=inertial))
+        for child_joint in children[name]:
+            origin = np.eye(4) if child_joint.origin is None else np.asarray(child_joint.origin)
+            queue.append((child_joint.child, index[name], child_joint, frame @ origin))
+    if len(bodies) < len(robot.links):
+        lost = next(link.name for link in robot.links if link.name not in index)
+        raise ModelError(f"{src}: {_where(link_el[lost])}: not connected to the root "
+                         f"{roots[0]!r}: the joints above it form a loop")
+    gravity = np.array([0.0, 0.0, -9.80665])  # URDF has none: standard gravity along -z
+    for el in root.findall("zrp"):
+        if el.get("gravity") is not None:
+            gravity = np.array(el.get("gravity").split(), dtype=float)
+    return bodies, robot.name, gravity, src
+
+
+def import_urdf(source, *, base_link: str | None = None,
+                tip_link: str | None = None) -> tuple[Arm, Chain]:
+    """:func:`from_urdf` that also returns the chain it found."""
+    bodies, name, gravity, src = urdf_tree(source)
+    return arm_from_tree(bodies, base=base_link, tip=tip_link, name=name, gravity=gravity,
+                         source=src, kind="link")
+
+
+def from_urdf(source, *, base_link: str | None = None, tip_link: str | None = None) -> Arm:
+    """The ZRP arm (SI) of a URDF's serial chain from ``base_link`` to ``tip_link``.
+
+    The description is the URDF at its zero configuration expressed in the base link's frame:
+    u_0k are the joint axes, c and d run between the joint origins and the links' mass centres,
+    inertias are rotated into base axes (joint-origin and inertial-origin ``rpy`` applied);
+    ``continuous`` joints are revolute; fixed joints are folded into their links and branches
+    (grippers, sensors, mimic fingers) are locked at zero and lumped into the link they hang
+    from, masses combined exactly. The hand frame is the tip link's frame (h its origin,
+    u_0a its z axis, u_0t its x axis). Joint names, limits and the robot's name are kept;
+    gravity is standard gravity along -z of the root link (URDF has none), unless the file has
+    zrp's ``<zrp gravity="..."/>``.
+
+    Args:
+        source: a path, or the URDF text itself.
+        base_link: the link whose frame is the base frame (default: the root link).
+        tip_link: the hand link (default: the only leaf below the base).
+
+    Raises:
+        ModelError: malformed XML, missing or non-numeric attributes, floating or planar joints
+            on the chain, loops, several roots, a moving link without ``<inertial>``, an
+            ambiguous tip, a zero axis; the message names the element and its line.
+    """
+    return import_urdf(source, base_link=base_link, tip_link=tip_link)[0]
+
+
+# -- Pinocchio ------------------------------------------------------------------------------
+
+
+def pinocchio_model(arm: Arm, *, continuous: bool = True):
+    """Pinocchio's model of ``to_urdf(arm)`` (``pinocchio.buildModelFromXML``), SI units.
+
+    Gravity is set to the arm's (URDF has none). Unlimited revolute joints are ``continuous``
+    (``continuous=True``), which Pinocchio models with two configuration entries (cos q, sin q);
+    see :func:`pinocchio_configuration`.
+
+    Returns:
+        ``(model, hand_frame_id)``: the frame of the ``hand`` link, the tool frame.
+    """
+    import pinocchio as pin
+
+    model = pin.buildModelFromXML(to_urdf(arm, continuous=continuous))
+    model.gravity = pin.Motion(np.asarray(arm.to_si().gravity, dtype=float), np.zeros(3))
+    return model, model.getFrameId(HAND_LINK, pin.FrameType.BODY)
+
+
+def pinocchio_configuration(model, q) -> np.ndarray:
+    """Joint values ``q`` (..., nv), in the model's joint order, as Pinocchio configurations
+    (..., nq): one entry per joint, or (cos q, sin q) for an unbounded (continuous) joint."""
+    q = np.asarray(q, dtype=float)
+    out = np.zeros(q.shape[:-1] + (model.nq,))
+    for joint in list(model.joints)[1:]:
+        if joint.nv != 1:
+            raise ModelError(f"pinocchio_configuration: joint {joint.shortname()} has "
+                             f"{joint.nv} dofs")
+        x = q[..., joint.idx_v]
+        if joint.nq == 2:
+            out[..., joint.idx_q], out[..., joint.idx_q + 1] = np.cos(x), np.sin(x)
+        else:
+            out[..., joint.idx_q] = x
+    return out

@@ -1,0 +1,57 @@
+"""The README's examples are literally true."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import zrp
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def _blocks(lang: str) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
+
+
+def test_python_api_block_runs_and_its_comments_hold():
+    (block,) = _blocks("python")
+    env: dict = {}
+    exec(compile(block, "README.md", "exec"), env)
+    np.testing.assert_allclose(env["p"], [17.0, 10.0, -22.0], atol=1e-12)
+    np.testing.assert_allclose(env["R"], np.eye(3), atol=1e-12)
+    assert env["J"].shape == (6, 6) and env["H"].shape == (1000, 6, 6)
+    assert env["tau"].shape == (6,)
+
+
+def test_file_format_block_is_the_shipped_arm():
+    """The TOML shown in the README loads, and its joints equal the shipped file's first two."""
+    (block,) = _blocks("toml")
+    shown = zrp.loads(block)
+    shipped = zrp.examples.puma_type()
+    assert shown.n == 2
+    for field in ("axes", "c", "d", "mass", "inertia"):
+        np.testing.assert_array_equal(getattr(shown, field), getattr(shipped, field)[:2])
+    np.testing.assert_array_equal(shown.gravity, shipped.gravity)
+    np.testing.assert_array_equal(shown.hand_axial, shipped.hand_axial)
+
+
+def test_quick_start_is_two_commands_and_ci_runs_the_second():
+    commands = [line for block in _blocks("bash") for line in block.splitlines()
+                if line.strip() and not line.startswith("#")]
+    assert len(commands) == 2
+    assert commands[0].endswith("zrp validate")
+    assert commands[1].endswith("pytest")
+    assert "README.md" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_every_command_in_the_readme_table_exists():
+    out = subprocess.run([sys.executable, "-m", "zrp.cli", "--help"], capture_output=True,
+                         text=True, check=True).stdout
+    for command in re.findall(r"^\| `zrp (\w+)", README, flags=re.M):
+        assert command in out, command

@@ -1,0 +1,175 @@
+"""``zrp validate`` end to end: the default run, a vendor URDF, bad input."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from converters.robots import robot_path
+from validation.compare import QUANTITIES, ValidationRun
+from zrp.cli import main
+
+# The issue: the default run (the paper's arm, 10,000 states) finishes in under a minute on a
+# fresh install. It takes about 5 s here, report included; the bound is the requirement.
+DEFAULT_RUN_SECONDS = 60.0
+
+
+def test_default_run_agrees_within_a_minute(tmp_path, capsys):
+    report = tmp_path / "report"
+    start = time.perf_counter()
+    code = main(["validate", "--report", str(report), "--no-progress"])
+    elapsed = time.perf_counter() - start
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert elapsed < DEFAULT_RUN_SECONDS
+    # the summary table: every quantity for every pair of the three engines
+    for q in QUANTITIES:
+        for pair in ("zrp[puma-type] vs pinocchio[puma-type]",
+                     "zrp[puma-type] vs mujoco[puma-type]",
+                     "pinocchio[puma-type] vs mujoco[puma-type]"):
+            assert any(line.startswith(q) and pair in line and line.endswith("agree")
+                       for line in out.splitlines()), (q, pair)
+    assert "all 18 comparisons agree within 1e-09" in out
+    # the model check finds the paper's link 4
+    assert "warning: puma-type: link 4 (joint 3 'elbow'): principal moments" in out
+    assert (report / "index.html").is_file()
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert run.passed and run.states == 10_000 and run.seed == 0
+    assert {e.name for e in run.engines} == {
+        "zrp[puma-type]", "pinocchio[puma-type]", "mujoco[puma-type]"}
+    assert [t.name for t in run.round_trips] == [
+        "puma-type: ZRP -> URDF -> ZRP", "puma-type: ZRP -> MJCF -> ZRP"]
+    assert all(t.passed for t in run.round_trips)
+    checks = run.worked_example["checks"]
+    assert len(checks) == 4 and all(c["passed"] for c in checks)
+    assert {t.engine for t in run.throughput} == {e.name for e in run.engines}
+
+
+def test_vendor_urdf_loaded_directly_by_every_engine(tmp_path, capsys):
+    # example-robot-data's own file: zrp imports it from base_link to tool0 (the chain
+    # converters.robots gives the UR5; the file alone has three leaves)
+    ur5 = robot_path("ur5")
+    report = tmp_path / "report"
+    code = main(["validate", str(ur5), "--states", "1000", "--report", str(report),
+                 "--no-progress"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert [m.kind for m in run.models] == ["urdf"]
+    assert {e.name for e in run.engines} == {
+        "zrp[ur5_robot.urdf]", "pinocchio[ur5_robot.urdf]", "mujoco[ur5_robot.urdf]"}
+    notes = " ".join(run.models[0].notes)
+    assert "loaded directly by pinocchio.buildModelFromUrdf" in notes
+    assert "loaded directly by MuJoCo's URDF importer" in notes
+    assert "imported by converters.from_urdf: chain from 'base_link' to 'tool0'" in notes
+    assert len(run.comparisons) == 18 and run.passed
+    # the UR5's wrist inertias are far too large for its links
+    assert any("radius of gyration" in w for w in run.models[0].warnings)
+    assert run.worked_example is None
+
+
+def test_robot_by_name_with_locked_fingers(tmp_path, capsys):
+    report = tmp_path / "report"
+    code = main(["validate", "--robot", "panda", "--states", "500", "--report", str(report),
+                 "--no-progress"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert run.models[0].n == 7 and run.passed
+    assert run.command.startswith("zrp validate --robot panda --states 500")
+    notes = " ".join(run.models[0].notes)
+    assert "locked at zero with buildReducedModel: panda_finger_joint1, panda_finger_joint2" \
+        in notes
+    assert "removed (locked at zero): panda_finger_joint1, panda_finger_joint2" in notes
+    # the Panda's URDF has joint damping, which the comparison switches off
+    assert "joint damping" in notes
+
+
+@pytest.mark.parametrize("case", ["missing", "malformed-urdf", "malformed-toml", "suffix",
+                                  "states", "tolerance", "robot", "links", "report"])
+def test_bad_input_exits_2_with_one_line_and_no_report(tmp_path, capsys, case):
+    report = tmp_path / "report"
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    toml = tmp_path / "bad.toml"
+    toml.write_text("name = 'x'\n[[joint]]\ntype = 'Q'\n")
+    (tmp_path / "arm.step").write_text("")
+    args = {
+        "missing": [str(tmp_path / "nowhere.urdf")],
+        "malformed-urdf": [str(bad)],
+        "malformed-toml": [str(toml)],
+        "suffix": [str(tmp_path / "arm.step")],
+        "states": ["--states", "0"],
+        "tolerance": ["--tolerance=-1e-9"],
+        "robot": ["--robot", "r2d2"],
+        "links": ["--tip-link", "hand"],
+        "report": [],
+    }[case]
+    if case == "report":
+        report = tmp_path / "report.html"
+        report.write_text("")
+    code = main(["validate", *args, "--report", str(report), "--no-progress"])
+    captured = capsys.readouterr()
+    assert code == 2
+    assert captured.out == ""
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("zrp validate: error: ")
+    expected = {"missing": "nowhere.urdf: no such file", "malformed-urdf": "bad.urdf",
+                "malformed-toml": "bad.toml", "suffix": "'.step'",
+                "states": "--states must be at least 1, got 0",
+                "tolerance": "--tolerance must be a finite number >= 0",
+                "robot": "unknown robot 'r2d2'; valid: ur3, ur5",
+                "links": "--base-link and --tip-link apply to URDF and MJCF models only",
+                "report": "report.html: exists and is not a directory"}[case]
+    assert expected in lines[0]
+    assert not report.exists() or report.read_text() == ""
+
+
+def test_run_json_is_plain_json(tmp_path, capsys):
+    report = tmp_path / "r"
+    assert main(["validate", "--states", "20", "--seed", "3", "--report", str(report),
+                 "--no-progress"]) == 0
+    capsys.readouterr()
+    d = json.loads((report / "run.json").read_text())
+    assert d["command"] == "zrp validate --states 20 --seed 3 --tolerance 1e-09"
+    assert d["seed"] == 3 and d["states"] == 20 and d["passed"] is True
+    assert len(d["comparisons"][0]["rel_errors"]) == 20
+
+
+MASSLESS = """<robot name="m">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l1"><inertial><mass value="0"/>
+    <inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="flange" type="fixed"><parent link="l2"/><child link="tip"/>
+    <origin xyz="0.4 0 0"/></joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+def test_engine_refusing_a_file_is_left_out_with_a_note(tmp_path, capsys):
+    # MuJoCo refuses a massless moving body; zrp and Pinocchio are still compared
+    path = tmp_path / "massless.urdf"
+    path.write_text(MASSLESS)
+    report = tmp_path / "report"
+    code = main(["validate", str(path), "--states", "100", "--report", str(report),
+                 "--no-progress"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert ("note: massless.urdf: mujoco[massless.urdf]: NOT COMPARED: MuJoCo refuses "
+            "massless.urdf: Error: mass and inertia of moving bodies must be larger than "
+            "mjMINVAL") in out
+    assert "warning: massless.urdf: link 2 (joint 1 'j1'): moving link with mass 0 kg" in out
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert {e.name for e in run.engines} == {"zrp[massless.urdf]", "pinocchio[massless.urdf]"}
+    assert len(run.comparisons) == len(QUANTITIES)

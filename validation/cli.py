@@ -1,0 +1,107 @@
+"""``zrp validate``: compare zrp, Pinocchio and MuJoCo on random states, print, write a report.
+
+Exit status: 0 when every engine pair agrees on every quantity within the tolerance (and every
+converter round trip comes back), 1 when any disagrees (each disagreement is printed with its
+quantity, engine pair and worst state), 2 on bad input (raised as :class:`zrp.cli.BadInput`
+or :class:`zrp.ModelError` and printed by :mod:`zrp.cli` as one line; nothing is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from zrp.cli import BadInput
+
+from .compare import QuantityComparison, ValidationRun
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.2e}" if math.isfinite(x) else "no value"
+
+
+def _vector(values) -> str:
+    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
+
+
+def summary(run: ValidationRun) -> str:
+    """The table printed by ``zrp validate``: quantity x engine pair, error, tolerance, verdict."""
+    lines = []
+    for m in run.models:
+        lines.append(f"model {m.name}: {m.n} joints ({m.joint_types}), {m.kind}, {m.source}")
+    lines.append(f"{run.states} states, seed {run.seed}, relative tolerance {run.tolerance:g}")
+    rows = [("quantity", "engine pair", "max rel err", "tolerance", "max abs err", "verdict")]
+    for c in run.comparisons:
+        rows.append((c.quantity, c.pair, _fmt(c.max_rel), f"{c.tolerance:g}", _fmt(c.max_abs),
+                     "agree" if c.passed else "DISAGREE"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for k, r in enumerate(rows):
+        lines.append("  ".join(x.ljust(w) for x, w in zip(r, widths, strict=True)).rstrip())
+        if k == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    for t in run.round_trips:
+        lines.append(f"round trip {t.name}: {'ok' if t.passed else 'FAILED'}: {t.detail}")
+    return "\n".join(lines)
+
+
+def describe_failure(c: QuantityComparison) -> str:
+    """One line naming the quantity, the pair and the worst state (seed, index, values)."""
+    state = ", ".join(f"{k}={_vector(v)}" for k, v in c.worst_state.items())
+    return (f"disagree: {c.quantity}: {c.pair} on model {c.model}: max relative error "
+            f"{_fmt(c.max_rel)} > tolerance {c.tolerance:g}; worst state: seed {c.seed}, "
+            f"index {c.worst_index}: {state}")
+
+
+def validate_command(args: argparse.Namespace) -> int:
+    """Handler of ``zrp validate`` (arguments: see :func:`zrp.cli.build_parser`)."""
+    from .run import ModelFile, validate
+
+    if args.states < 1:
+        raise BadInput(f"--states must be at least 1, got {args.states}")
+    if not (args.tolerance >= 0 and math.isfinite(args.tolerance)):
+        raise BadInput(f"--tolerance must be a finite number >= 0, got {args.tolerance}")
+    if Path(args.report).exists() and not Path(args.report).is_dir():
+        raise BadInput(f"--report {args.report}: exists and is not a directory")
+    models = list(args.models)
+    files = [m for m in models if Path(m).suffix.lower() in (".urdf", ".xml", ".mjcf")]
+    if (args.base_link or args.tip_link) and not (files or args.robot):
+        raise BadInput("--base-link and --tip-link apply to URDF and MJCF models only")
+    if args.robot:
+        from converters.robots import robot, robot_path
+
+        r = robot(args.robot)
+        models.append(ModelFile(robot_path(args.robot), args.base_link or r.base_link,
+                                args.tip_link or r.tip_link))
+    command = " ".join(["zrp", "validate", *args.models,
+                        *(["--robot", args.robot] if args.robot else []),
+                        "--states", str(args.states), "--seed", str(args.seed),
+                        "--tolerance", str(args.tolerance)]
+                       + (["--base-link", args.base_link] if args.base_link else [])
+                       + (["--tip-link", args.tip_link] if args.tip_link else []))
+    run = validate(models, states=args.states, seed=args.seed, tolerance=args.tolerance,
+                   progress=not args.no_progress, base_link=args.base_link,
+                   tip_link=args.tip_link, command=command)
+    print(summary(run))
+    for m in run.models:
+        for note in m.notes:
+            print(f"note: {m.name}: {note}")
+        for w in m.warnings:
+            print(f"warning: {m.name}: {w}")
+    from .report import write_report
+
+    index = write_report(run, args.report)
+    (Path(index).parent / "run.json").write_text(run.to_json(), encoding="utf-8")
+    print(f"report: {index}")
+    for c in run.failures:
+        print(describe_failure(c))
+    bad_trips = [t for t in run.round_trips if not t.passed]
+    for t in bad_trips:
+        print(f"round trip failed: {t.name}: {t.detail}")
+    if run.passed:
+        print(f"all {len(run.comparisons)} comparisons agree within {run.tolerance:g} "
+              f"({run.duration_s:.1f} s)")
+        return 0
+    print(f"{len(run.failures)} of {len(run.comparisons)} comparisons disagree"
+          + (f", {len(bad_trips)} round trips failed" if bad_trips else ""))
+    return 1

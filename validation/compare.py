@@ -1,0 +1,480 @@
+"""Results of a validation run: what was compared, how closely the engines agree, how fast.
+
+Every record is a frozen dataclass with a ``to_dict()`` that gives plain JSON types, so that a
+run can be saved (``run.json``), rendered as a report and read back (``from_dict``).
+
+Relative error
+--------------
+For one quantity, one engine pair and one state, with ``a`` and ``b`` the two engines' values
+flattened to vectors (SI units: rad, m, s, kg, N, N m):
+
+    rel = ||a - b||_inf / max(||a||_inf, ||b||_inf, floor)
+
+    floor = max(FLOOR_FRACTION * max(typical, scale), ABS_FLOOR)
+    typical = median over states of max(||a||_inf, ||b||_inf)
+
+The floor keeps states where a quantity happens to be nearly zero (say, bias forces at rest
+without gravity) from turning round-off into a large relative error; it scales with the model,
+so an arm of watch parts and an arm of a crane are judged alike. ``scale`` is the quantity's
+natural size where its own values may all be small by cancellation: for joint efforts
+(``inverse_dynamics``, ``bias_forces``, and ``forward_dynamics``, which is compared as efforts,
+below) the effort that gives the arm a unit acceleration (1 rad/s^2 or m/s^2): the larger of
+the median over states of ``||M(q)||_inf`` and a bound of the arm's moment of inertia about its
+base origin (:func:`validation.run.arm_effort_scale`; engines that compute in world coordinates,
+as MuJoCo does, carry round-off of that size); otherwise 0. A pair *agrees* on a quantity when
+the largest ``rel`` over all states is at most the tolerance.
+
+Forward dynamics is the exception: its accelerations are compared through the mass matrix,
+
+    rel = ||M (qdd_a - qdd_b)||_inf / max(||M qdd_a||_inf, ||M qdd_b||_inf, floor),
+
+with M the two engines' mean mass matrix at the state: the relative difference of the joint
+efforts that would produce the two engines' accelerations (a backward error). Accelerations
+amplify round-off in a model's numbers by the condition number of M: two engines whose
+equations of motion agree to 1e-15 differ by 1e-7 in qdd on an arm whose M has a condition
+number of 1e8 (a URDF in millimetres read as metres has 5e9). Measured through M they agree
+to round-off, while an engine that solves a different system (armature added, another mass
+matrix, a wrong solve) still shows its full error. ``max_abs`` of forward dynamics is the
+plain ``||qdd_a - qdd_b||_inf``.
+
+The quantities and their vectors (per state):
+
+- ``inverse_dynamics``: tau (n,) from (q, qd, qdd);
+- ``forward_dynamics``: qdd (n,) from (q, qd, tau), compared through M (above);
+- ``mass_matrix``: M(q) (n, n);
+- ``bias_forces``: h(q, qd) (n,) = tau at zero acceleration (Coriolis, centrifugal, gravity);
+- ``hand_pose``: tool frame orientation R (3, 3) and hand point p (3,), concatenated;
+- ``hand_jacobian``: J(q) (6, n), rows: hand point velocity, then angular velocity (base axes).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+#: the compared quantities, in report order
+QUANTITIES = (
+    "inverse_dynamics",
+    "forward_dynamics",
+    "mass_matrix",
+    "bias_forces",
+    "hand_pose",
+    "hand_jacobian",
+)
+
+#: which state arrays each quantity is computed from (the keys of ``worst_state``)
+QUANTITY_INPUTS = {
+    "inverse_dynamics": ("q", "qd", "qdd"),
+    "forward_dynamics": ("q", "qd", "tau"),
+    "mass_matrix": ("q",),
+    "bias_forces": ("q", "qd"),
+    "hand_pose": ("q",),
+    "hand_jacobian": ("q",),
+}
+
+# A state's magnitude counts as at least this fraction of the quantity's median magnitude over
+# the run: 1e-3 lets values a thousand times smaller than typical still be judged relatively,
+# while exact zeros (a vertical joint's gravity torque) cannot blow round-off up.
+FLOOR_FRACTION = 1e-3
+# Absolute floor in SI units, for a quantity that is zero on every state (no gravity, at rest):
+# far below any physical value, far above round-off of zero (1e-300 would divide by nothing).
+ABS_FLOOR = 1e-12
+
+#: quantities judged also against the effort of a unit acceleration (module docstring)
+EFFORTS = ("inverse_dynamics", "bias_forces", "forward_dynamics")
+
+#: version of the JSON layout written by :meth:`ValidationRun.to_dict`
+SCHEMA = 1
+
+# Per-state relative errors are kept to this many significant digits in JSON: enough for a
+# distribution plot, and it keeps a 10,000-state run.json to a few megabytes.
+_JSON_DIGITS = 4
+
+
+def _round(x: float, digits: int = _JSON_DIGITS) -> float:
+    return float(f"{x:.{digits}g}") if math.isfinite(x) else x
+
+
+def _floats(a) -> list:
+    return np.asarray(a, dtype=float).tolist()
+
+
+def _finite_or_none(x: float) -> float | None:
+    """JSON has no inf/nan: they become null."""
+    return float(x) if math.isfinite(x) else None
+
+
+@dataclass(frozen=True)
+class QuantityComparison:
+    """How closely two engines agree on one quantity for one model, over all states.
+
+    Attributes:
+        quantity: one of :data:`QUANTITIES`.
+        engine_a, engine_b: engine names, e.g. ``"zrp[ur5.urdf]"``, ``"pinocchio[ur5.urdf]"``.
+        model: the model's name (:attr:`ModelInfo.name`); for engines of two models (several
+            descriptions of one arm), ``"<model a> vs <model b>"``.
+        tolerance: the relative tolerance the pair was held to.
+        max_abs: largest ``||a - b||_inf`` over the states, SI units.
+        max_rel: largest relative error over the states (see the module docstring).
+        passed: ``max_rel <= tolerance`` (and every value finite).
+        rel_errors: relative error per state, shape (states,), for the distribution.
+        worst_index: index of the state with the largest relative error.
+        worst_state: that state's inputs, SI: keys from :data:`QUANTITY_INPUTS`
+            (``q``, ``qd``, ``qdd`` or ``tau``), each a list of n floats.
+        seed: seed of the state set, so that ``random_states(arm, count, seed)[worst_index]``
+            reproduces the state.
+        floor: the floor of the relative error's denominator used (SI units of the quantity).
+        worst_values: both engines' values at the worst state (engine name -> flattened list).
+    """
+
+    quantity: str
+    engine_a: str
+    engine_b: str
+    model: str
+    tolerance: float
+    max_abs: float
+    max_rel: float
+    passed: bool
+    rel_errors: np.ndarray
+    worst_index: int
+    worst_state: dict[str, list[float]]
+    seed: int
+    floor: float = 0.0
+    worst_values: dict[str, list[float]] = field(default_factory=dict)
+
+    @property
+    def pair(self) -> str:
+        """``"engine_a vs engine_b"``."""
+        return f"{self.engine_a} vs {self.engine_b}"
+
+    def to_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d["rel_errors"] = [_finite_or_none(_round(float(x)))
+                           for x in np.asarray(self.rel_errors, float)]
+        d["max_abs"] = _finite_or_none(self.max_abs)
+        d["max_rel"] = _finite_or_none(self.max_rel)
+        d["passed"] = bool(self.passed)
+        d["worst_index"] = int(self.worst_index)
+        d["seed"] = int(self.seed)
+        d["tolerance"] = float(self.tolerance)
+        d["floor"] = float(self.floor)
+        d["worst_state"] = {k: _floats(v) for k, v in self.worst_state.items()}
+        d["worst_values"] = {k: _floats(v) for k, v in self.worst_values.items()}
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> QuantityComparison:
+        d = dict(d)
+        d["rel_errors"] = np.array(
+            [np.inf if x is None else x for x in d["rel_errors"]], dtype=float
+        )
+        for k in ("max_abs", "max_rel"):
+            d[k] = math.inf if d[k] is None else d[k]
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class ModelInfo:
+    """One model (arm description) that was validated.
+
+    Attributes:
+        name: short unique name used in engine names, e.g. ``"ur5_robot.urdf"``, ``"puma-type"``.
+        source: where it came from (file path, ``"example-robot-data: ur5"``, ``"built-in"``).
+        kind: ``"zrp"``, ``"urdf"``, ``"mjcf"`` or ``"builtin"``.
+        n: number of joints.
+        joint_types: e.g. ``"RRRRRR"``.
+        notes: how each engine got the model (converters, locked joints, restored inertias, ...).
+        warnings: model-check findings (:mod:`validation.checks`), one line each.
+    """
+
+    name: str
+    source: str
+    kind: str
+    n: int
+    joint_types: str
+    notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ModelInfo:
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class EngineInfo:
+    """An engine instance: ``name`` (e.g. ``"mujoco[a.xml]"``), library ``version``, ``model``."""
+
+    name: str
+    version: str
+    model: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> EngineInfo:
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class Throughput:
+    """Time per state of one engine computing one quantity, measured in the run itself.
+
+    ``us_per_state`` is wall time of the whole batch call divided by ``states`` (zrp is batched;
+    Pinocchio and MuJoCo are called once per state from Python, so their figure includes that
+    loop's overhead of about a microsecond).
+    """
+
+    engine: str
+    quantity: str
+    model: str
+    us_per_state: float
+    states: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Throughput:
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class RoundTrip:
+    """A converter round trip (e.g. ``"ZRP -> URDF -> ZRP"``) and how exactly it came back.
+
+    ``max_error`` is the largest difference of any numeric field relative to that field's
+    largest entry; ``detail`` says what was compared or what went wrong.
+    """
+
+    name: str
+    passed: bool
+    max_error: float
+    detail: str
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["max_error"] = _finite_or_none(self.max_error)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RoundTrip:
+        d = dict(d)
+        d["max_error"] = math.inf if d["max_error"] is None else d["max_error"]
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class ValidationRun:
+    """Everything one ``zrp validate`` run found; what the report renders.
+
+    Attributes:
+        command: the command line that reproduces the run.
+        seed, states, tolerance: the run's settings.
+        models, engines: what was compared.
+        comparisons: one per quantity, engine pair and model.
+        throughput: one per engine and quantity.
+        round_trips: converter round trips of the ZRP models.
+        worked_example: for the paper's arm, the section-3 example (see
+            :func:`validation.run.worked_example_record`), else None.
+        started: ISO 8601 time the run started.
+        duration_s: wall time of the run.
+    """
+
+    command: str
+    seed: int
+    states: int
+    tolerance: float
+    models: list[ModelInfo]
+    engines: list[EngineInfo]
+    comparisons: list[QuantityComparison]
+    throughput: list[Throughput]
+    round_trips: list[RoundTrip]
+    worked_example: dict | None
+    started: str
+    duration_s: float
+
+    @property
+    def failures(self) -> list[QuantityComparison]:
+        """The comparisons whose engines disagree beyond the tolerance."""
+        return [c for c in self.comparisons if not c.passed]
+
+    @property
+    def passed(self) -> bool:
+        """Every engine pair agrees on every quantity and every round trip came back."""
+        return not self.failures and all(r.passed for r in self.round_trips)
+
+    def to_dict(self) -> dict:
+        return {
+            "schema": SCHEMA,
+            "command": self.command,
+            "seed": int(self.seed),
+            "states": int(self.states),
+            "tolerance": float(self.tolerance),
+            "passed": self.passed,
+            "models": [m.to_dict() for m in self.models],
+            "engines": [e.to_dict() for e in self.engines],
+            "comparisons": [c.to_dict() for c in self.comparisons],
+            "throughput": [t.to_dict() for t in self.throughput],
+            "round_trips": [r.to_dict() for r in self.round_trips],
+            "worked_example": _jsonable(self.worked_example),
+            "started": self.started,
+            "duration_s": float(self.duration_s),
+        }
+
+    def to_json(self, indent: int | None = None) -> str:
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ValidationRun:
+        return cls(
+            command=d["command"],
+            seed=d["seed"],
+            states=d["states"],
+            tolerance=d["tolerance"],
+            models=[ModelInfo.from_dict(m) for m in d["models"]],
+            engines=[EngineInfo.from_dict(e) for e in d["engines"]],
+            comparisons=[QuantityComparison.from_dict(c) for c in d["comparisons"]],
+            throughput=[Throughput.from_dict(t) for t in d["throughput"]],
+            round_trips=[RoundTrip.from_dict(r) for r in d["round_trips"]],
+            worked_example=d["worked_example"],
+            started=d["started"],
+            duration_s=d["duration_s"],
+        )
+
+    @classmethod
+    def from_json(cls, text: str) -> ValidationRun:
+        return cls.from_dict(json.loads(text))
+
+
+def _jsonable(x):
+    """Plain JSON types from nested dicts/lists/tuples of numpy arrays and scalars."""
+    if x is None or isinstance(x, (str, bool)):
+        return x
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return _finite_or_none(float(x))
+    raise TypeError(f"not JSON-able: {type(x).__name__}")
+
+
+# -- computing a comparison ---------------------------------------------------------------------
+
+
+def relative_errors(a: np.ndarray, b: np.ndarray, scale: float = 0.0,
+                    weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """Per-state relative and absolute errors of two engines' values (see module docstring).
+
+    Args:
+        a, b: values of shape (N, ...) (each state's trailing axes are flattened).
+        scale: the quantity's natural size, SI (module docstring); 0 for none.
+        weight: (N, m, m) matrices the flattened values are multiplied by before the relative
+            error is taken (forward dynamics: the mass matrix); the absolute error is of the
+            values themselves.
+
+    Returns:
+        (rel (N,), abs (N,), floor). A state where either value is not finite gets
+        ``rel = abs = inf``.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"cannot compare values of shapes {a.shape} and {b.shape}")
+    N = a.shape[0]
+    a = a.reshape(N, -1)
+    b = b.reshape(N, -1)
+    finite = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        err = np.where(finite, np.max(np.abs(a - b), axis=1, initial=0.0), np.inf)
+        if weight is not None:
+            weight = np.asarray(weight, dtype=float)
+            finite &= np.all(np.isfinite(weight.reshape(N, -1)), axis=1)
+            a = np.einsum("nij,nj->ni", weight, np.where(finite[:, None], a, 0.0))
+            b = np.einsum("nij,nj->ni", weight, np.where(finite[:, None], b, 0.0))
+        diff = np.max(np.abs(a - b), axis=1, initial=0.0)
+        size = np.maximum(np.max(np.abs(a), axis=1, initial=0.0),
+                          np.max(np.abs(b), axis=1, initial=0.0))
+    typical = float(np.median(size[finite])) if finite.any() else 0.0
+    floor = max(FLOOR_FRACTION * max(typical, float(scale)), ABS_FLOOR)
+    rel = np.where(finite, diff / np.maximum(np.where(finite, size, 1.0), floor), np.inf)
+    return rel, np.where(finite, err, np.inf), floor
+
+
+def unit_acceleration_effort(mass_matrices: list[np.ndarray]) -> float:
+    """The effort that gives the arm a unit acceleration: median over states of the largest
+    ``||M(q)||_inf`` (max entry) of the given engines' mass matrices (N, n, n), SI."""
+    sizes = [np.abs(M).reshape(len(M), -1).max(axis=1) for M in mass_matrices if M is not None]
+    if not sizes:
+        return 0.0
+    size = np.max(sizes, axis=0)
+    size = size[np.isfinite(size)]
+    return float(np.median(size)) if size.size else 0.0
+
+
+def compare_values(
+    quantity: str,
+    a: np.ndarray,
+    b: np.ndarray,
+    *,
+    engine_a: str,
+    engine_b: str,
+    model: str,
+    tolerance: float,
+    states: dict[str, np.ndarray],
+    seed: int,
+    scale: float = 0.0,
+    weight: np.ndarray | None = None,
+) -> QuantityComparison:
+    """Compare two engines' values of ``quantity`` on the same states.
+
+    Args:
+        quantity: one of :data:`QUANTITIES`.
+        a, b: the engines' values, shape (N, ...), SI.
+        engine_a, engine_b, model: names for the record.
+        tolerance: relative tolerance.
+        states: the state arrays (``q``, ``qd``, ``qdd``, ``tau``), each (N, n), SI; the ones the
+            quantity uses (:data:`QUANTITY_INPUTS`) go into ``worst_state``.
+        seed: the state set's seed.
+        scale: the quantity's natural size (see the module docstring), SI.
+        weight: for forward dynamics, the mass matrices (N, n, n) the accelerations are
+            compared through (see the module docstring).
+    """
+    if quantity not in QUANTITY_INPUTS:
+        raise ValueError(f"unknown quantity {quantity!r}; valid: {list(QUANTITIES)}")
+    rel, err, floor = relative_errors(a, b, scale, weight)
+    worst = int(np.argmax(rel)) if rel.size else 0
+    max_rel = float(rel[worst]) if rel.size else 0.0
+    N = np.asarray(a).shape[0]
+    return QuantityComparison(
+        quantity=quantity,
+        engine_a=engine_a,
+        engine_b=engine_b,
+        model=model,
+        tolerance=float(tolerance),
+        max_abs=float(err.max(initial=0.0)),
+        max_rel=max_rel,
+        passed=bool(max_rel <= tolerance),
+        rel_errors=rel,
+        worst_index=worst,
+        worst_state={k: _floats(states[k][worst]) for k in QUANTITY_INPUTS[quantity]},
+        seed=int(seed),
+        floor=floor,
+        worst_values={
+            engine_a: _floats(np.asarray(a, float).reshape(N, -1)[worst]),
+            engine_b: _floats(np.asarray(b, float).reshape(N, -1)[worst]),
+        } if N else {},
+    )

@@ -1,0 +1,117 @@
+"""The engine interface every dynamics library is wrapped in for comparison.
+
+An engine computes six quantities for a batch of N states of an n-joint serial arm, all in SI
+units (rad, m, s, kg, N, N m) and in the arm's base axes:
+
+==================  =========================  =======================================
+method              returns                    meaning
+==================  =========================  =======================================
+inverse_dynamics    tau (N, n)                 joint efforts giving qdd at (q, qd)
+forward_dynamics    qdd (N, n)                 accelerations under efforts tau
+mass_matrix         M (N, n, n)                joint-space inertia, symmetric
+bias_forces         h (N, n)                   tau at qdd = 0: Coriolis, centrifugal, gravity
+hand_pose           R (N, 3, 3), p (N, 3)      tool frame in base axes; hand point
+hand_jacobian       J (N, 6, n)                rows: velocity of the hand point, then
+                                               angular velocity, base axes
+==================  =========================  =======================================
+
+The tool frame is zrp's: ``R = R_n(q) @ arm.hand_rotation`` (columns u_t, u_a x u_t, u_a), the
+orientation a URDF tip link or an MJCF site has. Each adapter converts its library's
+conventions (Pinocchio's spatial vectors and frames, MuJoCo's qpos offsets, sparse mass matrix,
+body frames) into these inside the adapter, so that results are compared like for like. No
+engine adds joint friction, damping, armature, limits or contacts: the comparison is of rigid
+body dynamics alone.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Engine(Protocol):
+    """A dynamics library wrapped for comparison (see the module docstring for conventions).
+
+    Attributes:
+        name: unique in a run, e.g. ``"pinocchio[ur5_robot.urdf]"``.
+        version: the library's version string.
+        model: name of the model (:class:`validation.compare.ModelInfo`) it computes.
+        n: number of joints.
+        notes: how the engine got its model (converter, locked joints, changed settings).
+    """
+
+    name: str
+    version: str
+    model: str
+    n: int
+    notes: list[str]
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """tau (N, n) from q, qd, qdd (N, n)."""
+        ...
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """qdd (N, n) from q, qd, tau (N, n)."""
+        ...
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M (N, n, n) from q (N, n)."""
+        ...
+
+    def bias_forces(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """h (N, n) from q, qd (N, n)."""
+        ...
+
+    def hand_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(R (N, 3, 3), p (N, 3)) from q (N, n)."""
+        ...
+
+    def hand_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J (N, 6, n) from q (N, n)."""
+        ...
+
+
+def states_2d(*arrays: np.ndarray, n: int) -> list[np.ndarray]:
+    """Arrays as float, C-contiguous (N, n), checked; for the per-state adapters' loops."""
+    out = []
+    for a in arrays:
+        a = np.ascontiguousarray(a, dtype=float)
+        if a.ndim != 2 or a.shape[1] != n:
+            raise ValueError(f"expected states of shape (N, {n}), got {a.shape}")
+        out.append(a)
+    return out
+
+
+class BaseFrame:
+    """Pose of the arm's base frame in an engine's world, to express results in base axes.
+
+    Engines loading a file directly put their world at the file's root; when the chain starts
+    at another link (``--base-link``), zrp's base axes are that link's. ``R0`` (3, 3) and ``p0``
+    (3,) are the base frame's orientation and origin in world axes.
+    """
+
+    def __init__(self, R0: np.ndarray | None = None, p0: np.ndarray | None = None):
+        self.R0 = np.eye(3) if R0 is None else np.asarray(R0, dtype=float)
+        self.p0 = np.zeros(3) if p0 is None else np.asarray(p0, dtype=float)
+        self.identity = bool(np.array_equal(self.R0, np.eye(3)) and not self.p0.any())
+
+    def pose(self, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World pose (R, p) -> base pose: (R0^T R, R0^T (p - p0))."""
+        if self.identity:
+            return R, p
+        return self.R0.T @ R, (p - self.p0) @ self.R0
+
+    def jacobian(self, J: np.ndarray) -> np.ndarray:
+        """World-axes J (N, 6, n) -> base axes (both 3-row blocks rotated by R0^T)."""
+        if self.identity:
+            return J
+        out = np.empty_like(J)
+        out[:, :3] = self.R0.T @ J[:, :3]
+        out[:, 3:] = self.R0.T @ J[:, 3:]
+        return out
+
+    def to_world(self, v: np.ndarray) -> np.ndarray:
+        """A base-axes vector (gravity) in world axes."""
+        return self.R0 @ np.asarray(v, dtype=float)

@@ -1,0 +1,186 @@
+"""Pinocchio as an :class:`validation.engine.Engine`.
+
+Conventions converted here: Pinocchio's configuration vector (a URDF ``continuous`` joint is
+``JointModelRUBX`` with q = (cos, sin), two entries for one angle), ``crba``'s upper triangle,
+frame placements ``data.oMf`` in the world (the URDF root), and the frame Jacobian in
+``LOCAL_WORLD_ALIGNED`` axes, whose rows (linear; angular) are already zrp's (hand point
+velocity; angular velocity). Pinocchio is called once per state (its Python API is per state).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from zrp.errors import ModelError
+
+from .engine import BaseFrame, states_2d
+
+
+class PinocchioEngine:
+    """Pinocchio on a model whose joints are exactly the arm's, in order (SI).
+
+    Args:
+        model: the Pinocchio model (revolute and prismatic joints, one dof each).
+        hand_frame: id of the frame whose placement is zrp's tool frame at the hand point.
+        joint_ids: Pinocchio joint id of each arm joint, in the arm's order (default: 1..n).
+        base: pose of zrp's base frame in Pinocchio's world (default: the same).
+        name, model_name, notes: see :class:`validation.engine.Engine`.
+    """
+
+    def __init__(self, model: pin.Model, hand_frame: int, *, joint_ids: list[int] | None = None,
+                 base: BaseFrame | None = None, name: str = "pinocchio", model_name: str = "",
+                 notes: list[str] | None = None):
+        self.pin_model = model
+        self.data = model.createData()
+        self.hand_frame = int(hand_frame)
+        self.base = base or BaseFrame()
+        self.name = name
+        self.version = pin.__version__
+        self.model = model_name
+        self.n = model.nv
+        self.notes = list(notes or [])
+        ids = list(range(1, model.njoints)) if joint_ids is None else list(joint_ids)
+        if len(ids) != model.nv:
+            raise ValueError(f"{len(ids)} joint ids for a model with nv = {model.nv}")
+        joints = [model.joints[i] for i in ids]
+        if any(j.nv != 1 for j in joints):
+            raise ValueError("Pinocchio model has joints with more than one dof")
+        # v index of each arm joint; q layout: 1 slot (angle or length) or 2 (cos, sin)
+        self._iv = np.array([j.idx_v for j in joints])
+        self._iq = np.array([j.idx_q for j in joints])
+        self._unbounded = np.array([j.nq == 2 for j in joints])
+
+    # -- conversions ----------------------------------------------------------------------------
+
+    def _config(self, q: np.ndarray) -> np.ndarray:
+        """zrp joint values (N, n) -> Pinocchio configurations (N, nq)."""
+        out = np.zeros((q.shape[0], self.pin_model.nq))
+        plain = ~self._unbounded
+        out[:, self._iq[plain]] = q[:, plain]
+        out[:, self._iq[self._unbounded]] = np.cos(q[:, self._unbounded])
+        out[:, self._iq[self._unbounded] + 1] = np.sin(q[:, self._unbounded])
+        return out
+
+    def _v(self, x: np.ndarray) -> np.ndarray:
+        """Arm-ordered (N, n) -> Pinocchio v order."""
+        out = np.empty_like(x)
+        out[:, self._iv] = x
+        return out
+
+    def _arm(self, x: np.ndarray) -> np.ndarray:
+        """Pinocchio v order (N, nv) -> arm order."""
+        return x[:, self._iv]
+
+    # -- the engine -----------------------------------------------------------------------------
+
+    def inverse_dynamics(self, q, qd, qdd):
+        q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
+        m, d = self.pin_model, self.data
+        Q, V, A = self._config(q), self._v(qd), self._v(qdd)
+        out = np.array([pin.rnea(m, d, Q[i], V[i], A[i]) for i in range(len(Q))])
+        return self._arm(out.reshape(len(Q), self.n))
+
+    def forward_dynamics(self, q, qd, tau):
+        q, qd, tau = states_2d(q, qd, tau, n=self.n)
+        m, d = self.pin_model, self.data
+        Q, V, T = self._config(q), self._v(qd), self._v(tau)
+        out = np.array([pin.aba(m, d, Q[i], V[i], T[i]) for i in range(len(Q))])
+        return self._arm(out.reshape(len(Q), self.n))
+
+    def mass_matrix(self, q):
+        (q,) = states_2d(q, n=self.n)
+        m, d = self.pin_model, self.data
+        Q = self._config(q)
+        M = np.array([pin.crba(m, d, Q[i]) for i in range(len(Q))]).reshape(-1, self.n, self.n)
+        # crba fills the upper triangle only: mirror it
+        M = np.triu(M) + np.triu(M, 1).transpose(0, 2, 1)
+        return M[:, self._iv][:, :, self._iv]
+
+    def bias_forces(self, q, qd):
+        q, qd = states_2d(q, qd, n=self.n)
+        m, d = self.pin_model, self.data
+        Q, V = self._config(q), self._v(qd)
+        out = np.array([pin.nonLinearEffects(m, d, Q[i], V[i]) for i in range(len(Q))])
+        return self._arm(out.reshape(len(Q), self.n))
+
+    def hand_pose(self, q):
+        (q,) = states_2d(q, n=self.n)
+        m, d, f = self.pin_model, self.data, self.hand_frame
+        Q = self._config(q)
+        R = np.empty((len(Q), 3, 3))
+        p = np.empty((len(Q), 3))
+        for i in range(len(Q)):
+            pin.framesForwardKinematics(m, d, Q[i])
+            R[i] = d.oMf[f].rotation
+            p[i] = d.oMf[f].translation
+        return self.base.pose(R, p)
+
+    def hand_jacobian(self, q):
+        (q,) = states_2d(q, n=self.n)
+        m, d, f = self.pin_model, self.data, self.hand_frame
+        Q = self._config(q)
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        J = np.array([pin.computeFrameJacobian(m, d, Q[i], f, frame) for i in range(len(Q))])
+        return self.base.jacobian(J.reshape(len(Q), 6, self.n)[:, :, self._iv])
+
+
+def from_arm(arm, *, name: str = "pinocchio", model_name: str | None = None) -> PinocchioEngine:
+    """Pinocchio loading ``converters.to_urdf(arm)`` (through ``converters.pinocchio_model``)."""
+    from converters.urdf import pinocchio_model
+
+    model, hand = pinocchio_model(arm)  # gravity: the arm's
+    return PinocchioEngine(
+        model, hand, name=name, model_name=arm.name if model_name is None else model_name,
+        notes=[f"{name}: the arm written as URDF by converters.to_urdf, loaded by "
+               f"pinocchio.buildModelFromXML"],
+    )
+
+
+def from_urdf(path: str | Path, *, joint_names: list[str] | tuple[str, ...], tip_link: str,
+              base_link: str | None = None, gravity=(0.0, 0.0, -9.80665),
+              name: str = "pinocchio", model_name: str = "") -> PinocchioEngine:
+    """Pinocchio loading a user's URDF file directly (``pinocchio.buildModelFromUrdf``).
+
+    Joints not in ``joint_names`` (branches such as fingers, and anything above the base link)
+    are locked at zero with ``pinocchio.buildReducedModel``; their links' masses stay attached
+    to the links they hang from. The hand is the ``tip_link`` frame.
+
+    Args:
+        path: the URDF file.
+        joint_names: the chain's moving joints, base to tip (the ZRP import's joint names).
+        tip_link: the link whose frame is the tool frame.
+        base_link: the link whose frame is zrp's base frame (default: the URDF root).
+        gravity: in the base link's axes, SI (URDF carries none).
+    """
+    full = pin.buildModelFromUrdf(str(path))
+    names = list(full.names)
+    missing = [j for j in joint_names if j not in names]
+    if missing:
+        raise ModelError(f"{path}: Pinocchio's model has no joint {missing[0]!r}")
+    lock = [i for i in range(1, full.njoints) if names[i] not in joint_names]
+    notes = [f"{name}: {Path(path).name} loaded directly by pinocchio.buildModelFromUrdf"]
+    if lock:
+        model = pin.buildReducedModel(full, lock, pin.neutral(full))
+        notes.append(f"{name}: locked at zero with buildReducedModel: "
+                     + ", ".join(names[i] for i in lock))
+    else:
+        model = full
+    ids = [model.getJointId(j) for j in joint_names]
+    body = pin.FrameType.BODY  # a link's frame (a joint may have the same name)
+    if not model.existFrame(tip_link, body):
+        raise ModelError(f"{path}: Pinocchio's model has no link frame {tip_link!r}")
+    hand = model.getFrameId(tip_link, body)
+    base = BaseFrame()
+    if base_link is not None:
+        if not model.existFrame(base_link, body):
+            raise ModelError(f"{path}: Pinocchio's model has no link frame {base_link!r}")
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
+        placement = data.oMf[model.getFrameId(base_link, body)]
+        base = BaseFrame(placement.rotation.copy(), placement.translation.copy())
+    model.gravity = pin.Motion(base.to_world(gravity), np.zeros(3))
+    return PinocchioEngine(model, hand, joint_ids=ids, base=base, name=name,
+                           model_name=model_name, notes=notes)

@@ -1,0 +1,570 @@
+"""A validation run: models in, engines built, the same random states through every engine, every
+quantity compared for every engine pair, throughput measured, converter round trips checked.
+
+>>> from validation.run import validate
+>>> run = validate([], states=50, progress=False, worked=False)
+>>> run.passed, sorted({c.quantity for c in run.comparisons}) == sorted(QUANTITIES)
+(True, True)
+
+How each kind of model reaches the engines (the notes of each :class:`ModelInfo` repeat it):
+
+=========================  =================  ========================  ======================
+model                      zrp                Pinocchio                 MuJoCo
+=========================  =================  ========================  ======================
+ZRP file, Arm, built-in    the arm            ``converters.to_urdf``    ``converters.to_mjcf``
+URDF file                  ``from_urdf``      the file, directly        the file, directly
+MJCF file                  ``from_mjcf``      ``to_urdf`` of the import the file, directly
+=========================  =================  ========================  ======================
+
+Several models are taken to describe the same arm: every engine of every model is compared with
+every other on the same states (drawn on the first model).
+"""
+
+from __future__ import annotations
+
+import itertools
+import sys
+import time
+import warnings
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from converters import FORMATS  # file suffix -> "zrp", "urdf" or "mjcf"
+from zrp.arm import Arm
+from zrp.errors import ModelError, NonPhysicalInertiaWarning
+
+from . import mujoco_engine, pinocchio_engine
+from .checks import check_arm
+from .compare import (
+    EFFORTS,
+    QUANTITIES,
+    QUANTITY_INPUTS,
+    EngineInfo,
+    ModelInfo,
+    QuantityComparison,
+    RoundTrip,
+    Throughput,
+    ValidationRun,
+    compare_values,
+    unit_acceleration_effort,
+)
+from .engine import Engine
+from .states import StateSet, state_set
+from .zrp_engine import ZrpEngine
+
+# Converter round trips must reproduce every field to this relative tolerance (issue: 1e-12;
+# the files print floats with repr, so only the SI conversion's round-off remains).
+ROUND_TRIP_TOL = 1e-12
+
+
+@dataclass
+class _Model:
+    """A model being validated: its ZRP arm and the engines built for it."""
+
+    name: str
+    source: str
+    kind: str
+    arm: Arm
+    path: Path | None = None
+    chain: object | None = None  # converters' Chain (base, tip, joints) for URDF/MJCF files
+    notes: list[str] = field(default_factory=list)
+
+    def info(self) -> ModelInfo:
+        return ModelInfo(
+            name=self.name, source=self.source, kind=self.kind, n=self.arm.n,
+            joint_types="".join(self.arm.joint_types), notes=list(self.notes),
+            warnings=[str(w) for w in check_arm(self.arm)],
+        )
+
+
+# -- models ---------------------------------------------------------------------------------
+
+
+def _builtin() -> _Model:
+    from zrp.examples import puma_type
+
+    arm = puma_type()
+    return _Model(arm.name, "built-in: zrp.examples.puma_type() (the paper's Tables 1 and 2)",
+                  "builtin", arm)
+
+
+@dataclass(frozen=True)
+class ModelFile:
+    """A URDF or MJCF file and the links (bodies) its chain runs between (None: the
+    importer's default, or the run's ``base_link``/``tip_link``)."""
+
+    path: Path
+    base_link: str | None = None
+    tip_link: str | None = None
+
+
+def known_robot(path: Path):
+    """The :mod:`converters.robots` record whose URDF ``path`` is (example-robot-data's own
+    file), or None."""
+    from converters import robots
+
+    try:
+        home = robots.robots_dir()
+    except ModelError:
+        return None
+    for r in robots.ROBOTS.values():
+        if (home / r.urdf).resolve() == path.resolve():
+            return r
+    return None
+
+
+def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None) -> _Model:
+    """A model argument -> its ZRP arm and kind.
+
+    Args:
+        arg: a path, a :class:`ModelFile`, an Arm, or None for the paper's arm.
+        base_link, tip_link: URDF/MJCF: the chain's ends, unless ``arg`` names its own. A URDF
+            of example-robot-data that :mod:`converters.robots` knows gets that table's links
+            when neither is given.
+
+    Raises:
+        ModelError: missing file, unknown format, or whatever the reader finds wrong.
+    """
+    if arg is None:
+        return _builtin()
+    if isinstance(arg, Arm):
+        return _Model(arg.name, arg.source, "zrp", arg)
+    if isinstance(arg, ModelFile):
+        base_link = arg.base_link if arg.base_link is not None else base_link
+        tip_link = arg.tip_link if arg.tip_link is not None else tip_link
+        arg = arg.path
+    path = Path(arg)
+    kind = FORMATS.get(path.suffix.lower())
+    if kind is None:
+        raise ModelError(f"{path}: unknown model format {path.suffix!r}; valid: "
+                         + ", ".join(sorted(FORMATS)))
+    if not path.is_file():
+        raise ModelError(f"{path}: no such file")
+    if kind == "zrp":
+        import zrp
+
+        with warnings.catch_warnings():
+            # the triangle inequality is reported with the other model checks
+            warnings.simplefilter("ignore", NonPhysicalInertiaWarning)
+            arm = zrp.load(path)
+        return _Model(path.name, str(path), kind, arm, path)
+    said = []
+    if kind == "urdf" and base_link is None and tip_link is None:
+        robot = known_robot(path)
+        if robot is not None:
+            base_link, tip_link = robot.base_link, robot.tip_link
+            said.append(f"zrp[{path.name}]: example-robot-data's {robot.name}: chain from "
+                        f"{base_link!r} to {tip_link!r} (converters.robots)")
+    links = {"base_link": base_link, "tip_link": tip_link}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if kind == "urdf":
+            from converters.urdf import import_urdf
+
+            arm, chain = import_urdf(path, **links)
+        else:
+            from converters.mjcf import import_mjcf
+
+            arm, chain = import_mjcf(path, **links)
+    said += [f"zrp[{path.name}]: {w.message}" for w in caught]
+    note = (f"zrp[{path.name}]: imported by converters.from_{kind}: chain from "
+            f"{chain.base!r} to {chain.tip!r}"
+            + (f", locked: {', '.join(chain.locked)}" if chain.locked else ""))
+    return _Model(path.name, str(path), kind, arm, path, chain=chain,
+                  notes=[note, *(f"zrp[{path.name}]: {x}" for x in chain.notes), *said])
+
+
+def _load(model: _Model, library: str, build, **kw) -> list[Engine]:
+    """An engine loading a user's file, or none and a note when the library refuses the file
+    (MuJoCo refuses massless moving bodies, for one): the other engines are still compared."""
+    try:
+        return [build(model.path, **kw)]
+    except (ValueError, RuntimeError) as exc:  # ModelError is a ValueError
+        message = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        model.notes.append(f"{kw['name']}: NOT COMPARED: {library} refuses {model.path.name}: "
+                           f"{message}")
+        return []
+
+
+def build_engines(model: _Model) -> list[Engine]:
+    """zrp, Pinocchio and MuJoCo for one model (see the module docstring for the routes)."""
+    tag = f"[{model.name}]"
+    engines: list[Engine] = [ZrpEngine(model.arm, name=f"zrp{tag}", model=model.name)]
+    if model.kind in ("zrp", "builtin"):
+        engines.append(pinocchio_engine.from_arm(model.arm, name=f"pinocchio{tag}",
+                                                 model_name=model.name))
+        engines.append(mujoco_engine.from_arm(model.arm, name=f"mujoco{tag}",
+                                              model_name=model.name))
+    else:
+        si = model.arm.to_si()
+        links = {"joint_names": list(model.chain.joints), "tip_link": model.chain.tip,
+                 "base_link": model.chain.base, "model_name": model.name}
+        if model.kind == "urdf":
+            # URDF has no gravity: every engine uses the import's (standard, along -z)
+            engines += _load(model, "Pinocchio", pinocchio_engine.from_urdf,
+                             gravity=si.gravity, name=f"pinocchio{tag}", **links)
+            engines += _load(model, "MuJoCo", mujoco_engine.from_file,
+                             gravity=si.gravity, name=f"mujoco{tag}", **links)
+            model.notes.append(f"URDF carries no gravity: all engines use "
+                               f"{np.round(si.gravity, 6).tolist()} m/s^2")
+        else:
+            pin = pinocchio_engine.from_arm(model.arm, name=f"pinocchio{tag}",
+                                            model_name=model.name)
+            pin.notes = [f"pinocchio{tag}: the import (converters.from_mjcf) written as URDF "
+                         "by converters.to_urdf (Pinocchio reads no MJCF)"]
+            engines.append(pin)
+            engines += _load(model, "MuJoCo", mujoco_engine.from_file,
+                             name=f"mujoco{tag}", **links)
+    for e in engines:
+        model.notes.extend(e.notes)
+    return engines
+
+
+# -- round trips ----------------------------------------------------------------------------
+
+
+def arm_difference(a: Arm, b: Arm) -> tuple[float, str]:
+    """Largest difference of any numeric field of two arms relative to the field's largest
+    entry, and the field's name (``inf`` when joint counts, types, prismatic collars or which
+    limits are known differ)."""
+    a, b = a.to_si(), b.to_si()
+    if a.n != b.n:
+        return np.inf, f"{a.n} joints against {b.n}"
+    if not np.array_equal(a.prismatic, b.prismatic):
+        return np.inf, f"joint types {''.join(a.joint_types)} against {''.join(b.joint_types)}"
+    collar = a.prismatic & (a.distal != b.distal)
+    if collar.any():
+        return np.inf, f"collar of joint {int(np.argmax(collar)) + 1}"
+    if not np.array_equal(np.isfinite(a.limits), np.isfinite(b.limits)):
+        return np.inf, "joint limits known for different joints"
+    fields = ("axes", "c", "d", "mass", "inertia", "origin", "gravity", "hand_axial",
+              "hand_transverse")
+    worst, where = 0.0, "every field"
+    for f in fields + ("limits",):
+        x, y = np.asarray(getattr(a, f)), np.asarray(getattr(b, f))
+        if f == "limits":
+            ok = np.isfinite(x)
+            x, y = x[ok], y[ok]
+        scale = max(np.abs(x).max(initial=0.0), np.abs(y).max(initial=0.0))
+        err = np.abs(x - y).max(initial=0.0) / scale if scale > 0 else 0.0
+        if err > worst:
+            worst, where = float(err), f
+    return worst, where
+
+
+def round_trips(model: _Model) -> list[RoundTrip]:
+    """ZRP -> URDF -> ZRP and ZRP -> MJCF -> ZRP of the model's arm, through the converters."""
+    from converters.mjcf import from_mjcf, to_mjcf
+    from converters.urdf import from_urdf, to_urdf
+
+    out = []
+    for fmt, write, read in (("URDF", to_urdf, from_urdf), ("MJCF", to_mjcf, from_mjcf)):
+        name = f"{model.name}: ZRP -> {fmt} -> ZRP"
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # the triangle inequality, said elsewhere
+                back = read(write(model.arm))
+        except (ModelError, ValueError) as exc:
+            out.append(RoundTrip(name, False, np.inf, f"failed: {exc}"))
+            continue
+        err, where = arm_difference(model.arm, back)
+        passed = err <= ROUND_TRIP_TOL
+        if err == 0:
+            detail = "every field identical"
+        elif passed:
+            detail = (f"every field within {err:.2g} relative (largest: {where}; tolerance "
+                      f"{ROUND_TRIP_TOL:g})")
+        else:
+            detail = f"{where} differs by {err:.3g} relative (tolerance {ROUND_TRIP_TOL:g})"
+        out.append(RoundTrip(name, passed, err, detail))
+    return out
+
+
+# -- the run --------------------------------------------------------------------------------
+
+
+def _value(quantity: str, result) -> np.ndarray:
+    """An engine's result as an (N, ...) array; hand_pose's (R, p) become one (N, 12)."""
+    if quantity == "hand_pose":
+        R, p = result
+        return np.concatenate([np.asarray(R).reshape(len(p), 9), np.asarray(p)], axis=1)
+    return np.asarray(result, dtype=float)
+
+
+def evaluate(engine: Engine, states: StateSet, notes: list[str] | None = None, bar=None
+             ) -> tuple[dict[str, np.ndarray | None], list[Throughput]]:
+    """Every quantity from one engine on the states, each timed (one batch call).
+
+    Returns:
+        (values, throughput): quantity -> values (N, ...) (hand_pose as (N, 12): R row by row,
+        then p), or None when the engine raised (and a line in ``notes``).
+    """
+    values, speed = {}, []
+    arrays = states.arrays()
+    for q in QUANTITIES:
+        args = [arrays[k] for k in QUANTITY_INPUTS[q]]
+        try:  # first call: compiled kernels load, caches fill; not part of the throughput
+            getattr(engine, q)(*(a[:1] for a in args))
+        except (ValueError, ArithmeticError):
+            pass
+        start = time.perf_counter()
+        try:
+            values[q] = _value(q, getattr(engine, q)(*args))
+        except (ValueError, ArithmeticError) as exc:  # StateError is a ValueError
+            values[q] = None
+            if notes is not None:
+                notes.append(f"{engine.name}: {q} failed: {exc}")
+        elapsed = time.perf_counter() - start
+        if values[q] is not None:
+            speed.append(Throughput(engine.name, q, engine.model,
+                                    1e6 * elapsed / states.count, states.count))
+        if bar is not None:
+            bar.update(1)
+    return values, speed
+
+
+def arm_effort_scale(arm: Arm) -> float:
+    """Effort of a unit acceleration of the whole arm about its base origin, SI.
+
+    ``sum_k m_k rho^2 + lambda_max(I_k)`` (times 1 rad/s^2), with ``rho = |origin| + sum |b|
+    + max |c|`` bounding every mass centre's distance from the base origin in any
+    configuration; and at least the total mass (times 1 m/s^2, for prismatic joints).
+    """
+    si = arm.to_si()
+    rho = (np.linalg.norm(si.origin) + np.linalg.norm(si.b, axis=1).sum()
+           + np.linalg.norm(si.c, axis=1).max(initial=0.0))
+    spin = np.linalg.eigvalsh(si.inertia)[:, -1].sum() if si.n else 0.0
+    return float(max(si.mass.sum() * rho**2 + spin, si.mass.sum()))
+
+
+def compare_pair(quantity: str, a: str, b: str, va: dict, vb: dict, *, model: str,
+                 tolerance: float, states: StateSet, arm_scale: float = 0.0
+                 ) -> QuantityComparison:
+    """Compare engines ``a`` and ``b`` (names) on one quantity, from their :func:`evaluate`
+    values: efforts are also judged against the effort of a unit acceleration (the larger of
+    the mass matrices' and ``arm_scale``, :func:`arm_effort_scale` of the arms), forward dynamics
+    through the mass matrix (:mod:`validation.compare`)."""
+    x, y = va[quantity], vb[quantity]
+    Ma, Mb = va["mass_matrix"], vb["mass_matrix"]
+    if x is None or y is None or (quantity == "forward_dynamics" and (Ma is None or Mb is None)):
+        return _failed(quantity, a, b, model, tolerance, states)
+    scale = max(unit_acceleration_effort([Ma, Mb]), arm_scale) if quantity in EFFORTS else 0.0
+    weight = 0.5 * (Ma + Mb) if quantity == "forward_dynamics" else None
+    return compare_values(quantity, x, y, engine_a=a, engine_b=b, model=model,
+                          tolerance=tolerance, states=states.arrays(), seed=states.seed,
+                          scale=scale, weight=weight)
+
+
+def _failed(quantity, a, b, model, tolerance, states: StateSet) -> QuantityComparison:
+    """A comparison where one engine produced nothing."""
+    return QuantityComparison(
+        quantity=quantity, engine_a=a, engine_b=b, model=model, tolerance=tolerance,
+        max_abs=np.inf, max_rel=np.inf, passed=False, rel_errors=np.full(states.count, np.inf),
+        worst_index=0,
+        worst_state={k: states.arrays()[k][0].tolist() for k in QUANTITY_INPUTS[quantity]},
+        seed=states.seed)
+
+
+def validate(
+    models=(),
+    *,
+    states: int = 10_000,
+    seed: int = 0,
+    tolerance: float = 1e-9,
+    progress: bool = True,
+    base_link: str | None = None,
+    tip_link: str | None = None,
+    worked: bool = True,
+    command: str | None = None,
+) -> ValidationRun:
+    """Run zrp, Pinocchio and MuJoCo on the same random states and compare them.
+
+    Args:
+        models: model arguments: paths to ZRP (``.toml``), URDF or MJCF (``.xml``, ``.mjcf``)
+            files, :class:`ModelFile` (a file with its own base and tip link),
+            :class:`zrp.Arm` objects, or None for the paper's arm; empty: the paper's arm.
+            Several are descriptions of the same arm and are all compared with each other.
+        states: number of random states (>= 1).
+        seed: seed of the states (:func:`validation.states.state_set` on the first model).
+        tolerance: relative tolerance (see :mod:`validation.compare` for the error measure).
+        progress: show a progress bar on stderr.
+        base_link, tip_link: URDF/MJCF: the chain's first and last link (body).
+        worked: include the paper's worked example when the paper's arm is validated.
+        command: the command line to record (default: rebuilt from the arguments).
+
+    Raises:
+        ModelError: a model that cannot be read, or models with different joint counts.
+        ValueError: ``states`` < 1 or a negative ``tolerance``.
+    """
+    from tqdm import tqdm
+
+    if states < 1:
+        raise ValueError(f"states must be >= 1, got {states}")
+    if not tolerance >= 0:
+        raise ValueError(f"tolerance must be >= 0, got {tolerance}")
+    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    t0 = time.perf_counter()
+    args = list(models) or [None]
+    loaded = [load_model(a, base_link=base_link, tip_link=tip_link) for a in args]
+    _unique_names(loaded)
+    if len({m.arm.n for m in loaded}) > 1:
+        raise ModelError("models describe different arms: "
+                         + ", ".join(f"{m.name} has {m.arm.n} joints" for m in loaded))
+    engines_of = {}
+    for m in loaded:
+        engines_of[m.name] = build_engines(m)
+    engines = [e for m in loaded for e in engines_of[m.name]]
+    s = state_set(loaded[0].arm.to_si(), states, seed)
+
+    pairs = list(itertools.combinations(engines, 2))
+    bar = tqdm(total=len(engines) * len(QUANTITIES) + len(pairs), desc="zrp validate",
+               unit="step", file=sys.stderr, disable=not progress, leave=False, delay=0.5)
+    values, throughput = {}, []
+    notes_of = {m.name: m.notes for m in loaded}
+    for e in engines:
+        values[e.name], speed = evaluate(e, s, notes_of[e.model], bar)
+        throughput.extend(speed)
+    comparisons = []
+    scale_of = {m.name: arm_effort_scale(m.arm) for m in loaded}
+    for q in QUANTITIES:
+        for a, b in pairs:
+            model = a.model if a.model == b.model else f"{a.model} vs {b.model}"
+            comparisons.append(compare_pair(
+                q, a.name, b.name, values[a.name], values[b.name], model=model,
+                tolerance=tolerance, states=s,
+                arm_scale=max(scale_of[a.model], scale_of[b.model])))
+    bar.update(len(pairs))
+    bar.close()
+
+    trips = [t for m in loaded for t in round_trips(m)]
+    example = None
+    if worked and any(m.kind == "builtin" for m in loaded):
+        m = next(m for m in loaded if m.kind == "builtin")
+        example = worked_example_record(engines_of[m.name])
+    return ValidationRun(
+        command=command or _command(args, states, seed, tolerance, base_link, tip_link),
+        seed=seed, states=states, tolerance=tolerance,
+        models=[m.info() for m in loaded],
+        engines=[EngineInfo(e.name, e.version, e.model) for e in engines],
+        comparisons=comparisons, throughput=throughput, round_trips=trips,
+        worked_example=example, started=started, duration_s=time.perf_counter() - t0,
+    )
+
+
+def _unique_names(models: list[_Model]) -> None:
+    seen: dict[str, int] = {}
+    for m in models:
+        k = seen.get(m.name, 0)
+        seen[m.name] = k + 1
+        if k:
+            m.name = f"{m.name}#{k + 1}"
+
+
+def _command(args, states, seed, tolerance, base_link, tip_link) -> str:
+    parts = ["zrp", "validate"]
+    for a in args:
+        if isinstance(a, ModelFile):
+            parts.append(str(a.path))
+        elif isinstance(a, Arm):
+            parts.append(f"<Arm {a.name}>")
+        elif a is not None:
+            parts.append(str(a))
+    parts += ["--states", str(states), "--seed", str(seed), "--tolerance", str(tolerance)]
+    if base_link:
+        parts += ["--base-link", base_link]
+    if tip_link:
+        parts += ["--tip-link", tip_link]
+    return " ".join(parts)
+
+
+# -- the paper's worked example -------------------------------------------------------------
+
+# The paper's findings on its section-3 example, checked on zrp's solution. Joint values come
+# from inverse kinematics converged to round-off (1e-12 rad); the ends of a full turn then
+# agree to 1e-9 rad, and q3, constant in exact arithmetic, moves by 1e-11 rad.
+TURN_TOL = 1e-9  # rad
+CONSTANT_TOL = 1e-9  # rad
+# The trajectory starts and ends at rest: torques equal the static ones to round-off relative
+# to the largest torque.
+STATIC_RTOL = 1e-9
+
+
+def worked_example_checks(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, tau: np.ndarray,
+                          gravity_tau: np.ndarray) -> list[dict]:
+    """The paper's findings on its worked example as pass/fail records.
+
+    Args:
+        q, qd, qdd, tau: the example along its path, (T, 6), rad and lbf in.
+        gravity_tau: the static (gravity) torques g(q(t)), (T, 6), lbf in, from another engine.
+
+    Returns:
+        ``[{"name", "passed", "detail"}, ...]``.
+    """
+    out = []
+    dq = q[-1] - q[0]
+    others = np.delete(np.abs(dq), 3)
+    turn = abs(abs(dq[3]) - 2 * np.pi)
+    out.append({"name": "q4 makes one full turn, the other joints return to their start",
+                "passed": bool(turn < TURN_TOL and others.max() < TURN_TOL),
+                "detail": f"q4 changes by {dq[3]:.12f} rad (2 pi = {2 * np.pi:.12f}); the others "
+                          f"by at most {others.max():.2g} rad (tolerance {TURN_TOL:g})"})
+    spread = float(np.ptp(q[:, 2]))
+    out.append({"name": "q3 stays constant",
+                "passed": spread < CONSTANT_TOL,
+                "detail": f"q3 = {q[0, 2]:.12f} rad, varying by {spread:.2g} rad "
+                          f"(tolerance {CONSTANT_TOL:g})"})
+    scale = max(np.abs(tau).max(), 1e-300)
+    ends = [float(np.abs(tau[i] - gravity_tau[i]).max() / scale) for i in (0, -1)]
+    rest = float(max(np.abs(qd[[0, -1]]).max(), np.abs(qdd[[0, -1]]).max()))
+    out.append({"name": "torques at the start and the end are the static ones",
+                "passed": max(ends) < STATIC_RTOL,
+                "detail": f"at rest there (|qd|, |qdd| <= {rest:.2g}); torque minus static "
+                          f"torque: {ends[0]:.2g} and {ends[1]:.2g} of the largest torque "
+                          f"(tolerance {STATIC_RTOL:g})"})
+    load = np.abs(gravity_tau).mean(axis=0)
+    order = np.argsort(load)[::-1]
+    share = float(load[[1, 2]].sum() / max(load.sum(), 1e-300))
+    out.append({"name": "actuators 2 and 3 carry most of the gravity load",
+                "passed": bool(set(order[:2]) == {1, 2} and share > 0.5),
+                "detail": "mean |gravity torque| per joint (lbf in): "
+                          + ", ".join(f"{k + 1}: {x:.3g}" for k, x in enumerate(load))
+                          + f"; joints 2 and 3 carry {100 * share:.0f}%"})
+    return out
+
+
+def worked_example_record(engines: list[Engine]) -> dict:
+    """The paper's section-3 example, with every engine's torques along its path.
+
+    Returns a dict of plain lists: ``t`` (s), ``q``, ``qd``, ``qdd`` (rad, rad/s, rad/s^2),
+    ``tau`` (zrp), ``tau_pinocchio``, ``tau_mujoco`` (each (T, 6), in the paper's lbf in, as its
+    Figure 8), ``units`` (axis labels where not SI), ``checks`` (the paper's findings,
+    :func:`worked_example_checks`, gravity torques from Pinocchio) and ``max_rel`` (each
+    engine's largest torque difference from zrp's, relative to zrp's largest torque).
+    """
+    from zrp.example import worked_example
+
+    w = worked_example()
+    t, q, qd, qdd, tau = (np.asarray(getattr(w, k), float)
+                          for k in ("t", "q", "qd", "qdd", "tau"))
+    to_arm = 1.0 / w.arm.effort_scale_to_si()  # N m -> lbf in
+    record = {"t": t.tolist(), "q": q.tolist(), "qd": qd.tolist(), "qdd": qdd.tolist(),
+              "tau": tau.tolist(), "units": {"tau": "\u03c4 (lbf in)"}, "max_rel": {}}
+    zero = np.zeros_like(q)
+    scale = max(np.abs(tau).max(), 1e-300)
+    gravity = None
+    for e in engines:
+        kind = e.name.split("[")[0]
+        if kind == "zrp":
+            continue
+        other = e.inverse_dynamics(q, qd, qdd) * to_arm
+        record[f"tau_{kind}"] = other.tolist()
+        record["max_rel"][kind] = float(np.abs(other - tau).max() / scale)
+        if kind == "pinocchio":
+            gravity = e.inverse_dynamics(q, zero, zero) * to_arm
+    if gravity is None:  # no Pinocchio in the run: zrp's own static torques
+        gravity = engines[0].inverse_dynamics(q, zero, zero) * to_arm
+    record["checks"] = worked_example_checks(q, qd, qdd, tau, gravity)
+    return record

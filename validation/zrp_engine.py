@@ -1,0 +1,57 @@
+"""zrp as an :class:`validation.engine.Engine`: the arm converted to SI, zrp's batched functions.
+
+zrp computes in the arm's own units; converting the arm once with :meth:`zrp.Arm.to_si` (all
+factors in :mod:`zrp.units`) makes its results SI like every other engine's, with nothing to
+convert afterwards. Every call is one batched call over all states. (The functions are
+imported from their modules: ``zrp.jacobian`` and ``zrp.inverse_dynamics`` name both a module
+and a function, and which one the package attribute is depends on import order.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import zrp
+from zrp.arm import Arm
+from zrp.direct_dynamics import bias_forces, forward_dynamics, mass_matrix
+from zrp.inverse_dynamics import inverse_dynamics
+from zrp.jacobian import jacobian
+from zrp.kinematics import tool_pose
+
+
+class ZrpEngine:
+    """zrp's own algorithms on ``arm`` (see :mod:`validation.engine` for the conventions).
+
+    Args:
+        arm: the arm, in any units (converted to SI here).
+        name: engine name in the run, e.g. ``"zrp[a.toml]"``.
+        model: the model's name.
+        notes: how the arm was obtained (e.g. imported from a URDF by ``converters.from_urdf``).
+    """
+
+    def __init__(self, arm: Arm, *, name: str = "zrp", model: str | None = None,
+                 notes: list[str] | None = None):
+        self.arm = arm.to_si()
+        self.name = name
+        self.version = zrp.__version__
+        self.model = arm.name if model is None else model
+        self.n = arm.n
+        self.notes = list(notes or [])
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        return inverse_dynamics(self.arm, q, qd, qdd)
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return forward_dynamics(self.arm, q, qd, tau)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        return mass_matrix(self.arm, q)
+
+    def bias_forces(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return bias_forces(self.arm, q, qd)
+
+    def hand_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return tool_pose(self.arm, q)
+
+    def hand_jacobian(self, q: np.ndarray) -> np.ndarray:
+        return jacobian(self.arm, q)

@@ -1,0 +1,150 @@
+"""``zrp show [ARM]``: print an arm the way the paper's Tables 1 and 2 do.
+
+Table 1 has one row per joint k (type, u_0k, and link k+1's vectors c_0,k+1, d_0,k+1,
+b_0,k+1); Table 2 one row per link k+1 = 2..n+1 (weight, mass and the inertia about its mass
+centre in base axes at the zero position). Below them: units, gravity, the hand vectors, and
+the joint centres at the zero position (partial sums of the b vectors).
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .arm import Arm
+
+#: file extensions read by the converters (URDF, MJCF) rather than the ZRP TOML reader
+_CONVERTED = {".urdf", ".xml", ".mjcf"}
+
+
+def load_any(path: str | Path) -> tuple[Arm, list[str]]:
+    """Load an arm by file extension, collecting warnings (e.g. a non-physical inertia).
+
+    ``.toml`` is read by :func:`zrp.load`, ``.urdf``, ``.xml`` and ``.mjcf`` by
+    ``converters.load_model``.
+
+    Returns:
+        ``(arm, warning messages)``.
+
+    Raises:
+        zrp.cli.BadInput: an unknown extension.
+        ModelError: the file is not a valid description.
+    """
+    from .cli import BadInput
+
+    path = Path(path)
+    ext = path.suffix.lower()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if ext == ".toml":
+            from .io import load
+
+            arm = load(path)
+        elif ext in _CONVERTED:
+            import converters  # imported here: it pulls in yourdfpy and mujoco
+
+            arm = converters.load_model(path)
+        else:
+            raise BadInput(
+                f"{path}: unknown file type {ext or '(none)'!r}; expected .toml, .urdf, .xml "
+                f"or .mjcf"
+            )
+    return arm, [str(w.message) for w in caught]
+
+
+def _num(x: float) -> str:
+    """A number as the paper prints it: shortest form, no trailing zeros."""
+    x = float(x)
+    if x == 0:
+        return "0"
+    return f"{x:.6g}"
+
+
+def _vec(v) -> str:
+    return "(" + ", ".join(_num(x) for x in v) + ")"
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()
+
+    return [line(header), line(["-" * w for w in widths]), *(line(r) for r in rows)]
+
+
+def format_arm(arm: Arm, notes: list[str] | None = None) -> str:
+    """The arm as text: Tables 1 and 2, units, gravity, hand vectors, joint centres.
+
+    >>> import zrp
+    >>> print(format_arm(zrp.examples.puma_type()).splitlines()[0])
+    puma-type: 6 joints (RRRRRR), from zrp/examples/puma_type.toml
+    """
+    u = arm.units
+    L, F = u.length, u.force
+    src = arm.source
+    if "zrp/examples/" in src.replace("\\", "/"):
+        src = "zrp/examples/" + src.replace("\\", "/").rsplit("zrp/examples/", 1)[1]
+    out = [f"{arm.name}: {arm.n} joints ({''.join(arm.joint_types)}), from {src}", ""]
+
+    out.append(f"Table 1: joints and links at the zero position ({L})")
+    header = ["k", "name", "type", "u_0k", "c_0,k+1", "d_0,k+1", "b_0,k+1"]
+    extra_collar = bool(arm.prismatic.any())
+    extra_limits = bool(np.isfinite(arm.limits).any())
+    if extra_collar:
+        header.append("collar")
+    if extra_limits:
+        header.append("limits")
+    rows = []
+    for j in range(arm.n):
+        row = [str(j + 1), arm.joint_names[j], arm.joint_types[j], _vec(arm.axes[j]),
+               _vec(arm.c[j]), _vec(arm.d[j]), _vec(arm.b[j])]
+        if extra_collar:
+            row.append(arm.collars[j] if arm.prismatic[j] else "")
+        if extra_limits:
+            row.append(_vec(arm.limits[j]))
+        rows.append(row)
+    out += _table(header, rows)
+    out.append("")
+
+    g0 = u.standard_gravity
+    mass_unit, inertia_unit = ("kg", "kg*m^2") if u.is_si else (f"{F}*s^2/{L}", f"{F}*{L}*s^2")
+    out.append(
+        f"Table 2: mass and inertia of link k about its mass centre, base axes, zero position "
+        f"(weight {F}, mass {mass_unit}, inertia {inertia_unit})"
+    )
+    header = ["k", "W_k", "m_k", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz"]
+    rows = []
+    for j in range(arm.n):
+        I = arm.inertia[j]
+        rows.append([str(j + 2), _num(arm.mass[j] * g0), _num(arm.mass[j]),
+                     *(_num(I[a, b]) for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))])
+    out += _table(header, rows)
+    out.append("")
+
+    out.append(f"units: length {L}, force {F}, mass {mass_unit}, inertia {inertia_unit}, "
+               f"time s, angles rad; weight = mass * {_num(g0)} {L}/s^2")
+    out.append(f"gravity: {_vec(arm.gravity)} {L}/s^2")
+    out.append(f"origin (centre of joint 1): {_vec(arm.origin)} {L}")
+    out.append(f"hand at the zero position: point h {_vec(arm.hand_point)} {L}, "
+               f"axial u_0a {_vec(arm.hand_axial)}, transverse u_0t {_vec(arm.hand_transverse)}")
+    out.append("")
+    out.append(f"joint centres at the zero position ({L}):")
+    out += _table(["k", "Q_0k"], [[str(j + 1), _vec(c)] for j, c in enumerate(arm.joint_centres)])
+    for note in (notes if notes is not None else arm.triangle_violations()):
+        out.append(f"note: {note}")
+    return "\n".join(out)
+
+
+def show_command(args) -> int:
+    """``zrp show [ARM]``: print ``args.arm`` (a path, or None for the paper's arm)."""
+    if args.arm is None:
+        from .examples import puma_type
+
+        arm, notes = puma_type(), None
+    else:
+        arm, notes = load_any(args.arm)
+    print(format_arm(arm, notes))
+    return 0
