@@ -48,9 +48,9 @@ WELL_CONDITIONED = 1e-2
 WELL_CONDITIONED_FEW = 3e-2
 # Even so, a degenerate random arm (three or four parallel axes through coincident centres)
 # can have a local minimum of the pose error between a regular start and the solution. The
-# "sweep" profile (2000 arms, ~30000 regular starts) finds two such starts, each the only one
-# of its arm; no local method avoids them, so per random arm at most this many poses may be
-# missed (the default profile misses none; on the paper's arm none may be missed).
+# "sweep" profile (2000 arms, ~30000 regular starts) finds a few such starts, at most one per
+# arm; no local method avoids them, so per random arm at most this many poses may be missed
+# (the default profile misses none; on the paper's arm none may be missed).
 MAX_MISSED_PER_ARM = 1
 # Joint rates and accelerations solve J x = b: error ~ cond(J) * 1e-16, cond(J) <= 1e3 here.
 RATE_RTOL = 1e-9
