@@ -77,7 +77,8 @@ def test_round_trip_is_exact(tmp_path):
     np.testing.assert_array_equal(back.limits[1], [-2.0, 6.0])
     assert back.units == arm.units and back.name == "two-link"
     paper = zrp.examples.puma_type()
-    assert zrp.loads(zrp.dumps(paper)).isclose(paper, rtol=0.0)
+    with pytest.warns(zrp.NonPhysicalInertiaWarning, match="link 4"):
+        assert zrp.loads(zrp.dumps(paper)).isclose(paper, rtol=0.0)
 
 
 def test_weight_converts_with_standard_gravity_in_file_units():

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from converters.urdf import pinocchio_configuration
 from zrp.errors import ModelError
 
 from .engine import BaseFrame, states_2d
@@ -48,21 +49,14 @@ class PinocchioEngine:
         joints = [model.joints[i] for i in ids]
         if any(j.nv != 1 for j in joints):
             raise ValueError("Pinocchio model has joints with more than one dof")
-        # v index of each arm joint; q layout: 1 slot (angle or length) or 2 (cos, sin)
+        # v index of each arm joint (the configuration layout is pinocchio_configuration's)
         self._iv = np.array([j.idx_v for j in joints])
-        self._iq = np.array([j.idx_q for j in joints])
-        self._unbounded = np.array([j.nq == 2 for j in joints])
 
     # -- conversions ----------------------------------------------------------------------------
 
     def _config(self, q: np.ndarray) -> np.ndarray:
         """zrp joint values (N, n) -> Pinocchio configurations (N, nq)."""
-        out = np.zeros((q.shape[0], self.pin_model.nq))
-        plain = ~self._unbounded
-        out[:, self._iq[plain]] = q[:, plain]
-        out[:, self._iq[self._unbounded]] = np.cos(q[:, self._unbounded])
-        out[:, self._iq[self._unbounded] + 1] = np.sin(q[:, self._unbounded])
-        return out
+        return pinocchio_configuration(self.pin_model, self._v(q))
 
     def _v(self, x: np.ndarray) -> np.ndarray:
         """Arm-ordered (N, n) -> Pinocchio v order."""

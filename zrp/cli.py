@@ -39,11 +39,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("show", help="print an arm as the paper's Tables 1 and 2")
     p.add_argument("arm", nargs="?", help="ZRP, URDF or MJCF file (default: the paper's arm)")
 
+    _chain_arguments(p)
+
     p = sub.add_parser("convert", help="convert between ZRP (.toml), URDF and MJCF (.xml)")
     p.add_argument("input", help="input file: .toml, .urdf, .xml or .mjcf")
     p.add_argument("output", help="output file: .toml, .urdf, .xml or .mjcf")
-    p.add_argument("--base-link", help="URDF/MJCF: link (body) the chain starts from")
-    p.add_argument("--tip-link", help="URDF/MJCF: link (body) the chain ends at")
+    _chain_arguments(p)
 
     p = sub.add_parser(
         "validate", help="compare zrp, Pinocchio and MuJoCo on random states, write a report"
@@ -57,8 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="relative tolerance (default 1e-9)")
     p.add_argument("--report", default="reports", metavar="DIR",
                    help="directory for the HTML report (default reports/)")
-    p.add_argument("--base-link", help="URDF/MJCF: link (body) the chain starts from")
-    p.add_argument("--tip-link", help="URDF/MJCF: link (body) the chain ends at")
+    _chain_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser("example", help="the paper's worked example (section 3)")
@@ -73,11 +73,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--qd0", help="initial joint rates, comma separated (default 0)")
     p.add_argument("--method", default="abm4", choices=["abm4", "rk4"])
     p.add_argument("--out", required=True, metavar="FILE.csv")
+    _chain_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser("opcount", help="count operations of zrp's dynamics per state")
     p.add_argument("arm", nargs="?", help="ZRP, URDF or MJCF file (default: the paper's arm)")
+    _chain_arguments(p)
     return parser
+
+
+def _chain_arguments(p: argparse.ArgumentParser) -> None:
+    """--base-link/--tip-link: which chain of a URDF or MJCF file is the arm."""
+    p.add_argument("--base-link", help="URDF/MJCF: link (body) the chain starts from")
+    p.add_argument("--tip-link", help="URDF/MJCF: link (body) the chain ends at (the hand)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -548,7 +548,7 @@ def opcount_command(args) -> int:
     else:
         from .show import load_any
 
-        arm, notes = load_any(args.arm)
+        arm, notes = load_any(args.arm, base_link=args.base_link, tip_link=args.tip_link)
     types_ = "".join(arm.joint_types)
     r = types_.count("R")
     p = types_.count("P")

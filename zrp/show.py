@@ -19,11 +19,12 @@ from .arm import Arm
 _CONVERTED = {".urdf", ".xml", ".mjcf"}
 
 
-def load_any(path: str | Path) -> tuple[Arm, list[str]]:
+def load_any(path: str | Path, *, base_link: str | None = None,
+             tip_link: str | None = None) -> tuple[Arm, list[str]]:
     """Load an arm by file extension, collecting warnings (e.g. a non-physical inertia).
 
     ``.toml`` is read by :func:`zrp.load`, ``.urdf``, ``.xml`` and ``.mjcf`` by
-    ``converters.load_model``.
+    ``converters.load_model`` (``base_link``, ``tip_link`` choose the chain of a URDF or MJCF).
 
     Returns:
         ``(arm, warning messages)``.
@@ -45,7 +46,7 @@ def load_any(path: str | Path) -> tuple[Arm, list[str]]:
         elif ext in _CONVERTED:
             import converters  # imported here: it pulls in yourdfpy and mujoco
 
-            arm = converters.load_model(path)
+            arm = converters.load_model(path, base_link=base_link, tip_link=tip_link)
         else:
             raise BadInput(
                 f"{path}: unknown file type {ext or '(none)'!r}; expected .toml, .urdf, .xml "
@@ -145,6 +146,6 @@ def show_command(args) -> int:
 
         arm, notes = puma_type(), None
     else:
-        arm, notes = load_any(args.arm)
+        arm, notes = load_any(args.arm, base_link=args.base_link, tip_link=args.tip_link)
     print(format_arm(arm, notes))
     return 0

@@ -369,7 +369,7 @@ def simulate_command(args) -> int:
         raise BadInput(f"--out {args.out}: directory {out.parent} does not exist")
     from .show import load_any
 
-    arm, notes = load_any(args.arm)
+    arm, notes = load_any(args.arm, base_link=args.base_link, tip_link=args.tip_link)
     for note in notes:  # e.g. the paper's link 4 inertia: said once, then simulated as given
         print(f"zrp simulate: note: {note}", file=sys.stderr)
     torque = _vector_option(args.torque, "--torque", arm)
