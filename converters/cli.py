@@ -39,9 +39,12 @@ def convert(src: Path, dst: Path, *, base_link: str | None = None,
         (the arm, notes on what the conversion did).
 
     Raises:
-        ModelError: unknown extensions, unreadable or invalid input.
+        ModelError: unknown extensions, unreadable or invalid input, an output directory that
+            does not exist.
     """
     in_fmt, out_fmt = _format(src), _format(dst)
+    if not dst.parent.is_dir():  # checked first: the temporary file would be named instead
+        raise ModelError(f"{dst}: no such directory {str(dst.parent)!r}")
     notes: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

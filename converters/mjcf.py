@@ -16,7 +16,10 @@ Where MuJoCo's compiler refuses an exact arm, the file says so in a comment and
   ``balanceinertia``; the exact tensor stays in the file's ``fullinertia``;
 - a moving body whose mass or a principal moment is below the compiler's minimum (``mjMINVAL``;
   "mass and inertia of moving bodies must be larger than mjMINVAL"), e.g. a point mass or a
-  massless link: a placeholder (mass 1e-6 kg, 1e-9 kg m^2 added to each moment) is written.
+  massless link: a placeholder (mass 1e-6 kg, 1e-9 kg m^2 added to each moment) is written,
+  and the exact mass and inertia are recorded as
+  ``<custom><numeric name="zrp.exact.BODY" data="mass ixx iyy izz ixy ixz iyz"/></custom>``
+  (base axes), which :func:`from_mjcf` reads back.
 
 A massless link (mass and inertia exactly 0) that has another link after it is written exactly
 instead: its joint goes into the next link's body, ahead of that link's own joint, with the joint
@@ -35,8 +38,10 @@ compiled model is read at ``qpos0``: the zero position is the model as written, 
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -56,6 +61,7 @@ from .tree import (
     check_names,
     fmt,
     fmt_vec,
+    one_line,
     principal_axes,
     read_limit,
     read_source,
@@ -68,6 +74,9 @@ from .tree import (
 HAND = "hand"
 #: custom text naming the collar of a prismatic joint: ``COLLAR_TEXT + joint name``
 COLLAR_TEXT = "zrp.collar."
+#: custom numeric with the exact mass and inertia of a body written with a placeholder:
+#: ``EXACT_NUMERIC + body name``, data ``mass ixx iyy izz ixy ixz iyz``
+EXACT_NUMERIC = "zrp.exact."
 
 # A moving body needs mass and principal moments above mjMINVAL = 1e-15 (MuJoCo's compiler);
 # below this (with a margin for its own eigen-decomposition round-off) a placeholder is written.
@@ -185,10 +194,15 @@ def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "joint", armature="0", damping="0", frictionloss="0", stiffness="0")
     distal = [si.joint_names[j] for j in range(si.n) if si.prismatic[j] and si.distal[j]]
-    if distal:
+    placeholders = [b for b in plan if b.placeholder]
+    if distal or placeholders:
         custom = ET.SubElement(root, "custom")
         for name in distal:
             ET.SubElement(custom, "text", name=COLLAR_TEXT + name, data="distal")
+        for b in placeholders:
+            I = si.inertia[b.link]
+            ET.SubElement(custom, "numeric", name=EXACT_NUMERIC + b.name, data=fmt_vec(
+                [si.mass[b.link], I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
     parent = ET.SubElement(root, "worldbody")
     for b in plan:
         body = ET.SubElement(parent, "body", name=b.name, pos=fmt_vec(b.pos))
@@ -233,6 +247,53 @@ def to_mjcf(arm: Arm, *, limits: bool = True) -> str:
     return _write(arm, limits)[0]
 
 
+# -- MuJoCo's warnings -----------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def mujoco_warnings() -> Iterator[list[str]]:
+    """Collect MuJoCo's warnings (``mju_warning``) in a list instead of letting MuJoCo print
+    them and append them to ``MUJOCO_LOG.TXT`` in the working directory.
+
+    MuJoCo's handler is process-wide; the previous one is put back on exit.
+
+    >>> with mujoco_warnings() as said:
+    ...     pass
+    >>> said
+    []
+    """
+    import mujoco
+
+    said: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(said.append)
+    try:
+        yield said
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _find_nan(data: bytes) -> str | None:
+    """``"<body name='l2'> attribute mass='nan' (line 14)"``: the first attribute of an MJCF
+    text holding a NaN, for the message MuJoCo's own warning cannot give (it names no element).
+    None when the text itself has none (it may come from an included file)."""
+    from lxml import etree
+
+    try:
+        root = etree.fromstring(data, etree.XMLParser(resolve_entities=False, no_network=True))
+    except etree.XMLSyntaxError:
+        return None
+    for el in root.iter():
+        if not isinstance(el.tag, str):
+            continue
+        for attr, value in el.attrib.items():
+            if any(tok.lower().lstrip("+-") == "nan" for tok in value.split()):
+                name = el.get("name")
+                label = f"<{el.tag} name={name!r}>" if name else f"<{el.tag}>"
+                return f"{label} attribute {attr}={value!r} (line {el.sourceline})"
+    return None
+
+
 # -- the exact MuJoCo model ------------------------------------------------------------------
 
 
@@ -274,11 +335,13 @@ def mujoco_model(arm: Arm, *, limits: bool = True) -> MujocoModel:
 
     xml, plan = _write(arm, limits)
     try:
-        model = mujoco.MjModel.from_xml_string(xml)
+        with mujoco_warnings() as said:  # e.g. a nearly singular mass matrix at qpos0
+            model = mujoco.MjModel.from_xml_string(xml)
     except ValueError as exc:  # pragma: no cover - the writer's job is to avoid this
-        raise ModelError(f"{arm.source}: MuJoCo refuses the MJCF written for it: {exc}") from None
+        raise ModelError(f"{arm.source}: MuJoCo refuses the MJCF written for it: "
+                         f"{one_line(exc)}") from None
     si = arm.to_si()
-    notes: list[str] = []
+    notes = [f"MuJoCo's compiler warned: {w}" for w in dict.fromkeys(said)]
     patched: list[int] = []
     for b in plan:
         fixes = int(b.placeholder) + int(b.balanced)
@@ -303,7 +366,9 @@ def mujoco_model(arm: Arm, *, limits: bool = True) -> MujocoModel:
         model.dof_simplenum[:] = 0
 
     clear_flags()  # mj_setConst refuses a body flagged simple whose frames no longer agree
-    mujoco.mj_setConst(model, mujoco.MjData(model))
+    with mujoco_warnings() as said:
+        mujoco.mj_setConst(model, mujoco.MjData(model))
+    notes.extend(f"MuJoCo warned: {w}" for w in dict.fromkeys(said))
     clear_flags()  # mj_setConst derives body_sameframe anew, with the compiler's tolerance
     notes.append("every link's mass, mass centre and inertia (principal moments and axes of the "
                  "exact tensor) were set in the compiled model, body_sameframe cleared")
@@ -313,31 +378,45 @@ def mujoco_model(arm: Arm, *, limits: bool = True) -> MujocoModel:
 # -- reading --------------------------------------------------------------------------------
 
 
-def _mujoco_error(exc: Exception) -> str:
-    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-
-
 def _compile(source):
-    """(spec, model, source name) of an MJCF path or text, compiled by MuJoCo."""
+    """(spec, model, source name) of an MJCF path or text, compiled by MuJoCo.
+
+    Raises:
+        ModelError: MuJoCo refuses the file, or it holds a NaN (which MuJoCo compiles with
+            only a warning); the message names the attribute where it can.
+    """
+    data, src, directory = read_source(source)
+    refused = None
+    with mujoco_warnings() as said:
+        try:
+            spec, model = _compile_spec(data, src, directory)
+        except ValueError as exc:
+            refused = one_line(exc)
+        except UnicodeDecodeError as exc:
+            raise ModelError(f"{src}: not text: {exc}") from None
+    if any("NaN" in w for w in said):  # the cause of whatever else went wrong
+        where = _find_nan(data)
+        raise ModelError(f"{src}: {where}: not a number" if where else
+                         f"{src}: MuJoCo found a NaN in it (in an included file?)")
+    if refused is not None:
+        raise ModelError(f"{src}: MuJoCo cannot compile it: {refused}")
+    return spec, model, src
+
+
+def _compile_spec(data: bytes, src: str, directory: str | None):
+    """MuJoCo's spec and compiled model of MJCF text (``src``: its file, if any)."""
     import mujoco
 
-    data, src, directory = read_source(source)
-    try:
-        if src != "<string>" and src.lower().endswith(".xml"):
-            spec = mujoco.MjSpec.from_file(src)  # assets and includes relative to the file
-        else:  # MuJoCo reads files by extension and knows no .mjcf
-            spec = mujoco.MjSpec.from_string(data.decode())
-            if directory is not None:
-                for attr in ("meshdir", "texturedir"):
-                    value = getattr(spec, attr) or ""
-                    if not Path(value).is_absolute():
-                        setattr(spec, attr, str(Path(directory) / value))
-        model = spec.compile()
-    except ValueError as exc:
-        raise ModelError(f"{src}: MuJoCo cannot compile it: {_mujoco_error(exc)}") from None
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"{src}: not text: {exc}") from None
-    return spec, model, src
+    if src != "<string>" and src.lower().endswith(".xml"):
+        spec = mujoco.MjSpec.from_file(src)  # assets and includes relative to the file
+    else:  # MuJoCo reads files by extension and knows no .mjcf
+        spec = mujoco.MjSpec.from_string(data.decode())
+        if directory is not None:
+            for attr in ("meshdir", "texturedir"):
+                value = getattr(spec, attr) or ""
+                if not Path(value).is_absolute():
+                    setattr(spec, attr, str(Path(directory) / value))
+    return spec, spec.compile()
 
 
 def mjcf_tree(source):
@@ -359,6 +438,14 @@ def mjcf_tree(source):
         if name.startswith(COLLAR_TEXT):
             adr, size = m.text_adr[t], m.text_size[t]
             collars[name[len(COLLAR_TEXT):]] = bytes(m.text_data[adr:adr + size - 1]).decode()
+    recorded = {}  # body name -> (mass, inertia in body axes) written as a placeholder
+    for k in range(m.nnumeric):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_NUMERIC, k) or ""
+        adr, size = m.numeric_adr[k], m.numeric_size[k]
+        if name.startswith(EXACT_NUMERIC) and size == 7:
+            mass, ixx, iyy, izz, ixy, ixz, iyz = m.numeric_data[adr:adr + 7]
+            recorded[name[len(EXACT_NUMERIC):]] = (float(mass), np.array(
+                [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
     kinds = {
         int(mujoco.mjtJoint.mjJNT_HINGE): "revolute",
         int(mujoco.mjtJoint.mjJNT_SLIDE): "prismatic",
@@ -398,6 +485,15 @@ def mjcf_tree(source):
                 inertia_world[i] = exact
                 notes.append(f"body {sb.name!r}: MuJoCo's compiler balanced its inertia "
                              f"(balanceinertia); the file's exact fullinertia was used")
+    masses = m.body_mass.astype(float)
+    for body, (mass, F) in recorded.items():
+        if body in names:
+            i = names.index(body)
+            R = d.xmat[i].reshape(3, 3)
+            masses[i], inertia_world[i] = mass, R @ F @ R.T
+            notes.append(f"body {body!r}: the placeholder mass and inertia MuJoCo's compiler "
+                         f"needs were replaced by the exact ones of <numeric "
+                         f"name='{EXACT_NUMERIC}{body}'>")
     bodies = []
     joint_ids = {}
     for i in range(m.nbody):
@@ -423,7 +519,7 @@ def mjcf_tree(source):
             frame=rigid(d.xmat[i].reshape(3, 3), d.xpos[i]),
             element=f"body {names[i]!r}",
             joints=joints,
-            inertial=Inertial(float(m.body_mass[i]), com_world[i], inertia_world[i]),
+            inertial=Inertial(float(masses[i]), com_world[i], inertia_world[i]),
         ))
     gravity = np.array(m.opt.gravity, dtype=float)
     if m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY):

@@ -201,12 +201,16 @@ def _subtree(i: int, children: list[list[int]]) -> list[int]:
     return out
 
 
+def _plural(kind: str) -> str:
+    return "bodies" if kind == "body" else f"{kind}s"
+
+
 def _find(bodies: list[TreeBody], name: str, what: str, source: str, kind: str) -> int:
     for i, b in enumerate(bodies):
         if b.name == name:
             return i
     names = ", ".join(repr(b.name) for b in bodies)
-    raise ModelError(f"{source}: {what}: no {kind} named {name!r}; {kind}s: {names}")
+    raise ModelError(f"{source}: {what}: no {kind} named {name!r}; {_plural(kind)}: {names}")
 
 
 @dataclass
@@ -250,8 +254,8 @@ def find_chain(
         if len(leaves) != 1:
             names = ", ".join(repr(bodies[k].name) for k in leaves)
             raise ModelError(
-                f"{source}: ambiguous tip: the {kind}s below {bodies[base_i].name!r} end in "
-                f"several leaves ({names}); choose one with tip_{kind}"
+                f"{source}: ambiguous tip: the {_plural(kind)} below {bodies[base_i].name!r} "
+                f"end in several leaves ({names}); choose one with tip_{kind} (--tip-link)"
             )
         tip_i = leaves[0]
     else:
@@ -436,6 +440,11 @@ def fmt(x: float) -> str:
 def fmt_vec(v) -> str:
     """A vector as space-separated lossless floats."""
     return " ".join(fmt(x) for x in np.ravel(v))
+
+
+def one_line(message) -> str:
+    """A library's (possibly multi-line) error message as one line: lines joined by "; "."""
+    return "; ".join(line.strip() for line in str(message).splitlines() if line.strip())
 
 
 def check_names(arm: Arm, what: str) -> None:

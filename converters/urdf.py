@@ -172,8 +172,8 @@ def _parse_xml(data: bytes, src: str):
     try:
         parser = etree.XMLParser(remove_blank_text=True, resolve_entities=False, no_network=True)
         return etree.fromstring(data, parser=parser)
-    except etree.XMLSyntaxError as exc:
-        raise ModelError(f"{src}: malformed XML: {exc}") from None
+    except etree.XMLSyntaxError as exc:  # exc.msg ends with the line and column
+        raise ModelError(f"{src}: malformed XML: {exc.msg or exc}") from None
 
 
 def _check_document(root, src: str) -> tuple[dict, dict]:

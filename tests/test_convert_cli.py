@@ -68,6 +68,8 @@ BAD = [
     ("bad.xml", "<mujoco><worldbody><body><joint type='ball'/><inertial pos='0 0 0' mass='1' "
                 "diaginertia='1 1 1'/></body></worldbody></mujoco>", "a ball joint on the chain"),
     ("bad.toml", "name = 'x'\n[[joint]]\ntype = 'R'\n", "joint 1: axis: missing"),
+    ("nan.xml", (DATA / "skewed_arm.xml").read_text().replace('mass="2.0"', 'mass="nan"'),
+     "<inertial> attribute mass='nan' (line 17): not a number"),
 ]
 
 
@@ -80,7 +82,7 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, na
     code, stdout, stderr = run(capsys, src, out)
     assert code == 2 and stdout == ""
     assert len(stderr.strip().splitlines()) == 1 and message in stderr
-    assert stderr.startswith("zrp convert: error: ")
+    assert stderr.startswith(f"zrp convert: error: {src}: ") and "<string>" not in stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == [name]
 
 
@@ -98,6 +100,7 @@ def test_failed_conversion_leaves_an_existing_output_alone(tmp_path, capsys):
                               ".mjcf"),
     ([PUMA, "out.dae"], "out.dae: unknown file type '.dae'"),
     (["absent.urdf", "out.toml"], "absent.urdf: no such file"),
+    ([PUMA, "no/such/dir/out.urdf"], "out.urdf: no such directory"),
     ([PUMA, "out.urdf", "--tip-link", "x"], "apply to URDF and MJCF files only"),
 ])
 def test_bad_arguments_exit_2(tmp_path, capsys, argv, message):

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 import converters
 import zrp
-from converters.mjcf import import_mjcf
+from converters.mjcf import import_mjcf, mujoco_warnings
 from validation.states import random_states
 from validation.strategies import arms
 
@@ -53,15 +53,16 @@ def mujoco_dynamics(m, q, qd, qdd, tau):
     d = mujoco.MjData(m)
     out_tau, out_acc, H = [], [], []
     full = np.zeros((m.nv, m.nv))
-    for i in range(len(q)):
-        d.qpos[:], d.qvel[:], d.qacc[:] = q[i], qd[i], qdd[i]
-        mujoco.mj_inverse(m, d)
-        out_tau.append(d.qfrc_inverse.copy())
-        d.qfrc_applied[:] = tau[i]
-        mujoco.mj_forward(m, d)
-        out_acc.append(d.qacc.copy())
-        mujoco.mj_fullM(m, d, full)
-        H.append(full.copy())
+    with mujoco_warnings():  # a nearly singular mass matrix (a massless link) is the arm's
+        for i in range(len(q)):
+            d.qpos[:], d.qvel[:], d.qacc[:] = q[i], qd[i], qdd[i]
+            mujoco.mj_inverse(m, d)
+            out_tau.append(d.qfrc_inverse.copy())
+            d.qfrc_applied[:] = tau[i]
+            mujoco.mj_forward(m, d)
+            out_acc.append(d.qacc.copy())
+            mujoco.mj_fullM(m, d, full)
+            H.append(full.copy())
     return np.array(out_tau), np.array(out_acc), np.array(H)
 
 
@@ -202,8 +203,8 @@ def _with(arm, **links):
     return arm.replace(mass=mass, inertia=inertia)
 
 
-# MuJoCo's compiler warns when the mass matrix at qpos0 is near singular, as some random arms
-# with a massless link have it (that is the arm's, not the file's, property)
+# MuJoCo's compiler (spec.compile, in from_mjcf) warns when the mass matrix at qpos0 is near
+# singular, as some random arms with a massless link have it (the arm's property, not the file's)
 @pytest.mark.filterwarnings("ignore:Inertia matrix is too close to singular")
 @given(arm=arms(min_joints=3, max_joints=6, gravity=True), seed=st.integers(0, 2**32 - 1),
        data=st.data())
@@ -214,7 +215,8 @@ def test_massless_links_are_written_exactly(arm, seed, data):
     arm = _with(arm, **{f"j{j}": (0.0, np.zeros((3, 3)))})
     text = converters.to_mjcf(arm)
     assert "placeholder" not in text and "balanceinertia" not in text
-    compiled = mujoco.MjModel.from_xml_string(text)  # compiles as written
+    with mujoco_warnings():  # a nearly singular mass matrix at qpos0: the arm's, not the file's
+        compiled = mujoco.MjModel.from_xml_string(text)  # compiles as written
     assert compiled.body_jntnum[1:].max() == 2
     model, notes = converters.mujoco_model(arm)
     assert any(f"link {j + 2} (joint {arm.joint_names[j]!r}) is massless" in n for n in notes)
@@ -246,6 +248,13 @@ def test_point_mass_and_massless_last_link_use_a_placeholder_restored_exactly():
     tau_p, _ = pinocchio_direct(arm, q, qd, qdd, np.zeros_like(q))
     for i in range(len(q)):
         assert rel(tau_m[i], tau_p[i]) < DYNAMICS_RTOL
+    # the file records the exact values beside the placeholders, and from_mjcf reads them back
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", zrp.NonPhysicalInertiaWarning)
+        back, chain = import_mjcf(text)
+    assert back.mass[5] == 0.0 and not back.inertia[5].any() and not back.inertia[1].any()
+    assert back.isclose(arm, rtol=ROUND_TRIP_RTOL)
+    assert sum("placeholder" in n for n in chain.notes) == 2
 
 
 def test_limits_are_optional_in_the_mjcf(puma):
@@ -354,13 +363,22 @@ ERRORS = [
     ("loop", _edit("</mujoco>", '<equality><connect body1="l3" body2="base" '
                    'anchor="0 0 0"/></equality></mujoco>'),
      "base", "tool", "closes a loop"),
+    # MuJoCo compiles a NaN with only a warning (and no element named): refused here
+    ("NaN on the chain", _edit('axis="0 0.3 1"', 'axis="0 NaN 1"'),
+     "base", "tool", r"<joint name='j4'> attribute axis='0 NaN 1' \(line 23\): not a number"),
+    ("NaN off the chain", _edit('mass="0.3"', 'mass="nan"'),
+     "base", "tool", r"<geom> attribute mass='nan' \(line 11\): not a number"),
 ]
 
 
 @pytest.mark.parametrize("label, text, base, tip, message", ERRORS, ids=[e[0] for e in ERRORS])
-def test_bad_mjcf_gives_model_error_naming_the_element(label, text, base, tip, message):
+def test_bad_mjcf_gives_model_error_naming_the_element(label, text, base, tip, message,
+                                                       tmp_path, monkeypatch, capfd):
+    monkeypatch.chdir(tmp_path)
     with pytest.raises(zrp.ModelError, match=message):
         converters.from_mjcf(text, base_body=base, tip_body=tip)
+    # MuJoCo's warnings are kept from the terminal and from MUJOCO_LOG.TXT
+    assert capfd.readouterr().out == "" and list(tmp_path.iterdir()) == []
 
 
 def test_what_zrp_cannot_hold_is_dropped_with_a_warning():

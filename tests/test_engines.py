@@ -283,3 +283,20 @@ def test_mujoco_non_rigid_body_forces_are_switched_off(tmp_path):
     for what in ("armature", "joint damping", "friction loss", "joint stiffness"):
         assert what in notes
     _agree(plain, busy, _states(plain, 100))
+
+
+def test_mujoco_warnings_are_kept_not_printed_or_logged(tmp_path, monkeypatch, capfd):
+    """A massless last link makes MuJoCo's mass matrix singular, and MuJoCo warns; the engine
+    keeps the warning (validation.run reports it with the model's notes) instead of printing
+    it and appending it to MUJOCO_LOG.TXT in the working directory."""
+    arm = puma_type().to_si()
+    mass, inertia = arm.mass.copy(), arm.inertia.copy()
+    mass[-1], inertia[-1] = 0.0, 0.0
+    arm = arm.replace(mass=mass, inertia=inertia)
+    monkeypatch.chdir(tmp_path)
+    engine = mujoco_engine.from_arm(arm)
+    q = np.zeros((2, arm.n))
+    engine.forward_dynamics(q, q, q)
+    assert any("singular" in w for w in engine.warnings)
+    assert list(tmp_path.iterdir()) == []
+    assert "WARNING" not in capfd.readouterr().out

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 
 import pytest
 
@@ -11,19 +10,13 @@ from converters.robots import robot_path
 from validation.compare import QUANTITIES, ValidationRun
 from zrp.cli import main
 
-# The issue: the default run (the paper's arm, 10,000 states) finishes in under a minute on a
-# fresh install. It takes about 5 s here, report included; the bound is the requirement.
-DEFAULT_RUN_SECONDS = 60.0
 
-
-def test_default_run_agrees_within_a_minute(tmp_path, capsys):
+def test_default_run_agrees(tmp_path, capsys):
+    """The default run: the paper's arm, 10,000 states (its time: benchmarks/bench_validate.py)."""
     report = tmp_path / "report"
-    start = time.perf_counter()
     code = main(["validate", "--report", str(report), "--no-progress"])
-    elapsed = time.perf_counter() - start
     out = capsys.readouterr().out
     assert code == 0, out
-    assert elapsed < DEFAULT_RUN_SECONDS
     # the summary table: every quantity for every pair of the three engines
     for q in QUANTITIES:
         for pair in ("zrp[puma-type] vs pinocchio[puma-type]",
@@ -88,7 +81,7 @@ def test_robot_by_name_with_locked_fingers(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("case", ["missing", "malformed-urdf", "malformed-toml", "suffix",
-                                  "states", "tolerance", "robot", "links", "report"])
+                                  "states", "seed", "tolerance", "robot", "links", "report"])
 def test_bad_input_exits_2_with_one_line_and_no_report(tmp_path, capsys, case):
     report = tmp_path / "report"
     bad = tmp_path / "bad.urdf"
@@ -102,6 +95,7 @@ def test_bad_input_exits_2_with_one_line_and_no_report(tmp_path, capsys, case):
         "malformed-toml": [str(toml)],
         "suffix": [str(tmp_path / "arm.step")],
         "states": ["--states", "0"],
+        "seed": ["--seed=-1"],
         "tolerance": ["--tolerance=-1e-9"],
         "robot": ["--robot", "r2d2"],
         "links": ["--tip-link", "hand"],
@@ -119,6 +113,7 @@ def test_bad_input_exits_2_with_one_line_and_no_report(tmp_path, capsys, case):
     expected = {"missing": "nowhere.urdf: no such file", "malformed-urdf": "bad.urdf",
                 "malformed-toml": "bad.toml", "suffix": "'.step'",
                 "states": "--states must be at least 1, got 0",
+                "seed": "--seed must be a non-negative integer, got -1",
                 "tolerance": "--tolerance must be a finite number >= 0",
                 "robot": "unknown robot 'r2d2'; valid: ur3, ur5",
                 "links": "--base-link and --tip-link apply to URDF and MJCF models only",

@@ -59,6 +59,8 @@ def validate_command(args: argparse.Namespace) -> int:
 
     if args.states < 1:
         raise BadInput(f"--states must be at least 1, got {args.states}")
+    if args.seed < 0:
+        raise BadInput(f"--seed must be a non-negative integer, got {args.seed}")
     if not (args.tolerance >= 0 and math.isfinite(args.tolerance)):
         raise BadInput(f"--tolerance must be a finite number >= 0, got {args.tolerance}")
     if Path(args.report).exists() and not Path(args.report).is_dir():

@@ -9,17 +9,23 @@ offset (MuJoCo may fuse a URDF's fixed-joint links into their parent), and the p
 Everything but rigid-body dynamics is switched off (``opt.disableflags``: contacts,
 constraints, equality, limits, friction loss, springs, dampers, actuation) and armature, joint
 damping, friction loss, stiffness, gravity compensation and fluid forces are zeroed; a user's
-model that had any of them gets a note saying so. MuJoCo is called once per state.
+model that had any of them gets a note saying so. MuJoCo is called once per state. What MuJoCo
+warns about while computing (a nearly singular mass matrix, say) is kept in the engine's
+``warnings`` (:func:`converters.mjcf.mujoco_warnings`) instead of being printed and appended to
+``MUJOCO_LOG.TXT`` in the working directory.
 """
 
 from __future__ import annotations
 
+import contextlib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from converters.mjcf import mujoco_warnings
+from converters.tree import one_line
 from zrp.errors import ModelError
 
 from .engine import BaseFrame, states_2d
@@ -80,6 +86,7 @@ class MujocoEngine:
         self.mj_model = model
         self.name = name
         self.notes = list(notes or []) + rigid_body_only(model, name)
+        self.warnings: list[str] = []  # MuJoCo's own, while computing (each once)
         self.data = mujoco.MjData(model)
         self.version = mujoco.__version__
         self.model = model_name
@@ -100,6 +107,13 @@ class MujocoEngine:
         self._hand_p = np.asarray(p, float)
         self.base = base or BaseFrame()
 
+    @contextlib.contextmanager
+    def _watch(self):
+        """Keep what MuJoCo warns about in :attr:`warnings` (once each)."""
+        with mujoco_warnings() as said:
+            yield
+        self.warnings.extend(w for w in dict.fromkeys(said) if w not in self.warnings)
+
     def _set(self, q, qd=None):
         d = self.data
         d.qpos[self._iq] = q + self._q0
@@ -110,22 +124,24 @@ class MujocoEngine:
         q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
         m, d = self.mj_model, self.data
         out = np.empty_like(q)
-        for i in range(len(q)):
-            self._set(q[i], qd[i])
-            d.qacc[self._iv] = qdd[i]
-            mujoco.mj_inverse(m, d)
-            out[i] = d.qfrc_inverse[self._iv]
+        with self._watch():
+            for i in range(len(q)):
+                self._set(q[i], qd[i])
+                d.qacc[self._iv] = qdd[i]
+                mujoco.mj_inverse(m, d)
+                out[i] = d.qfrc_inverse[self._iv]
         return out
 
     def forward_dynamics(self, q, qd, tau):
         q, qd, tau = states_2d(q, qd, tau, n=self.n)
         m, d = self.mj_model, self.data
         out = np.empty_like(q)
-        for i in range(len(q)):
-            self._set(q[i], qd[i])
-            d.qfrc_applied[self._iv] = tau[i]
-            mujoco.mj_forward(m, d)
-            out[i] = d.qacc[self._iv]
+        with self._watch():
+            for i in range(len(q)):
+                self._set(q[i], qd[i])
+                d.qfrc_applied[self._iv] = tau[i]
+                mujoco.mj_forward(m, d)
+                out[i] = d.qacc[self._iv]
         d.qfrc_applied[:] = 0.0
         return out
 
@@ -135,25 +151,27 @@ class MujocoEngine:
         full = np.zeros((m.nv, m.nv))
         out = np.empty((len(q), self.n, self.n))
         ix = np.ix_(self._iv, self._iv)
-        for i in range(len(q)):
-            self._set(q[i])
-            # positions -> composite rigid bodies -> sparse M
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_crb(m, d)
-            mujoco.mj_fullM(m, d, full)
-            out[i] = full[ix]
+        with self._watch():
+            for i in range(len(q)):
+                self._set(q[i])
+                # positions -> composite rigid bodies -> sparse M
+                mujoco.mj_kinematics(m, d)
+                mujoco.mj_comPos(m, d)
+                mujoco.mj_crb(m, d)
+                mujoco.mj_fullM(m, d, full)
+                out[i] = full[ix]
         return out
 
     def bias_forces(self, q, qd):
         q, qd = states_2d(q, qd, n=self.n)
         m, d = self.mj_model, self.data
         out = np.empty_like(q)
-        for i in range(len(q)):
-            self._set(q[i], qd[i])
-            mujoco.mj_fwdPosition(m, d)
-            mujoco.mj_fwdVelocity(m, d)
-            out[i] = d.qfrc_bias[self._iv]
+        with self._watch():
+            for i in range(len(q)):
+                self._set(q[i], qd[i])
+                mujoco.mj_fwdPosition(m, d)
+                mujoco.mj_fwdVelocity(m, d)
+                out[i] = d.qfrc_bias[self._iv]
         return out
 
     def _hand_world(self):
@@ -167,10 +185,11 @@ class MujocoEngine:
         m, d = self.mj_model, self.data
         R = np.empty((len(q), 3, 3))
         p = np.empty((len(q), 3))
-        for i in range(len(q)):
-            self._set(q[i])
-            mujoco.mj_kinematics(m, d)
-            R[i], p[i] = self._hand_world()
+        with self._watch():
+            for i in range(len(q)):
+                self._set(q[i])
+                mujoco.mj_kinematics(m, d)
+                R[i], p[i] = self._hand_world()
         return self.base.pose(R, p)
 
     def hand_jacobian(self, q):
@@ -179,14 +198,15 @@ class MujocoEngine:
         jacp = np.zeros((3, m.nv))
         jacr = np.zeros((3, m.nv))
         J = np.empty((len(q), 6, self.n))
-        for i in range(len(q)):
-            self._set(q[i])
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            _, p = self._hand_world()
-            mujoco.mj_jac(m, d, jacp, jacr, p, self.hand_body)
-            J[i, :3] = jacp[:, self._iv]
-            J[i, 3:] = jacr[:, self._iv]
+        with self._watch():
+            for i in range(len(q)):
+                self._set(q[i])
+                mujoco.mj_kinematics(m, d)
+                mujoco.mj_comPos(m, d)
+                _, p = self._hand_world()
+                mujoco.mj_jac(m, d, jacp, jacr, p, self.hand_body)
+                J[i, :3] = jacp[:, self._iv]
+                J[i, 3:] = jacr[:, self._iv]
         return self.base.jacobian(J)
 
 
@@ -256,24 +276,28 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
         raise ModelError(f"{path}: MuJoCo's model has no joint {missing[0]!r}")
     locked = [j for j in spec.joints if j.name not in joint_names]
     if locked:
-        notes.append(f"{name}: removed (locked at zero): " + ", ".join(j.name for j in locked))
+        notes.append(f"{name}: removed (locked at zero): " + ", ".join(
+            j.name or f"the unnamed {j.type.name[6:].lower()} joint of body {j.parent.name!r}"
+            for j in locked))
         for j in locked:
             spec.delete(j)
         if not urdf:
             for e in list(spec.equalities):
                 spec.delete(e)
-    try:
-        model = spec.compile()
-    except ValueError as exc:
-        if "inertia" not in str(exc) or spec.compiler.balanceinertia:
-            raise
-        # MuJoCo refuses inertias violating the triangle inequality; loading the file as it
-        # is would be impossible, so let MuJoCo balance them and say that its model differs.
-        spec.compiler.balanceinertia = True
-        model = spec.compile()
-        said = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-        notes.append(f"{name}: MuJoCo refused an inertia ({said}); compiled with "
-                     "balanceinertia, so MuJoCo's model is NOT the file's")
+    with mujoco_warnings() as said:
+        try:
+            model = spec.compile()
+        except ValueError as exc:
+            if "inertia" not in str(exc) or spec.compiler.balanceinertia:
+                raise
+            # MuJoCo refuses inertias violating the triangle inequality; loading the file as
+            # it is would be impossible, so let MuJoCo balance them and say that its model
+            # differs.
+            spec.compiler.balanceinertia = True
+            model = spec.compile()
+            notes.append(f"{name}: MuJoCo refused an inertia ({one_line(exc)}); compiled with "
+                         "balanceinertia, so MuJoCo's model is NOT the file's")
+    notes.extend(f"{name}: MuJoCo's compiler warned: {w}" for w in dict.fromkeys(said))
     bodies = [model.body(i).name for i in range(model.nbody)]
     sites = [model.site(i).name for i in range(model.nsite)]
     offset = None

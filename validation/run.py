@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from converters import FORMATS  # file suffix -> "zrp", "urdf" or "mjcf"
+from converters.tree import one_line
 from zrp.arm import Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
 
@@ -183,9 +184,8 @@ def _load(model: _Model, library: str, build, **kw) -> list[Engine]:
     try:
         return [build(model.path, **kw)]
     except (ValueError, RuntimeError) as exc:  # ModelError is a ValueError
-        message = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
         model.notes.append(f"{kw['name']}: NOT COMPARED: {library} refuses {model.path.name}: "
-                           f"{message}")
+                           f"{one_line(exc)}")
         return []
 
 
@@ -208,8 +208,10 @@ def build_engines(model: _Model) -> list[Engine]:
                              gravity=si.gravity, name=f"pinocchio{tag}", **links)
             engines += _load(model, "MuJoCo", mujoco_engine.from_file,
                              gravity=si.gravity, name=f"mujoco{tag}", **links)
-            model.notes.append(f"URDF carries no gravity: all engines use "
-                               f"{np.round(si.gravity, 6).tolist()} m/s^2")
+            where = ("zrp's <zrp gravity> element" if _has_zrp_gravity(model.path)
+                     else "standard gravity along -z of the root link")
+            model.notes.append(f"URDF has no gravity element: all engines use "
+                               f"{np.round(si.gravity, 6).tolist()} m/s^2 ({where})")
         else:
             pin = pinocchio_engine.from_arm(model.arm, name=f"pinocchio{tag}",
                                             model_name=model.name)
@@ -221,6 +223,14 @@ def build_engines(model: _Model) -> list[Engine]:
     for e in engines:
         model.notes.extend(e.notes)
     return engines
+
+
+def _has_zrp_gravity(path: Path) -> bool:
+    """Whether a URDF carries zrp's ``<zrp gravity="..."/>`` extension element."""
+    from lxml import etree
+
+    root = etree.parse(str(path), etree.XMLParser(resolve_entities=False, no_network=True))
+    return any(el.get("gravity") is not None for el in root.getroot().findall("zrp"))
 
 
 # -- round trips ----------------------------------------------------------------------------
@@ -323,6 +333,9 @@ def evaluate(engine: Engine, states: StateSet, notes: list[str] | None = None, b
                                     1e6 * elapsed / states.count, states.count))
         if bar is not None:
             bar.update(1)
+    if notes is not None:  # what the library warned about while computing (MuJoCo's engine)
+        notes.extend(f"{engine.name}: warned while computing: {w}"
+                     for w in getattr(engine, "warnings", ()))
     return values, speed
 
 
@@ -397,12 +410,14 @@ def validate(
 
     Raises:
         ModelError: a model that cannot be read, or models with different joint counts.
-        ValueError: ``states`` < 1 or a negative ``tolerance``.
+        ValueError: ``states`` < 1, a negative ``seed`` or a negative ``tolerance``.
     """
     from tqdm import tqdm
 
     if states < 1:
         raise ValueError(f"states must be >= 1, got {states}")
+    if seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed}")
     if not tolerance >= 0:
         raise ValueError(f"tolerance must be >= 0, got {tolerance}")
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from zrp.arm import Arm
+from zrp.errors import StateError
 
 
 def random_states(arm: Arm, count: int, seed: int = 0, scale: float = 1.0):
@@ -93,7 +94,9 @@ class StateSet:
 def state_set(arm: Arm, count: int, seed: int = 0) -> StateSet:
     """Draw a :class:`StateSet` (see there); ``count`` >= 1."""
     if count < 1:
-        raise ValueError(f"count must be >= 1, got {count}")
+        raise StateError(f"count: must be >= 1, got {count}")
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise StateError(f"seed: must be a whole number >= 0, got {seed!r}")
     rng = np.random.default_rng(seed)
     # Same draws, same order as random_states, so that its q, qd, qdd are reproduced exactly.
     q, qd, qdd = _draw(arm, count, rng)
