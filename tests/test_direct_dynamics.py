@@ -5,6 +5,7 @@ Pinocchio's model comes from ``pin_direct.build(arm)`` (the arm's numbers, no co
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pin_direct
 import pinocchio as pin
@@ -15,7 +16,7 @@ from hypothesis import strategies as st
 import zrp
 from validation.states import random_states
 from validation.strategies import arms
-from zrp import direct_dynamics
+from zrp import _jit
 from zrp.inverse_dynamics import inverse_dynamics
 
 # Agreement with Pinocchio, relative. Both evaluate the same equations in double precision;
@@ -196,14 +197,38 @@ def test_arguments_broadcast_over_the_batch(puma):
 
 
 def test_large_batches_split_over_cores_give_the_same_numbers(puma, monkeypatch):
-    q, qd, _ = random_states(puma, 3 * direct_dynamics._PARALLEL_MIN // 2, seed=6)
+    q, qd, _ = random_states(puma, 3 * _jit.PARALLEL_MIN, seed=6)
     tau = np.random.default_rng(6).standard_normal(q.shape)
     H, h = zrp.mass_matrix_and_bias(puma, q, qd)
     qdd = zrp.forward_dynamics(puma, q, qd, tau)
-    monkeypatch.setattr(direct_dynamics, "_PARALLEL_MIN", 10**12)
+    monkeypatch.setattr(_jit, "PARALLEL_MIN", 10**12)
     H1, h1 = zrp.mass_matrix_and_bias(puma, q, qd)
     assert np.abs(H - H1).max() <= EXACT and np.abs(h - h1).max() <= EXACT
     assert np.abs(qdd - zrp.forward_dynamics(puma, q, qd, tau)).max() <= EXACT
+
+
+@numba.njit(nogil=True)
+def _first_negative(values, out, start, stop):
+    """A batch kernel of run_batch's form: copies its rows, returns its first failing one."""
+    for i in range(start, stop):
+        out[i] = values[i]
+        if values[i] < 0.0:
+            return i
+    return -1
+
+
+def test_run_batch_covers_every_state_and_reports_the_first_failure(monkeypatch):
+    """Many chunks over the pool: every row written once, the smallest failing state returned
+    whichever chunk finishes first, and -1 when none fails."""
+    count = 10 * _jit.PARALLEL_MIN + 7
+    values = np.arange(count, dtype=float)
+    out = np.full(count, np.nan)
+    assert _jit.run_batch(_first_negative, (values, out), count) == -1
+    assert np.array_equal(out, values)
+    values[[count - 3, 2 * _jit.PARALLEL_MIN + 1, 3 * _jit.PARALLEL_MIN]] = -1.0
+    assert _jit.run_batch(_first_negative, (values, out), count) == 2 * _jit.PARALLEL_MIN + 1
+    monkeypatch.setattr(_jit, "workers", lambda: 1)  # one core: one call, same answer
+    assert _jit.run_batch(_first_negative, (values, out), count) == 2 * _jit.PARALLEL_MIN + 1
 
 
 def test_empty_batch(puma):

@@ -15,7 +15,13 @@ import pytest
 import zrp
 from zrp.cli import main
 from zrp.inverse_dynamics import inverse_dynamics, joint_reactions
-from zrp.opcount import OpCount, count_call, count_operations, paper_inverse_dynamics
+from zrp.opcount import (
+    PAPER_DIRECT_DYNAMICS_6R,
+    OpCount,
+    count_call,
+    count_operations,
+    paper_inverse_dynamics,
+)
 
 # The counted run is the kernels' Python source on Python floats: the same IEEE operations in
 # the same order as the compiled code, so results agree to the last bits (the compiler may
@@ -148,6 +154,9 @@ def test_direct_dynamics_counts_and_results(puma):
     fd = count_operations("forward_dynamics", puma, state=state)
     assert hc.t == 12 and fd.t == 12
     assert 0 < hc.m < fd.m and 0 < hc.a < fd.a  # forward dynamics also solves eq 39
+    # the paper's direct dynamics before integration (H, C + g and the solution of eq 39)
+    assert _mat(PAPER_DIRECT_DYNAMICS_6R) == (2468, 1879, 12)
+    assert fd.m <= PAPER_DIRECT_DYNAMICS_6R.m and fd.a <= PAPER_DIRECT_DYNAMICS_6R.a
     H, h = zrp.mass_matrix_and_bias(puma, state["q"], state["qd"])
     np.testing.assert_allclose(hc.result[0], H, rtol=RTOL_COUNTED,
                                atol=RTOL_COUNTED * np.abs(H).max())

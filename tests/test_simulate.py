@@ -18,10 +18,16 @@ from validation.strategies import arms
 from zrp.cli import main
 from zrp.simulate import SimulationResult, sampled_torque, step_count
 
-# Energy drift over 2 s, relative to the largest kinetic energy of the run (the issue's bar).
-# Seen: <= 1e-10 without gravity; <= 5e-9 with gravity on random arms at dt = 1e-3 and on the
-# paper's arm at dt = 5e-4.
+# Energy drift over 2 s at dt = 1e-3, relative to the largest kinetic energy of the run (the
+# issue's bar). Seen: <= 1e-10 without gravity; <= 5e-11 (RK4) and 1.2e-9 (ABM4) for the
+# paper's arm under gravity; <= 5e-11 on random arms under gravity.
 ENERGY_RTOL = 1e-8
+# Under gravity the exchange between kinetic and potential energy must be a real one (else the
+# total-energy check would be the kinetic-energy one again): seen 0.91 of the largest KE.
+MIN_ENERGY_EXCHANGE = 0.5
+# The rates of the paper's worked trajectory peak at 0.35, 0.34, 0, 1.24, 0.52, 0.57 rad/s;
+# the free swing of the energy test stays of that size (seen 3.1 rad/s at most).
+MODERATE_RATE = 5.0
 # Error ratio when dt halves for a fourth-order method is 2^4 = 16; this band allows the
 # higher-order terms still present at the coarser steps (seen: 14.6 to 17.8).
 ORDER_BAND = (13.0, 19.0)
@@ -88,11 +94,20 @@ def test_paper_arm_keeps_its_kinetic_energy_without_gravity(puma, method):
 
 @pytest.mark.parametrize("method", ["abm4", "rk4"])
 def test_paper_arm_keeps_its_total_energy_under_gravity(puma, method):
-    """A swing about the hanging pose. The wrist's tiny inertias (1e-4 lb-in-s^2) let joints 4
-    and 6 spin up to ~15 rad/s, so this arm needs dt = 5e-4 for the 1e-8 bar (at 1e-3 the drift
-    is 6e-8 for ABM4, 2e-9 for RK4)."""
-    q0 = Q_HANGING + np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
-    res = zrp.simulate(puma, q0, np.zeros(6), None, 2.0, 5e-4, method)
+    """Torque-free swing under gravity at dt = 1e-3: from the hanging pose, pushed at rates of
+    the worked trajectory's size (every joint moving), the arm swings through 2 s exchanging
+    kinetic and potential energy, and keeps their sum.
+
+    Not a free fall from an arbitrary pose: the wrist's tiny inertias (1e-4 lb-in-s^2, and
+    1.6e-3 for joints 4 and 6 turning against each other when their axes line up) let a falling
+    arm whip joints 4 and 6 to 15-200 rad/s, far from the paper's motions, and such a run needs
+    a smaller step (a release 0.1 rad from hanging at rest drifts 6e-8 with ABM4 at dt = 1e-3,
+    3.9e-9 at 5e-4)."""
+    qd0 = np.array([0.35, -0.35, 0.3, 1.2, 0.5, 0.55])
+    res = zrp.simulate(puma, Q_HANGING, qd0, None, 2.0, 1e-3, method)
+    assert np.abs(res.qd).max() <= MODERATE_RATE
+    ke, pe = _energies(puma, res)
+    assert np.ptp(pe) >= MIN_ENERGY_EXCHANGE * ke.max()
     assert _drift(puma, res) <= ENERGY_RTOL
 
 

@@ -58,3 +58,51 @@ def broadcast(*arrays: np.ndarray) -> tuple[tuple[int, ...], list[np.ndarray]]:
         for a, core in zip(arrays, cores, strict=True)
     ]
     return batch, out
+
+
+def kernel_array(a: np.ndarray) -> np.ndarray:
+    """``a`` as a C-contiguous, writable float array (a copy only when needed).
+
+    One array type per kernel argument, so numba compiles each kernel once: a read-only or
+    non-contiguous array would be another type, and another compilation.
+    """
+    a = np.ascontiguousarray(a, dtype=float)
+    return a if a.flags.writeable else a.copy()
+
+
+def dynamics_arguments(arm: Arm, per_state: list[np.ndarray], gravity=None, hand_wrench=None):
+    """The arguments of a dynamics kernel: checked states, gravity and hand wrench, flattened.
+
+    Args:
+        arm: the arm (``arm.gravity`` is the default gravity).
+        per_state: arrays already checked (:func:`joint_array`, :func:`vector_array`), each
+            ``(..., k)``; they broadcast against each other and against batched loads.
+        gravity: acceleration of gravity, ``(3,)`` or ``(..., 3)``, or None for the arm's.
+        hand_wrench: (force, moment) on the hand, ``(6,)`` or ``(..., 6)``, or None.
+
+    Returns:
+        ``(batch, states, g, wrench)``: the batch shape; the states as C-contiguous
+        ``(N, k)`` arrays; gravity as ``(1, 3)`` (shared) or ``(N, 3)`` rows; the wrench as
+        ``(1, 6)`` or ``(N, 6)`` rows, or ``(0, 6)`` for none.
+
+    Raises:
+        StateError: a load of the wrong shape or not finite, or batches that do not broadcast.
+    """
+    g = np.asarray(arm.gravity, float) if gravity is None else vector_array(gravity, "gravity")
+    w = None if hand_wrench is None else vector_array(hand_wrench, "hand_wrench", 6)
+    extra = [a for a in (g, w) if a is not None and a.ndim > 1]
+    shape = per_state[0].shape
+    if not extra and all(a.shape == shape for a in per_state):
+        # the common case, without the cost of general broadcasting (single-state latency)
+        batch = shape[:-1]
+        flat = [a.reshape(-1, shape[-1]) for a in per_state]
+    else:
+        batch, flat = broadcast(*per_state, *extra)
+    flat = [kernel_array(a) for a in flat]
+    states, batched_loads = flat[: len(per_state)], iter(flat[len(per_state):])
+    g_rows = next(batched_loads) if g.ndim > 1 else kernel_array(g.reshape(1, 3))
+    if w is None:
+        w_rows = np.zeros((0, 6))
+    else:
+        w_rows = next(batched_loads) if w.ndim > 1 else kernel_array(w.reshape(1, 6))
+    return batch, states, g_rows, w_rows

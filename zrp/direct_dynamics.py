@@ -19,22 +19,18 @@ on at the hand point, so that eq 39's g(q) includes "gravity and end-effector lo
 in compiled code, without forming an inverse.
 
 All kernels are scalar, component-wise numba code (see :mod:`zrp._jit`) with the loop over
-states inside compiled code; large batches are split over the machine's cores (the kernels
-release the GIL).
+states inside compiled code; large batches are split over the machine's cores
+(:func:`zrp._jit.run_batch`; the kernels release the GIL).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import threading
-import weakref
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ._jit import kernel
-from .arguments import broadcast, joint_array, vector_array
+from ._jit import kernel, model_arrays, row, run_batch
+from .arguments import dynamics_arguments, joint_array
 from .arm import Arm
 from .errors import StateError
 from .spatial import cross, dot, rotate, rotate_t, rotation
@@ -42,19 +38,24 @@ from .spatial import cross, dot, rotate, rotate_t, rotation
 # An LDL^T pivot D_k below this fraction of H_kk means H is not (numerically) positive
 # definite: a massless chain, or a conditioning so poor (> 1e13) that qdd carries no digits.
 _PIVOT_RTOL = 1e-13
-# Batches at least this large are split over the cores; below it the thread hand-off
-# (some tens of microseconds) costs more than it saves.
-_PARALLEL_MIN = 4096
-_CHUNKS_PER_CORE = 4
 
 
 # -- kernels ------------------------------------------------------------------------------------
 
 
 @kernel
+def _work_arrays(n):
+    """The work arrays of :func:`_equations_of_motion` for an n-joint arm, made once per
+    batch: omega (n, 3); alpha, a_G (n, 3, n+1); a_p (3, n+1); R_joint (n, 9); c_eff, d_eff
+    (n, 3); N, T (3, n+1)."""
+    return (np.zeros((n, 3)), np.zeros((n, 3, n + 1)), np.zeros((n, 3, n + 1)),
+            np.zeros((3, n + 1)), np.zeros((n, 9)), np.zeros((n, 3)), np.zeros((n, 3)),
+            np.zeros((3, n + 1)), np.zeros((3, n + 1)))
+
+
+@kernel
 def _equations_of_motion(axes, c0, d0, mass, inertia, prismatic, distal,
-                         q, qd, g, wrench, has_wrench, want_H, want_h, H, h,
-                         omega, alpha, a_G, a_p, R_joint, c_eff, d_eff, N, T):
+                         q, qd, g, wrench, has_wrench, want_H, want_h, H, h, work):
     """Lower triangle of H and the vector C + g of eq 39 for one state (eqs 40-44, 25-29).
 
     Column i < n of every 3 x (n+1) work array holds the coefficient of qdd_i, column n the
@@ -62,7 +63,8 @@ def _equations_of_motion(axes, c0, d0, mass, inertia, prismatic, distal,
     joint j+1 moves); all star vectors of a link are in that link's own zero-position axes.
 
     Args:
-        axes, c0, d0, mass, inertia, prismatic, distal: the arm (see :class:`zrp.Arm`).
+        axes, c0, d0, mass, inertia, prismatic, distal: the arm
+            (:class:`zrp._jit.ModelArrays` fields u, c, d, mass, inertia, prismatic, distal).
         q, qd: joint values and rates, shape (n,).
         g: acceleration of gravity, base axes, shape (3,).
         wrench: (force, moment) applied to the hand at h, base axes, shape (6,).
@@ -70,9 +72,9 @@ def _equations_of_motion(axes, c0, d0, mass, inertia, prismatic, distal,
         want_H, want_h: compute the qdd columns (H) and/or the constant column (C + g).
         H: out, (n, n): the lower triangle (j >= i) is written.
         h: out, (n,).
-        omega (n, 3), alpha, a_G (n, 3, n+1), a_p, N, T (3, n+1), R_joint (n, 9),
-        c_eff, d_eff (n, 3): work arrays.
+        work: the work arrays of :func:`_work_arrays`.
     """
+    omega, alpha, a_G, a_p, R_joint, c_eff, d_eff, N, T = work
     n = axes.shape[0]
     K = n  # index of the constant column
     # The collar of a prismatic joint decides which link's body vector grows by q_k u_0k.
@@ -271,12 +273,12 @@ def _equations_of_motion(axes, c0, d0, mass, inertia, prismatic, distal,
     # ---- inward recursion, hand to base (eqs 25-29) ------------------------------------------
     for j in range(n - 1, -1, -1):
         m = mass[j]
-        I00 = inertia[j, 0, 0]
-        I01 = inertia[j, 0, 1]
-        I02 = inertia[j, 0, 2]
-        I11 = inertia[j, 1, 1]
-        I12 = inertia[j, 1, 2]
-        I22 = inertia[j, 2, 2]
+        I00 = inertia[j, 0]
+        I11 = inertia[j, 1]
+        I22 = inertia[j, 2]
+        I01 = inertia[j, 3]
+        I02 = inertia[j, 4]
+        I12 = inertia[j, 5]
         ux = axes[j, 0]
         uy = axes[j, 1]
         uz = axes[j, 2]
@@ -475,31 +477,19 @@ def _mass_matrix_and_bias_batch(axes, c0, d0, mass, inertia, prismatic, distal,
     none (no hand load). Unused outputs may have a zero-length first axis.
     """
     n = axes.shape[0]
-    omega = np.zeros((n, 3))
-    alpha = np.zeros((n, 3, n + 1))
-    a_G = np.zeros((n, 3, n + 1))
-    a_p = np.zeros((3, n + 1))
-    R_joint = np.zeros((n, 9))
-    c_eff = np.zeros((n, 3))
-    d_eff = np.zeros((n, 3))
-    N = np.zeros((3, n + 1))
-    T = np.zeros((3, n + 1))
+    work = _work_arrays(n)
     H_state = np.zeros((n, n))
     h_state = np.zeros(n)
-    no_wrench = np.zeros(6)
+    no_wrench = np.zeros((1, 6))
     has_wrench = wrench.shape[0] > 0
+    loads = wrench if has_wrench else no_wrench
     for s in range(start, stop):
-        gs = g[s] if g.shape[0] > 1 else g[0]
-        if has_wrench:
-            ws = wrench[s] if wrench.shape[0] > 1 else wrench[0]
-        else:
-            ws = no_wrench
         qds = qd[s] if want_h else q[s]
         Hs = H[s] if want_H else H_state
         hs = h[s] if want_h else h_state
         _equations_of_motion(axes, c0, d0, mass, inertia, prismatic, distal,
-                             q[s], qds, gs, ws, has_wrench, want_H, want_h, Hs, hs,
-                             omega, alpha, a_G, a_p, R_joint, c_eff, d_eff, N, T)
+                             q[s], qds, row(g, s), row(loads, s), has_wrench, want_H, want_h,
+                             Hs, hs, work)
         if want_H:
             for i in range(n):
                 for k in range(i):
@@ -514,30 +504,18 @@ def _forward_dynamics_batch(axes, c0, d0, mass, inertia, prismatic, distal,
     Returns -1, or the index of the first state whose H is not positive definite.
     """
     n = axes.shape[0]
-    omega = np.zeros((n, 3))
-    alpha = np.zeros((n, 3, n + 1))
-    a_G = np.zeros((n, 3, n + 1))
-    a_p = np.zeros((3, n + 1))
-    R_joint = np.zeros((n, 9))
-    c_eff = np.zeros((n, 3))
-    d_eff = np.zeros((n, 3))
-    N = np.zeros((3, n + 1))
-    T = np.zeros((3, n + 1))
+    work = _work_arrays(n)
     H = np.zeros((n, n))
     h = np.zeros(n)
     rhs = np.zeros(n)
     v = np.zeros(n)
-    no_wrench = np.zeros(6)
+    no_wrench = np.zeros((1, 6))
     has_wrench = wrench.shape[0] > 0
+    loads = wrench if has_wrench else no_wrench
     for s in range(start, stop):
-        gs = g[s] if g.shape[0] > 1 else g[0]
-        if has_wrench:
-            ws = wrench[s] if wrench.shape[0] > 1 else wrench[0]
-        else:
-            ws = no_wrench
         _equations_of_motion(axes, c0, d0, mass, inertia, prismatic, distal,
-                             q[s], qd[s], gs, ws, has_wrench, True, True, H, h,
-                             omega, alpha, a_G, a_p, R_joint, c_eff, d_eff, N, T)
+                             q[s], qd[s], row(g, s), row(loads, s), has_wrench, True, True,
+                             H, h, work)
         for i in range(n):
             # H qdd = f - (C + g)   (eq 39)
             rhs[i] = tau[s, i] - h[i]
@@ -546,91 +524,13 @@ def _forward_dynamics_batch(axes, c0, d0, mass, inertia, prismatic, distal,
     return -1
 
 
-# -- batch driver ---------------------------------------------------------------------------------
-
-_POOL: ThreadPoolExecutor | None = None
-_POOL_PID = 0
-_POOL_LOCK = threading.Lock()
+# -- calls ----------------------------------------------------------------------------------------
 
 
-def _workers() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
-def _run(batch_kernel, args: tuple, count: int) -> int:
-    """Run ``batch_kernel(*args, start, stop)`` over ``count`` states, split over the cores.
-
-    Returns the smallest non-negative kernel result (first failing state), or -1.
-    """
-    workers = _workers()
-    if count < _PARALLEL_MIN or workers < 2:
-        result = batch_kernel(*args, 0, count) if count else None
-        return -1 if result is None else int(result)
-    global _POOL, _POOL_PID
-    with _POOL_LOCK:
-        # a forked child inherits the pool object but not its threads: make its own
-        if _POOL is None or _POOL_PID != os.getpid():
-            _POOL = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="zrp")
-            _POOL_PID = os.getpid()
-    # a few chunks per core, so that a core slowed by other work does not hold up the call
-    chunks = min(_CHUNKS_PER_CORE * workers, max(workers, count // (_PARALLEL_MIN // 2)))
-    bounds = np.linspace(0, count, chunks + 1).astype(int)
-    futures = [_POOL.submit(batch_kernel, *args, int(a), int(b))
-               for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-    failed = [int(r) for r in (f.result() for f in futures) if r is not None and r >= 0]
-    return min(failed) if failed else -1
-
-
-_ARM_ARRAYS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _arm_arrays(arm: Arm) -> tuple:
-    """The arm's arrays as the kernels take them (contiguous, writable), made once per arm."""
-    arrays = _ARM_ARRAYS.get(arm)
-    if arrays is None:
-        arrays = (
-            np.array(arm.axes, dtype=float),
-            np.array(arm.c, dtype=float),
-            np.array(arm.d, dtype=float),
-            np.array(arm.mass, dtype=float),
-            np.array(arm.inertia, dtype=float),
-            np.array(arm.prismatic, dtype=np.bool_),
-            np.array(arm.distal, dtype=np.bool_),
-        )
-        _ARM_ARRAYS[arm] = arrays
-    return arrays
-
-
-def _kernel_array(a: np.ndarray) -> np.ndarray:
-    """C-contiguous and writable: one array type per kernel argument, so numba compiles each
-    kernel once (a read-only array is another type, and another compilation)."""
-    a = np.ascontiguousarray(a, dtype=float)
-    return a if a.flags.writeable else a.copy()
-
-
-def _loads(arm: Arm, gravity, hand_wrench, per_state: list[np.ndarray]):
-    """Gravity and hand wrench as (1 or N, k) rows; batched ones join ``per_state``."""
-    g = np.asarray(arm.gravity, float) if gravity is None else vector_array(gravity, "gravity")
-    w = None if hand_wrench is None else vector_array(hand_wrench, "hand_wrench", 6)
-    extra = [a for a in (g, w) if a is not None and a.ndim > 1]
-    shape = per_state[0].shape
-    if not extra and all(a.shape == shape for a in per_state):
-        # the common case, without the cost of general broadcasting (single-state latency)
-        batch = shape[:-1]
-        flat = [a.reshape(-1, shape[-1]) for a in per_state]
-    else:
-        batch, flat = broadcast(*per_state, *extra)
-    flat = [_kernel_array(a) for a in flat]
-    flat_states, flat_extra = flat[: len(per_state)], iter(flat[len(per_state):])
-    g2 = next(flat_extra) if g.ndim > 1 else _kernel_array(g.reshape(1, 3))
-    if w is None:
-        w2 = np.zeros((0, 6))
-    else:
-        w2 = next(flat_extra) if w.ndim > 1 else _kernel_array(w.reshape(1, 6))
-    return batch, flat_states, g2, w2
+def _arm(arm: Arm) -> tuple:
+    """The arm's arrays in the order the kernels take them."""
+    m = model_arrays(arm)
+    return m.u, m.c, m.d, m.mass, m.inertia, m.prismatic, m.distal
 
 
 def _not_positive_definite(arm: Arm, q: np.ndarray, index: int, batch) -> StateError:
@@ -687,13 +587,12 @@ def mass_matrix_and_bias(
     """
     q = joint_array(arm, q, "q")
     qd = joint_array(arm, qd, "qd")
-    batch, (qf, qdf), g, w = _loads(arm, gravity, hand_wrench, [q, qd])
+    batch, (qf, qdf), g, w = dynamics_arguments(arm, [q, qd], gravity, hand_wrench)
     count = qf.shape[0]
     n = arm.n
     H = np.empty((count, n, n))
     h = np.empty((count, n))
-    _run(_mass_matrix_and_bias_batch,
-         (*_arm_arrays(arm), qf, qdf, g, w, True, True, H, h), count)
+    run_batch(_mass_matrix_and_bias_batch, (*_arm(arm), qf, qdf, g, w, True, True, H, h), count)
     return H.reshape(batch + (n, n)), h.reshape(batch + (n,))
 
 
@@ -723,12 +622,12 @@ def mass_matrix(arm: Arm, q: np.ndarray) -> np.ndarray:
     0.01
     """
     q = joint_array(arm, q, "q")
-    batch, (qf,), g, w = _loads(arm, None, None, [q])
+    batch, (qf,), g, w = dynamics_arguments(arm, [q])
     count = qf.shape[0]
     n = arm.n
     H = np.empty((count, n, n))
-    _run(_mass_matrix_and_bias_batch,
-         (*_arm_arrays(arm), qf, qf, g, w, True, False, H, np.empty((0, n))), count)
+    run_batch(_mass_matrix_and_bias_batch,
+              (*_arm(arm), qf, qf, g, w, True, False, H, np.empty((0, n))), count)
     return H.reshape(batch + (n, n))
 
 
@@ -764,12 +663,12 @@ def bias_forces(
     """
     q = joint_array(arm, q, "q")
     qd = joint_array(arm, qd, "qd")
-    batch, (qf, qdf), g, w = _loads(arm, gravity, hand_wrench, [q, qd])
+    batch, (qf, qdf), g, w = dynamics_arguments(arm, [q, qd], gravity, hand_wrench)
     count = qf.shape[0]
     n = arm.n
     h = np.empty((count, n))
-    _run(_mass_matrix_and_bias_batch,
-         (*_arm_arrays(arm), qf, qdf, g, w, False, True, np.empty((0, n, n)), h), count)
+    run_batch(_mass_matrix_and_bias_batch,
+              (*_arm(arm), qf, qdf, g, w, False, True, np.empty((0, n, n)), h), count)
     return h.reshape(batch + (n,))
 
 
@@ -812,11 +711,34 @@ def forward_dynamics(
     q = joint_array(arm, q, "q")
     qd = joint_array(arm, qd, "qd")
     tau = joint_array(arm, tau, "tau")
-    batch, (qf, qdf, tauf), g, w = _loads(arm, gravity, hand_wrench, [q, qd, tau])
-    count = qf.shape[0]
-    qdd = np.empty((count, arm.n))
-    failed = _run(_forward_dynamics_batch,
-                  (*_arm_arrays(arm), qf, qdf, tauf, g, w, qdd), count)
+    batch, (qf, qdf, tauf), g, w = dynamics_arguments(arm, [q, qd, tau], gravity, hand_wrench)
+    return forward_dynamics_rows(arm, qf, qdf, tauf, g, w, batch).reshape(batch + (arm.n,))
+
+
+def forward_dynamics_rows(arm: Arm, q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
+                          g: np.ndarray, wrench: np.ndarray, batch: tuple[int, ...] = ()
+                          ) -> np.ndarray:
+    """:func:`forward_dynamics` on arguments already checked and flattened (no checks).
+
+    For loops that call the dynamics many times on arrays they made themselves, such as the
+    integrators of :mod:`zrp.simulate`.
+
+    Args:
+        arm: the arm.
+        q, qd, tau: ``(N, n)``, C-contiguous, writable, finite.
+        g: gravity rows, ``(1, 3)`` or ``(N, 3)``.
+        wrench: hand wrench rows, ``(1, 6)`` or ``(N, 6)``, or ``(0, 6)`` for none.
+        batch: the batch shape the N rows come from (for the error message).
+
+    Returns:
+        qdd, ``(N, n)``.
+
+    Raises:
+        StateError: H not positive definite.
+    """
+    qdd = np.empty(q.shape)
+    failed = run_batch(_forward_dynamics_batch, (*_arm(arm), q, qd, tau, g, wrench, qdd),
+                       q.shape[0])
     if failed >= 0:
-        raise _not_positive_definite(arm, qf, failed, batch)
-    return qdd.reshape(batch + (arm.n,))
+        raise _not_positive_definite(arm, q, failed, batch)
+    return qdd

@@ -38,71 +38,15 @@ about different points once q_k != 0: T_proximal = T_distal + (q_k u_k) x N_k.
 from __future__ import annotations
 
 import math
-import weakref
-from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import kernel
-from .arguments import joint_array, vector_array
+from ._jit import kernel, model_arrays, row, run_batch
+from .arguments import dynamics_arguments, joint_array, vector_array
 from .arm import Arm
-from .direct_dynamics import _loads, _run
 from .kinematics import forward_kinematics
 from .rotation import rotation_matrix
 from .spatial import cross, dot, rotate, rotate_t, rotation
-
-# ------------------------------------------------------------------------------------------
-# Per-model constants
-# ------------------------------------------------------------------------------------------
-
-
-class ModelArrays(NamedTuple):
-    """An arm's zero-position data as the kernels read them (C-contiguous float arrays).
-
-    Attributes:
-        u: u_0k, ``(n, 3)``.
-        c: c_0,k+1, ``(n, 3)``.
-        b: b_0,k+1, ``(n, 3)``.
-        mass: m_k+1, ``(n,)``.
-        inertia: [I_0,k+1] as (Ixx, Iyy, Izz, Ixy, Ixz, Iyz), ``(n, 6)``.
-        prismatic: ``(n,)`` bool.
-        proximal: prismatic joints whose collar is on link k (their centre is fixed in link k),
-            ``(n,)`` bool.
-    """
-
-    u: np.ndarray
-    c: np.ndarray
-    b: np.ndarray
-    mass: np.ndarray
-    inertia: np.ndarray
-    prismatic: np.ndarray
-    proximal: np.ndarray
-
-
-_MODEL_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def model_arrays(arm: Arm) -> ModelArrays:
-    """The kernels' view of ``arm`` (computed once per arm and cached; arms are immutable)."""
-    cached = _MODEL_CACHE.get(arm)
-    if cached is None:
-        I = arm.inertia  # noqa: E741
-        cached = ModelArrays(
-            u=np.ascontiguousarray(arm.axes, dtype=float),
-            c=np.ascontiguousarray(arm.c, dtype=float),
-            b=np.ascontiguousarray(arm.b, dtype=float),
-            mass=np.ascontiguousarray(arm.mass, dtype=float),
-            inertia=np.ascontiguousarray(
-                np.stack([I[:, 0, 0], I[:, 1, 1], I[:, 2, 2], I[:, 0, 1], I[:, 0, 2], I[:, 1, 2]],
-                         axis=1)),
-            prismatic=np.ascontiguousarray(arm.prismatic, dtype=np.bool_),
-            proximal=np.ascontiguousarray(arm.prismatic & ~arm.distal, dtype=np.bool_),
-        )
-        for a in cached:
-            a.setflags(write=False)
-        _MODEL_CACHE[arm] = cached
-    return cached
-
 
 # ------------------------------------------------------------------------------------------
 # Kernels: one state, scalar arithmetic, one equation per line
@@ -166,7 +110,7 @@ def _newton_euler_batch(u, c, b, mass, inertia, prismatic, proximal, a_base, q, 
     centre for a prismatic joint whose collar is on link k.
 
     Args:
-        u, c, b, mass, inertia, prismatic, proximal: :class:`ModelArrays` fields.
+        u, c, b, mass, inertia, prismatic, proximal: :class:`zrp._jit.ModelArrays` fields.
         a_base: -g, base axes, one row per state or one row for all, ``(N or 1, 3)``.
         q, qd, qdd: the states, ``(N, n)``.
         hand: hand wrenches (force, moment) on the hand at h, base axes, ``(N or 1, 6)``, or
@@ -189,7 +133,7 @@ def _newton_euler_batch(u, c, b, mass, inertia, prismatic, proximal, a_base, q, 
     has_hand = hand.shape[0] > 0
     w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for i in range(start, stop):
-        ab = a_base[i] if a_base.shape[0] > 1 else a_base[0]
+        ab = row(a_base, i)
 
         # ---- base to hand: link motions, inertia loads (eqs 40-44, 25, 26) ----
         # Link 1 (the base) does not move: omega* = alpha* = 0, [W] = 0.
@@ -316,7 +260,7 @@ def _newton_euler_batch(u, c, b, mass, inertia, prismatic, proximal, a_base, q, 
             M[j, 1] = Ixy * ax + Iyy * ay + Iyz * az + ey
             M[j, 2] = Ixz * ax + Iyz * ay + Izz * az + ez
         if has_hand:
-            w = _hand_star(prismatic, R, hand[i] if hand.shape[0] > 1 else hand[0])
+            w = _hand_star(prismatic, R, row(hand, i))
 
         # ---- hand to base: reactions and actuator forces (eqs 25-29) ----
         nx = 0.0
@@ -454,13 +398,13 @@ def inverse_dynamics(arm: Arm, q, qd, qdd, *, gravity=None, hand_wrench=None) ->
     Raises:
         StateError: an argument of the wrong shape, or with NaN or inf (names the argument).
     """
-    batch, (q_, qd_, qdd_), g, hand = _loads(arm, gravity, hand_wrench, _joint_arrays(
-        arm, q, qd, qdd))
+    batch, (q_, qd_, qdd_), g, hand = dynamics_arguments(arm, _joint_arrays(arm, q, qd, qdd),
+                                                         gravity, hand_wrench)
     m = model_arrays(arm)
     tau = np.empty_like(q_)
-    _run(_newton_euler_batch, (m.u, m.c, m.b, m.mass, m.inertia, m.prismatic, m.proximal, -g,
-                               q_, qd_, qdd_, hand, tau, _NO_REACTIONS, _NO_REACTIONS, False),
-         q_.shape[0])
+    run_batch(_newton_euler_batch,
+              (m.u, m.c, m.b, m.mass, m.inertia, m.prismatic, m.proximal, -g,
+               q_, qd_, qdd_, hand, tau, _NO_REACTIONS, _NO_REACTIONS, False), q_.shape[0])
     return tau.reshape(batch + (arm.n,))
 
 
@@ -485,15 +429,16 @@ def joint_reactions(arm: Arm, q, qd, qdd, *, gravity=None,
     Raises:
         StateError: an argument of the wrong shape, or with NaN or inf.
     """
-    batch, (q_, qd_, qdd_), g, hand = _loads(arm, gravity, hand_wrench, _joint_arrays(
-        arm, q, qd, qdd))
+    batch, (q_, qd_, qdd_), g, hand = dynamics_arguments(arm, _joint_arrays(arm, q, qd, qdd),
+                                                         gravity, hand_wrench)
     m = model_arrays(arm)
     count, n = q_.shape
     tau = np.empty_like(q_)
     N = np.empty((count, n, 3))
     T = np.empty((count, n, 3))
-    _run(_newton_euler_batch, (m.u, m.c, m.b, m.mass, m.inertia, m.prismatic, m.proximal, -g,
-                               q_, qd_, qdd_, hand, tau, N, T, True), count)
+    run_batch(_newton_euler_batch,
+              (m.u, m.c, m.b, m.mass, m.inertia, m.prismatic, m.proximal, -g,
+               q_, qd_, qdd_, hand, tau, N, T, True), count)
     return N.reshape(batch + (n, 3)), T.reshape(batch + (n, 3))
 
 
@@ -555,7 +500,7 @@ def hand_driven_inverse_dynamics(arm: Arm, q, qd, qdd, omega_h, alpha_h, a_h, *,
     arrays = _joint_arrays(arm, q, qd, qdd) + [
         vector_array(omega_h, "omega_h"), vector_array(alpha_h, "alpha_h"),
         vector_array(a_h, "a_h")]
-    batch, flat, g, hand = _loads(arm, gravity, hand_wrench, arrays)
+    batch, flat, g, hand = dynamics_arguments(arm, arrays, gravity, hand_wrench)
     q, qd, qdd, omega_h, alpha_h, a_h = flat
     count, n = q.shape
     g = np.broadcast_to(g, (count, 3))

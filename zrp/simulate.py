@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import direct_dynamics as _dd
-from .arguments import broadcast, joint_array, vector_array
+from .arguments import broadcast, joint_array, kernel_array, vector_array
 from .arm import Arm
+from .direct_dynamics import forward_dynamics_rows
 from .errors import StateError
 
 METHODS = ("abm4", "rk4")
@@ -146,7 +146,7 @@ def _torque_function(arm: Arm, torque, batch: tuple[int, ...]) -> Callable:
     if not callable(torque):
         tau = joint_array(arm, torque, "torque")
         try:
-            tau = _dd._kernel_array(np.broadcast_to(tau, shape).reshape(-1, arm.n))
+            tau = kernel_array(np.broadcast_to(tau, shape).reshape(-1, arm.n))
         except ValueError:
             raise StateError(
                 f"torque has shape {np.shape(torque)}; it does not broadcast to the initial "
@@ -158,7 +158,7 @@ def _torque_function(arm: Arm, torque, batch: tuple[int, ...]) -> Callable:
         value = torque(t, q.reshape(shape), qd.reshape(shape))
         tau = joint_array(arm, value, f"torque({t!r}, q, qd)")
         try:
-            return _dd._kernel_array(np.broadcast_to(tau, shape).reshape(-1, arm.n))
+            return kernel_array(np.broadcast_to(tau, shape).reshape(-1, arm.n))
         except ValueError:
             raise StateError(
                 f"torque({t!r}, q, qd) returned shape {tau.shape}; expected {shape}"
@@ -226,9 +226,8 @@ def simulate(
     g = np.asarray(arm.gravity if gravity is None else vector_array(gravity, "gravity"), float)
     if g.ndim != 1:
         raise StateError(f"gravity has shape {g.shape}; expected (3,)")
-    g = _dd._kernel_array(g.reshape(1, 3))
+    g = kernel_array(g.reshape(1, 3))
     tau_of = _torque_function(arm, torque, batch)
-    arm_arrays = _dd._arm_arrays(arm)
     no_wrench = np.zeros((0, 6))
     t = np.linspace(0.0, t_end, steps + 1)
 
@@ -238,13 +237,7 @@ def simulate(
                 f"{arm.source}: the simulation diverged near t = {time:.6g} s (q or qd is not "
                 "finite); try a smaller dt"
             )
-        tau = tau_of(time, q, qd)
-        qdd = np.empty((count, n))
-        failed = _dd._run(_dd._forward_dynamics_batch,
-                          (*arm_arrays, q, qd, tau, g, no_wrench, qdd), count)
-        if failed >= 0:
-            raise _dd._not_positive_definite(arm, q, failed, batch)
-        return qdd
+        return forward_dynamics_rows(arm, q, qd, tau_of(time, q, qd), g, no_wrench, batch)
 
     Q = np.empty((steps + 1, count, n))
     QD = np.empty((steps + 1, count, n))
