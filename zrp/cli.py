@@ -27,8 +27,15 @@ class BadInput(Exception):
     """Raised by a command for input it refuses; printed as one line, exit status 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (exit 2), like every other bad input."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="zrp",
         description="Manipulator kinematics and dynamics in the zero reference position "
         "description, cross-validated against Pinocchio and MuJoCo.",
