@@ -36,30 +36,24 @@ IK_TOL = 1e-10
 # Pinocchio's and zrp's FK differ by round-off, ~1e-15 of the arm's size; allowance on top
 # of IK_TOL when the solution's pose is checked with Pinocchio.
 FK_ROUNDOFF = 1e-12
-# Random arms with parallel or nearly parallel axes are often (nearly) singular everywhere;
-# there the pose hardly determines q, and any local iteration can stall in a local minimum of
-# the pose error. IK is asserted for starts joined to the solution by a straight segment on
-# which the scaled Jacobian's smallest/largest singular value stays at least this (checked at
-# 6 points); below 1e-3 about 1 start in 1000 stalls (measured on 8000 states).
-WELL_CONDITIONED = 1e-2
-# The same for arms of fewer than 6 joints: their reachable poses form a curved
-# lower-dimensional set whose local minima of the distance come closer (none stalled above
-# 3e-2 in 8000 states, 14 between 1e-2 and 3e-2).
-WELL_CONDITIONED_FEW = 3e-2
-# Even so, a degenerate random arm (three or four parallel axes through coincident centres)
-# can have a local minimum of the pose error between a regular start and the solution. The
-# "sweep" profile (2000 arms, ~30000 regular starts) finds a few such starts, at most one per
-# arm; no local method avoids them, so per random arm at most this many poses may be missed
-# (the default profile misses none; on the paper's arm none may be missed).
-MAX_MISSED_PER_ARM = 1
+# Targets at which IK is asserted from every 0.1-0.3 rad start: those whose scaled Jacobian
+# (rows 0-2 over the reach L, prismatic columns times L) has no singular value between
+# EXACTLY_SINGULAR and NEARLY_SINGULAR times the largest. Exactly singular directions (axes
+# exactly parallel: the reachable poses form a lower-dimensional set) are fine, Gauss-Newton
+# converges on that set. A nearly singular direction (s / s_1 < 1e-4: nearly parallel axes,
+# 1e-6 to 1e-3 rad apart in the strategy, or the paper's elbow within ~1e-3 rad of
+# stretched) is not: the pose then moves by only ~s dq along a joint-space curve, the error
+# is a long curved valley (the solution 0.1-0.5 rad along it, the error at its floor ~1e-9)
+# and every step that is straight in q leaves the valley, so damped Newton and its restarts
+# crawl and do not reach 1e-10 in MAX_ITER iterations. Measured on 1000 random 6-joint arms
+# x 20 states: every miss had s / s_1 below 1.2e-5, none above; about 1 target in 4 is
+# excluded (the strategy draws nearly parallel neighbours often), 8 in 500 on the paper's arm.
+NEARLY_SINGULAR = 1e-4
+EXACTLY_SINGULAR = 1e-12
 # Joint rates and accelerations solve J x = b: error ~ cond(J) * 1e-16, cond(J) <= 1e3 here.
 RATE_RTOL = 1e-9
 # Start perturbation of the recovered joint values (rad; prismatic: times the arm's reach).
 PERTURB = (0.1, 0.3)
-# Arms of fewer than 6 joints start nearer: their least-squares error has local minima close
-# to the solution on degenerate random arms (the sweep profile finds arms where 0.1-0.3 rad
-# starts miss two poses).
-PERTURB_FEW = (0.02, 0.05)
 STATES_PER_ARM = 20
 
 
@@ -71,19 +65,19 @@ def _pin_pose(model, data, fid, arm, q):
     return M.rotation @ arm.hand_rotation.T, M.translation.copy()
 
 
-def _conditioning(arm, q):
-    """Smallest over largest singular value of the scaled Jacobian at q ``(..., n)``."""
+def _relative_singular_values(arm, q) -> np.ndarray:
+    """Singular values of the scaled Jacobian at q ``(..., n)`` over the largest, descending."""
     L = length_scale(arm)
     J = jacobian(arm, q) * np.where(arm.prismatic, L, 1.0)
     J[..., :3, :] /= L
     sv = np.linalg.svd(J, compute_uv=False)
-    return sv[..., min(arm.n, 6) - 1] / sv[..., 0]
+    return sv / sv[..., :1]
 
 
-def _regular_starts(arm, q, q0, threshold):
-    """States whose straight segment from q0 to q stays at conditioning >= threshold."""
-    s = np.linspace(0.0, 1.0, 6)[:, None, None]
-    return _conditioning(arm, q0 + s * (q - q0)).min(axis=0) >= threshold
+def _not_nearly_singular(arm, q) -> np.ndarray:
+    """Per state: no relative singular value in [EXACTLY_SINGULAR, NEARLY_SINGULAR)."""
+    rel = _relative_singular_values(arm, q)
+    return ~((rel >= EXACTLY_SINGULAR) & (rel < NEARLY_SINGULAR)).any(axis=-1)
 
 
 def _reached(arm, q, R_t, p_t) -> np.ndarray:
@@ -102,13 +96,13 @@ def _assert_pose_reached(arm, q, R_t, p_t):
     assert _reached(arm, q, R_t, p_t).all()
 
 
-def _missed(arm, R_t, p_t, q0) -> int:
-    """How many poses inverse_kinematics does not reach (from IKError.q where it fails)."""
+def _assert_recovered(arm, R_t, p_t, q0):
+    """inverse_kinematics reaches every pose (Pinocchio's FK at the result)."""
     try:
         q = inverse_kinematics(arm, R_t, p_t, q0, tol=IK_TOL)
     except zrp.IKError as err:
-        q = err.q
-    return int((~_reached(arm, q, R_t, p_t)).sum())
+        raise AssertionError(f"{arm.name}: {err}") from None
+    _assert_pose_reached(arm, q, R_t, p_t)
 
 
 def _perturbed(arm, q, seed, size=PERTURB):
@@ -125,20 +119,21 @@ def _targets(arm, q):
 
 @given(arm=arms(min_joints=6, max_joints=6), seed=st.integers(0, 2**32 - 1))
 def test_recovers_reachable_poses_of_random_six_joint_arms(arm, seed):
+    """Every target from a 0.1-0.3 rad start, except nearly singular ones (NEARLY_SINGULAR)."""
     q, _, _ = random_states(arm, STATES_PER_ARM, seed)
     q0 = _perturbed(arm, q, seed)
-    regular = _regular_starts(arm, q, q0, WELL_CONDITIONED)
-    assume(regular.any())
-    R_t, p_t = _targets(arm, q[regular])
-    assert _missed(arm, R_t, p_t, q0[regular]) <= MAX_MISSED_PER_ARM
+    kept = _not_nearly_singular(arm, q)
+    assume(kept.any())
+    R_t, p_t = _targets(arm, q[kept])
+    _assert_recovered(arm, R_t, p_t, q0[kept])
 
 
 def test_recovers_reachable_poses_of_the_paper_arm(puma):
     q, _, _ = random_states(puma, 500, seed=7)
     q0 = _perturbed(puma, q, 7)
-    regular = _regular_starts(puma, q, q0, WELL_CONDITIONED)
-    assert regular.sum() > 250
-    q, q0 = q[regular], q0[regular]
+    kept = _not_nearly_singular(puma, q)
+    assert kept.sum() >= 490  # only targets within ~1e-3 rad of a singularity are left out
+    q, q0 = q[kept], q0[kept]
     R_t, p_t = _targets(puma, q)
     q_ik = inverse_kinematics(puma, R_t, p_t, q0)
     _assert_pose_reached(puma, q_ik, R_t, p_t)
@@ -150,12 +145,13 @@ def test_recovers_reachable_poses_of_the_paper_arm(puma):
 
 @given(arm=arms(min_joints=2, max_joints=5), seed=st.integers(0, 2**32 - 1))
 def test_fewer_than_six_joints_solved_in_least_squares(arm, seed):
+    """As for six joints: the poses of a 2-5 joint arm are reached exactly, not nearly."""
     q, _, _ = random_states(arm, STATES_PER_ARM, seed)
-    q0 = _perturbed(arm, q, seed, PERTURB_FEW)
-    regular = _regular_starts(arm, q, q0, WELL_CONDITIONED_FEW)
-    assume(regular.any())
-    R_t, p_t = _targets(arm, q[regular])
-    assert _missed(arm, R_t, p_t, q0[regular]) <= MAX_MISSED_PER_ARM
+    q0 = _perturbed(arm, q, seed)
+    kept = _not_nearly_singular(arm, q)
+    assume(kept.any())
+    R_t, p_t = _targets(arm, q[kept])
+    _assert_recovered(arm, R_t, p_t, q0[kept])
 
 
 def test_redundant_arm_reaches_the_pose():
@@ -264,7 +260,7 @@ def _pin_hand_motion(arm, q, qd, qdd):
 def test_rates_and_accelerations_invert_pinocchio_hand_motion(arm, seed):
     q, qd, qdd = random_states(arm, STATES_PER_ARM, seed)
     # error ~ cond(J) * 1e-16: well within RATE_RTOL where cond <= 1e3
-    good = _conditioning(arm, q) >= 1e-3
+    good = _relative_singular_values(arm, q)[:, -1] >= 1e-3
     assume(good.any())
     q, qd, qdd = q[good], qd[good], qdd[good]
     motion = [_pin_hand_motion(arm, *s) for s in zip(q, qd, qdd, strict=True)]

@@ -13,9 +13,12 @@ Pose error. For a target (R*, p*) and the current (R_n, h), the error is the pos
 p* - h and the rotation vector of R* R_n^T (base axes), the angular displacement still to go;
 J's rows 3-5 map joint increments to such small rotations to first order, so Newton's step
 solves J dq = (p* - h, log(R* R_n^T)) (convergence is quadratic in position and superlinear in
-orientation, where log's own derivative differs from the identity by O(|error|)). Where the
-damped iteration stalls in a local minimum of the error, it is repeated by continuation: the
-target is approached in 8 steps along a straight pose path from the start's own pose.
+orientation, where log's own derivative differs from the identity by O(|error|)). The step is
+taken from the SVD of the scaled Jacobian, dropping exactly singular directions, so the same
+iteration serves regular, singular and rank-deficient arms. Where it stalls in a local minimum
+of the error, it is repeated by continuation (the target approached in 8 steps along a
+straight pose path from the start's own pose), and then from 12 random starts about the
+start (fixed seed), keeping the solution nearest the start.
 
 Scaling. Position errors are divided by a length L (the arm's reach) and prismatic joint values
 by the same L, so that the damped normal equations (J_s^T J_s + lambda I) dx = J_s^T e_s are
@@ -46,15 +49,21 @@ from .rotation import rotation_matrix
 TOL = 1e-10
 #: default iteration limit per pose; Newton from a nearby start needs about 5 to 10
 MAX_ITER = 200
-# Levenberg-Marquardt damping of the scaled normal equations: start, floor (keeps the system
-# regular at exact singularities while being negligible next to J^T J ~ 1 elsewhere, so the
-# iteration is Newton's near a regular solution), ceiling (no step changes the cost any more:
-# the iteration has stalled), and the factors applied after accepted and rejected steps.
+# Levenberg-Marquardt damping of the scaled problem (|J_s| ~ 1): start; floor, negligible
+# next to s^2 for every kept singular value s >= _RCOND (so that near a solution the step is
+# Gauss-Newton's, quadratically convergent even on nearly parallel axes, s ~ 1e-7); the
+# smallest damping after a rejected step (a step shortened by ~s^2 / lambda along directions
+# of s below ~1e-4); ceiling (no step changes the cost any more: the iteration has stalled);
+# and the factors applied after accepted and rejected steps.
 _LAMBDA_START = 1e-3
-_LAMBDA_MIN = 1e-14
+_LAMBDA_MIN = 1e-30
+_LAMBDA_REJECT = 1e-8
 _LAMBDA_MAX = 1e10
 _LAMBDA_DOWN = 0.1
 _LAMBDA_UP = 10.0
+# Singular values of the scaled Jacobian below this fraction of the largest are exactly
+# singular directions (round-off of a rank-deficient J is ~1e-16): no step along them.
+_RCOND = 1e-12
 # A rotation matrix given as input must be orthonormal with det +1 to this tolerance.
 _ROTATION_TOL = 1e-9
 # Smallest singular value of the scaled Jacobian, relative to the largest, for which joint
@@ -65,6 +74,10 @@ _SINGULAR_RCOND = 1e-12
 _CONSISTENCY_RTOL = 1e-9
 # Number of intermediate poses of the continuation used where damped Newton stalls.
 _HOMOTOPY_STEPS = 8
+# Radii (rad; prismatic joints times the reach L) of the random restarts about q0 tried
+# where damped Newton and the continuation both stall, and their generator's seed.
+_RESTART_RADII = (0.3, 0.3, 0.3, 0.3, 1.0, 1.0, 1.0, 1.0, np.pi, np.pi, np.pi, np.pi)
+_RESTART_SEED = 0
 # Default largest change of a scaled joint value (rad, or length / L) between two samples of a
 # path before follow_path reports a jump to another branch.
 MAX_JUMP = 0.5
@@ -138,51 +151,58 @@ def _pose_error(arm, R_t, p_t, q):
 def _newton(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
     """Damped Newton (Levenberg-Marquardt) on flat batches; returns q, e_p, e_o, converged.
 
-    Per state: solve (J_s^T J_s + lambda I) dx = J_s^T e_s, accept the step if it lowers the
-    cost |e_s|^2 (then lambda *= 0.1), else reject it (lambda *= 10). States stop when both
-    errors are below ``tol`` or lambda exceeds its ceiling (stalled: a local minimum of the
-    error, e.g. an unreachable pose).
+    Per state, with the scaled Jacobian J_s = U diag(s) V^T (SVD), the step is the damped
+    least-squares solution of J_s dx = e_s, i.e. of (J_s^T J_s + lambda I) dx = J_s^T e_s:
+
+        dx = V diag(s_i / (s_i^2 + lambda)) U^T e_s,
+
+    with the directions of singular values below ``_RCOND`` s_1 dropped (exactly singular
+    directions, where e_s holds round-off only). The step is accepted if it lowers the cost
+    |e_s|^2 (then lambda *= 0.1, down to a floor far below every kept s_i^2, so that near a
+    solution the step is Gauss-Newton's even where the Jacobian is nearly singular), else it
+    is rejected (lambda is raised). States stop when both errors are below ``tol`` or lambda
+    exceeds its ceiling (stalled: a local minimum of the error, e.g. an unreachable pose).
     """
     N, n = q.shape
     L = length_scale(arm)
     scale = np.where(arm.prismatic, L, 1.0)  # q = scale * x
-    e_p, e_o, f = _pose_error(arm, R_t, p_t, q)
-    J = jacobian_from_frames(arm, f)
+    row = np.array([1 / L] * 3 + [1.0] * 3)  # e_s = row * (e_p, e_o)
+
+    def evaluate(R_t, p_t, q):
+        """Scaled error e_s, scaled Jacobian J_s, cost |e_s|^2 and both raw errors at q."""
+        e_p, e_o, f = _pose_error(arm, R_t, p_t, q)
+        e_s = np.concatenate([e_p, e_o], axis=-1) * row
+        J_s = jacobian_from_frames(arm, f) * row[:, None] * scale
+        return e_s, J_s, np.einsum("ni,ni->n", e_s, e_s), e_p, e_o
+
+    def converged(e_p, e_o):
+        return (np.linalg.norm(e_p, axis=-1) <= tol) & (np.linalg.norm(e_o, axis=-1) <= tol)
+
+    e_s, J_s, cost, e_p, e_o = evaluate(R_t, p_t, q)
     lam = np.full(N, _LAMBDA_START)
     stalled = np.zeros(N, bool)
-    eye = np.eye(n)
-
-    def scaled(e_p, e_o, J):
-        e_s = np.concatenate([e_p / L, e_o], axis=-1)
-        J_s = np.concatenate([J[:, :3] / L, J[:, 3:]], axis=1) * scale
-        return e_s, J_s
-
-    e_s, J_s = scaled(e_p, e_o, J)
-    cost = np.einsum("ni,ni->n", e_s, e_s)
     for _ in range(max_iter):
-        done = (np.linalg.norm(e_p, axis=-1) <= tol) & (np.linalg.norm(e_o, axis=-1) <= tol)
-        active = np.flatnonzero(~done & ~stalled)
+        active = np.flatnonzero(~converged(e_p, e_o) & ~stalled)
         if active.size == 0:
             break
-        Ja, ea = J_s[active], e_s[active]
-        JT = np.swapaxes(Ja, -1, -2)
-        # (J_s^T J_s + lambda I) dx = J_s^T e_s   (damped Newton step)
-        A = JT @ Ja + lam[active, None, None] * eye
-        dx = np.linalg.solve(A, (JT @ ea[..., None]))[..., 0]
+        U, s, Vt = np.linalg.svd(J_s[active], full_matrices=False)
+        kept = s > _RCOND * s[:, :1]
+        # dx = V diag(s / (s^2 + lambda)) U^T e_s   (damped Newton step)
+        gain = np.where(kept, s / (s * s + lam[active, None]), 0.0)
+        Ute = np.einsum("nik,ni->nk", U, e_s[active])
+        dx = np.einsum("nkj,nk->nj", Vt, gain * Ute)
         q_try = q[active] + dx * scale
-        ep_t, eo_t, f_t = _pose_error(arm, R_t[active], p_t[active], q_try)
-        es_t, Js_t = scaled(ep_t, eo_t, jacobian_from_frames(arm, f_t))
-        cost_t = np.einsum("ni,ni->n", es_t, es_t)
+        es_t, Js_t, cost_t, ep_t, eo_t = evaluate(R_t[active], p_t[active], q_try)
         ok = cost_t < cost[active]
         acc = active[ok]
         q[acc], e_p[acc], e_o[acc] = q_try[ok], ep_t[ok], eo_t[ok]
         e_s[acc], J_s[acc], cost[acc] = es_t[ok], Js_t[ok], cost_t[ok]
         lam[acc] = np.maximum(lam[acc] * _LAMBDA_DOWN, _LAMBDA_MIN)
         rej = active[~ok]
-        lam[rej] *= _LAMBDA_UP
+        # a rejected Gauss-Newton step: damp at once to a size that shortens the step
+        lam[rej] = np.maximum(lam[rej], _LAMBDA_REJECT) * _LAMBDA_UP
         stalled[rej] = lam[rej] > _LAMBDA_MAX
-    done = (np.linalg.norm(e_p, axis=-1) <= tol) & (np.linalg.norm(e_o, axis=-1) <= tol)
-    return q, e_p, e_o, done
+    return q, e_p, e_o, converged(e_p, e_o)
 
 
 def _homotopy(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
@@ -218,15 +238,46 @@ def _homotopy(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
     return q, e_p, e_o, ok
 
 
+def _restarts(arm: Arm, R_t, p_t, q0, tol: float, max_iter: int):
+    """Damped Newton from ``_RESTART_RADII`` random starts about each q0, nearest solution kept.
+
+    The last resort where Newton from q0 and the continuation both stall: a local minimum of
+    the pose error lies between q0 and every solution it leads to (possible where joints are
+    nearly dependent, e.g. three or four parallel axes). Starts are q0 + r z, z uniform in
+    [-1, 1]^n (prismatic joints times the reach L), for each radius r in rad; the generator's
+    seed is fixed, so the result is reproducible. Of the converged starts, the one whose
+    solution is nearest q0 (scaled joint values) is returned.
+    """
+    N, n = q0.shape
+    K = len(_RESTART_RADII)
+    scale = np.where(arm.prismatic, length_scale(arm), 1.0)
+    rng = np.random.default_rng(_RESTART_SEED)
+    # the same K offsets for every state: a pose's result does not depend on its batch
+    z = rng.uniform(-1.0, 1.0, (K, 1, n)) * np.asarray(_RESTART_RADII)[:, None, None]
+    starts = (q0[None] + z * scale).reshape(K * N, n)
+    q, e_p, e_o, ok = _newton(
+        arm, np.tile(R_t, (K, 1, 1)), np.tile(p_t, (K, 1)), starts, tol, max_iter
+    )
+    q, e_p, e_o, ok = (a.reshape((K, N) + a.shape[1:]) for a in (q, e_p, e_o, ok))
+    distance = np.where(ok, np.linalg.norm((q - q0[None]) / scale, axis=-1), np.inf)
+    # the nearest converged start per state, else the one with the smallest cost
+    cost = np.linalg.norm(e_p, axis=-1) / length_scale(arm) + np.linalg.norm(e_o, axis=-1)
+    best = np.where(ok.any(axis=0), np.argmin(distance, axis=0), np.argmin(cost, axis=0))
+    i = np.arange(N)
+    return q[best, i], e_p[best, i], e_o[best, i], ok[best, i]
+
+
 def _solve(arm: Arm, R_t, p_t, q0, tol: float, max_iter: int):
-    """Damped Newton from q0; where it stalls, again by continuation from q0's pose."""
+    """Damped Newton from q0; where it stalls, continuation from q0's pose, then restarts."""
     q, e_p, e_o, ok = _newton(arm, R_t, p_t, q0.copy(), tol, max_iter)
-    if not ok.all():
+    for fallback in (_homotopy, _restarts):
+        if ok.all():
+            break
         bad = np.flatnonzero(~ok)
-        q_h, ep_h, eo_h, ok_h = _homotopy(arm, R_t[bad], p_t[bad], q0[bad].copy(), tol, max_iter)
-        better = bad[ok_h]
+        q_f, ep_f, eo_f, ok_f = fallback(arm, R_t[bad], p_t[bad], q0[bad].copy(), tol, max_iter)
+        better = bad[ok_f]
         q[better], e_p[better], e_o[better], ok[better] = (
-            q_h[ok_h], ep_h[ok_h], eo_h[ok_h], True)
+            q_f[ok_f], ep_f[ok_f], eo_f[ok_f], True)
     return q, e_p, e_o, ok
 
 
@@ -255,9 +306,11 @@ def inverse_kinematics(
 
     Newton iterations on the ZRP Jacobian (eq 4a) from ``q0``, damped near singularities
     (Levenberg-Marquardt with adaptive damping); where they stall in a local minimum of the
-    pose error, they are repeated by continuation: the target is approached in 8 steps on a
-    straight pose path from q0's own pose. The result is the solution branch the start leads
-    to, usually the nearest one. Joint values are not wrapped: a
+    pose error, they are repeated by continuation (the target approached in 8 steps on a
+    straight pose path from q0's own pose), and then from 12 random starts about q0 (fixed
+    seed: reproducible, and the same for a pose alone or in a batch), of which the solution
+    nearest q0 is kept. The result is the solution branch the start leads to, usually the
+    nearest one. Joint values are not wrapped: a
     revolute joint may end outside (-pi, pi] if the start is. Arms with fewer than 6 joints are
     solved in the least-squares sense and must reach the pose exactly; arms with more than 6
     get a solution near ``q0`` (the damped step is the smallest change in scaled joint values).
