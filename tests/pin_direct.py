@@ -33,3 +33,21 @@ def build(arm: Arm) -> tuple[pin.Model, pin.Data, int]:
                      pin.SE3(np.asarray(arm.hand_rotation, float), offset), pin.FrameType.OP_FRAME)
     fid = model.addFrame(hand)
     return model, model.createData(), fid
+
+
+def hand_fext(model: pin.Model, data: pin.Data, q: np.ndarray, wrench: np.ndarray) -> list:
+    """Pinocchio's ``fext`` for a wrench (force, moment) applied to the hand at h, base axes.
+
+    Pinocchio takes external forces per joint, in that joint's local frame about its origin;
+    the hand is carried by the last joint and h is the origin of the frame "hand".
+    """
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    jid = model.njoints - 1
+    oMi = data.oMi[jid]
+    h = data.oMf[model.getFrameId("hand")].translation
+    force, moment = wrench[:3], wrench[3:]
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    fext[jid] = pin.Force(oMi.rotation.T @ force,
+                          oMi.rotation.T @ (moment + np.cross(h - oMi.translation, force)))
+    return fext

@@ -10,6 +10,7 @@ import numpy as np
 import pin_direct
 import pinocchio as pin
 import pytest
+from assertions import ROUND_TRIP_RTOL, assert_same_arm, rel
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -24,28 +25,11 @@ DATA = Path(__file__).parent / "data"
 # MuJoCo (restored exact inertias) vs Pinocchio from the numbers vs zrp: only round-off of
 # different recursions remains (~1e-14 seen); 1e-9 is the issue's bar.
 DYNAMICS_RTOL = 1e-9
-# ZRP -> MJCF -> ZRP: repr floats; the exact fullinertia is read back; ~1e-16 remains.
-ROUND_TRIP_RTOL = 1e-12
 # Poses from MuJoCo's kinematics: products of a few rotations (quaternions), ~1e-15.
 POSE_ATOL = 1e-12
 # Above this condition number of H, forward dynamics is compared by backward error.
 WELL_CONDITIONED = 1e4
 STATES = 8
-
-
-def assert_same_arm(back: zrp.Arm, arm: zrp.Arm) -> None:
-    """Round trip to ROUND_TRIP_RTOL: every field relative to its largest entry, except the
-    vectors c and d, which are relative to the arm's size: the files hold b = c + d and c,
-    so a d far below c's last digit is rounded away with b."""
-    size = max(np.abs(arm.c).max(), np.abs(arm.d).max(), np.abs(arm.origin).max())
-    assert np.abs(back.c - arm.c).max() <= ROUND_TRIP_RTOL * size
-    assert np.abs(back.d - arm.d).max() <= ROUND_TRIP_RTOL * size
-    assert back.replace(c=arm.c, d=arm.d).isclose(arm, rtol=ROUND_TRIP_RTOL)
-
-
-def rel(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
 
 
 def mujoco_dynamics(m, q, qd, qdd, tau):

@@ -11,6 +11,7 @@ import pin_direct
 import pinocchio as pin
 import pytest
 import yourdfpy
+from assertions import ROUND_TRIP_RTOL, assert_same_arm, rel
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -27,31 +28,12 @@ DATA = Path(__file__).parent / "data"
 # exactly (repr floats), so only the engines' round-off differs; 1e-9 is the issue's bar,
 # far above the ~1e-14 seen.
 DYNAMICS_RTOL = 1e-9
-# Round trips ZRP -> URDF -> ZRP: lossless floats; what remains is the round-off of composing
-# the frames again (~1e-16 of the arm's size); 1e-12 is the issue's bar.
-ROUND_TRIP_RTOL = 1e-12
 # Link poses (m and rotation entries): one product of a few rotations, round-off ~1e-15.
 POSE_ATOL = 1e-12
 # Above this condition number of H, forward dynamics is compared through the backward error
 # |H (a1 - a2)| (the accelerations themselves are then only defined to cond(H) * 1e-16).
 WELL_CONDITIONED = 1e4
 STATES = 8
-
-
-def assert_same_arm(back: zrp.Arm, arm: zrp.Arm) -> None:
-    """Round trip to ROUND_TRIP_RTOL: every field relative to its largest entry, except the
-    vectors c and d, which are relative to the arm's size: the files hold b = c + d and c,
-    so a d far below c's last digit is rounded away with b."""
-    size = max(np.abs(arm.c).max(), np.abs(arm.d).max(), np.abs(arm.origin).max())
-    assert np.abs(back.c - arm.c).max() <= ROUND_TRIP_RTOL * size
-    assert np.abs(back.d - arm.d).max() <= ROUND_TRIP_RTOL * size
-    assert back.replace(c=arm.c, d=arm.d).isclose(arm, rtol=ROUND_TRIP_RTOL)
-
-
-def rel(a, b) -> float:
-    """Largest difference relative to the largest entry of the reference ``b``."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
 
 
 def symmetric(M: np.ndarray) -> np.ndarray:

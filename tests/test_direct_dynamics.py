@@ -37,21 +37,6 @@ def _pin_mass_matrix(model, data, q):
     return np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle only
 
 
-def _pin_hand_force(model, data, fid, q, wrench):
-    """Pinocchio's fext for a wrench applied to the hand at h (base axes, about h)."""
-    pin.forwardKinematics(model, data, q)
-    pin.updateFramePlacements(model, data)
-    jid = model.njoints - 1
-    oMi = data.oMi[jid]
-    h_point = data.oMf[fid].translation
-    force, moment = wrench[:3], wrench[3:]
-    fext = [pin.Force.Zero() for _ in range(model.njoints)]
-    # in the last joint's frame, about its origin
-    fext[jid] = pin.Force(oMi.rotation.T @ force,
-                          oMi.rotation.T @ (moment + np.cross(h_point - oMi.translation, force)))
-    return fext
-
-
 def _bias_scale(Hp, hp, qd):
     """Size of the terms that make up C + g (they can cancel): |C + g| + |H| |qd|^2."""
     return np.abs(hp).max() + np.abs(Hp).max() * max(1.0, np.abs(qd).max()) ** 2
@@ -87,7 +72,7 @@ def test_mass_matrix_bias_and_forward_dynamics_match_pinocchio(joint_types, data
         qdd_p = pin.aba(model, pin_data, q[i], qd[i], tau[i])
         assert np.abs(qdd[i] - qdd_p).max() <= RTOL_ENGINE * np.abs(qdd_p).max()
 
-        fext = _pin_hand_force(model, pin_data, fid, q[i], wrench[i])
+        fext = pin_direct.hand_fext(model, pin_data, q[i], wrench[i])
         hw_p = pin.rnea(model, pin_data, q[i], qd[i], np.zeros(arm.n), fext)
         assert np.abs(h_loaded[i] - hw_p).max() <= RTOL_ENGINE * (scale + np.abs(hw_p).max())
         qddw_p = pin.aba(model, pin_data, q[i], qd[i], tau[i], fext)

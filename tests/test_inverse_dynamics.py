@@ -43,24 +43,6 @@ def rel_error(ours: np.ndarray, ref: np.ndarray) -> float:
     return float((np.abs(ours - ref).max(axis=-1) / scale).max())
 
 
-def pin_fext(model, data, q, wrench) -> list:
-    """Pinocchio's fext for a wrench (force, moment) applied to the hand at h, base axes.
-
-    Pinocchio takes external forces per joint, in that joint's local frame, about its origin;
-    the hand is carried by the last joint, and h is the "hand" frame's origin.
-    """
-    pin.forwardKinematics(model, data, q)
-    pin.updateFramePlacements(model, data)
-    jid = model.njoints - 1
-    oMi = data.oMi[jid]
-    h = data.oMf[model.getFrameId("hand")].translation
-    force, moment = wrench[:3], wrench[3:]
-    fext = [pin.Force.Zero() for _ in range(model.njoints)]
-    fext[jid] = pin.Force(oMi.rotation.T @ force,
-                          oMi.rotation.T @ (moment + np.cross(h - oMi.translation, force)))
-    return fext
-
-
 def random_wrenches(arm, count: int, seed: int) -> np.ndarray:
     """Hand wrenches of the size of the arm's own loads (weight of the whole arm, its reach)."""
     rng = np.random.default_rng(seed + 1)
@@ -76,8 +58,8 @@ def pin_rnea(arm, q, qd, qdd, wrench=None) -> np.ndarray:
         if wrench is None:
             out[i] = pin.rnea(model, data, q[i], qd[i], qdd[i])
         else:
-            out[i] = pin.rnea(model, data, q[i], qd[i], qdd[i], pin_fext(model, data, q[i],
-                                                                          wrench[i]))
+            fext = pin_direct.hand_fext(model, data, q[i], wrench[i])
+            out[i] = pin.rnea(model, data, q[i], qd[i], qdd[i], fext)
     return out
 
 

@@ -20,7 +20,7 @@ import pin_direct
 import pinocchio as pin
 from hypothesis import given
 from hypothesis import strategies as st
-from test_inverse_dynamics import pin_fext, pin_hand_motion, random_wrenches
+from test_inverse_dynamics import pin_hand_motion, random_wrenches
 
 import zrp
 from validation.states import random_states
@@ -52,7 +52,8 @@ def pin_reactions(arm, q, qd, qdd, wrench=None):
         if wrench is None:
             pin.rnea(model, data, q[s], qd[s], qdd[s])
         else:
-            pin.rnea(model, data, q[s], qd[s], qdd[s], pin_fext(model, data, q[s], wrench[s]))
+            fext = pin_direct.hand_fext(model, data, q[s], wrench[s])
+            pin.rnea(model, data, q[s], qd[s], qdd[s], fext)
         pin.forwardKinematics(model, data, q[s])  # rnea does not update data.oMi
         for j in range(n):
             oMi = data.oMi[j + 1]
