@@ -1,1 +1,25 @@
-"""Cross-validation of zrp against Pinocchio and MuJoCo."""
+"""Cross-validation of zrp against Pinocchio and MuJoCo.
+
+>>> from validation import validate
+>>> run = validate([], states=20, progress=False, worked=False)   # the paper's arm
+>>> run.passed
+True
+
+The pieces, for your own tests: :mod:`validation.strategies` (hypothesis arms),
+:mod:`validation.states` (seeded states), :mod:`validation.engine` (the engine interface and
+its zrp, Pinocchio and MuJoCo adapters), :mod:`validation.compare` (the records),
+:mod:`validation.checks` (model plausibility), :mod:`validation.report` (the HTML report).
+"""
+
+from __future__ import annotations
+
+from .checks import ModelWarning, check_arm
+from .compare import QuantityComparison, ValidationRun
+from .engine import Engine
+from .run import ModelFile, validate
+from .states import StateSet, random_states, state_set
+
+__all__ = [
+    "Engine", "ModelFile", "ModelWarning", "QuantityComparison", "StateSet", "ValidationRun",
+    "check_arm", "random_states", "state_set", "validate",
+]

@@ -23,19 +23,26 @@ __version__ = "0.1.0"
 # Several modules share their name with their main function (zrp.inverse_dynamics is both);
 # importing the functions here makes the package attribute the function, always.
 from .direct_dynamics import bias_forces, forward_dynamics, mass_matrix, mass_matrix_and_bias
-from .ik import follow_path, inverse_kinematics, joint_accelerations, joint_rates
+from .ik import (
+    follow_path,
+    inverse_kinematics,
+    inverse_kinematics_branches,
+    joint_accelerations,
+    joint_rates,
+)
 from .inverse_dynamics import hand_driven_inverse_dynamics, inverse_dynamics, joint_reactions
 from .jacobian import jacobian, jacobian_dot
-from .kinematics import forward_kinematics, joint_frames, link_poses
-from .simulate import simulate
+from .kinematics import forward_kinematics, joint_frames, link_poses, tool_pose
+from .simulate import SimulationResult, sampled_torque, simulate
 from .trajectory import hand_trajectory
 
 __all__ = [
     "Arm", "IKError", "ModelError", "NonPhysicalInertiaWarning", "SI", "StateError", "Units",
     "dump", "dumps", "examples", "load", "loads",
     "bias_forces", "forward_dynamics", "mass_matrix", "mass_matrix_and_bias",
-    "follow_path", "inverse_kinematics", "joint_accelerations", "joint_rates",
+    "follow_path", "inverse_kinematics", "inverse_kinematics_branches", "joint_accelerations",
+    "joint_rates",
     "hand_driven_inverse_dynamics", "inverse_dynamics", "joint_reactions",
-    "jacobian", "jacobian_dot", "forward_kinematics", "joint_frames", "link_poses",
-    "simulate", "hand_trajectory",
+    "jacobian", "jacobian_dot", "forward_kinematics", "joint_frames", "link_poses", "tool_pose",
+    "SimulationResult", "sampled_torque", "simulate", "hand_trajectory",
 ]
