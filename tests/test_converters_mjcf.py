@@ -23,7 +23,7 @@ from validation.strategies import arms
 DATA = Path(__file__).parent / "data"
 
 # MuJoCo (restored exact inertias) vs Pinocchio from the numbers vs zrp: only round-off of
-# different recursions remains (~1e-14 seen); 1e-9 is the bar.
+# different recursions remains (~1e-14 seen); 1e-9 is the required bar.
 DYNAMICS_RTOL = 1e-9
 # Poses from MuJoCo's kinematics: products of a few rotations (quaternions), ~1e-15.
 POSE_ATOL = 1e-12

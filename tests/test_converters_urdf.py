@@ -25,7 +25,7 @@ from validation.strategies import arms, rotations
 DATA = Path(__file__).parent / "data"
 
 # Pinocchio from the URDF vs Pinocchio from the numbers vs zrp: the URDF holds the numbers
-# exactly (repr floats), so only the engines' round-off differs; 1e-9 is the issue's bar,
+# exactly (repr floats), so only the engines' round-off differs; 1e-9 is the required bar,
 # far above the ~1e-14 seen.
 DYNAMICS_RTOL = 1e-9
 # Link poses (m and rotation entries): one product of a few rotations, round-off ~1e-15.

@@ -21,7 +21,7 @@ from zrp.inverse_dynamics import inverse_dynamics
 
 # Agreement with Pinocchio, relative. Both evaluate the same equations in double precision;
 # on the hypothesis arms (condition numbers of H up to ~1e4) the worst seen is ~1e-13, so
-# 1e-9 (the bar) leaves four digits of margin and still catches any wrong term.
+# 1e-9 (the required bar) leaves four digits of margin and still catches any wrong term.
 RTOL_ENGINE = 1e-9
 # forward_dynamics(inverse_dynamics(qdd)) = qdd: two round trips through the same equations.
 RTOL_ROUND_TRIP = 1e-9

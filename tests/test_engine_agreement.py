@@ -20,7 +20,7 @@ from validation.strategies import arms
 from validation.zrp_engine import ZrpEngine
 from zrp.arm import Arm
 
-# The agreement tolerance; double-precision engines on random arms differ by 1e-13 at
+# The required agreement tolerance; double-precision engines on random arms differ by 1e-13 at
 # worst (forward dynamics compared through the mass matrix, see validation.compare).
 TOLERANCE = 1e-9
 STATES = 50

@@ -24,7 +24,7 @@ from zrp.example import CSV_NAME, FIGURES, worked_example, write_outputs
 # The inverse kinematics converges to 1e-10 in, i.e. ~1e-11 rad at the arm's ~20 in levers;
 # joints returning to their start (or q4 after a full turn) agree to well within this.
 RETURN_TOL = 1e-9
-# The issue's bound on q3's range (the wrist centre stays at a fixed distance from joint 2).
+# The required bound on q3's range (the wrist centre stays at a fixed distance from joint 2).
 Q3_RANGE_TOL = 1e-9
 # The same bound on that distance's range (in), the geometric reason for it.
 WRIST_DISTANCE_TOL = 1e-9

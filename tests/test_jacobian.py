@@ -24,7 +24,7 @@ from validation.strategies import arms
 from zrp.jacobian import jacobian, jacobian_dot
 from zrp.rotation import skew
 
-# The requirement, relative to the largest entry of the reference matrix; the
+# The requirement, relative to the largest entry of the reference matrix; the
 # round-off of J and Jdot over 8 joints is ~1e-14 relative, so the margin is wide.
 JAC_RTOL = 1e-9
 # 50 hypothesis arms x 20 states = 1000 states in the default profile.

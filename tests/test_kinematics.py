@@ -17,7 +17,7 @@ from validation.states import random_states
 from validation.strategies import arms
 from zrp.kinematics import forward_kinematics, joint_frames, link_poses, tool_pose
 
-# The requirement for agreement with Pinocchio, relative to the largest entry; the
+# The requirement for agreement with Pinocchio, relative to the largest entry; the
 # round-off of an 8-joint product of rotations is ~1e-15 relative, so this has wide margin.
 KIN_RTOL = 1e-9
 # States drawn per hypothesis arm: 50 arms x 20 states = 1000 states in the default profile.

@@ -28,7 +28,7 @@ from validation.strategies import arms
 from zrp.inverse_dynamics import hand_driven_inverse_dynamics, inverse_dynamics, joint_reactions
 
 # zrp's star-form reactions and Pinocchio's transmitted forces are equivalent recursions in
-# double precision; the worst seen is ~1e-14 relative, so 1e-9 (the bar) is safe.
+# double precision; the worst seen is ~1e-14 relative, so 1e-9 (the required bar) is safe.
 RTOL_ENGINE = 1e-9
 # Flipping a collar must not change the actuator forces: only round-off may.
 RTOL_COLLAR_TAU = 1e-12

@@ -30,7 +30,7 @@ from validation.report import (
 DEFAULT_STATES = 10_000
 # States of the disagreeing run: a 1% mass change shows on every state.
 DISAGREEING_STATES = 100
-# The issue's budget for the default run's page.
+# The budget for the default run's page.
 MAX_PAGE_BYTES = 2_000_000
 # A painted area counts as non-blank when the standard deviation of its pixel values (0..1)
 # exceeds this: a blank white page gives 0, a page of black text on white about 0.1-0.3, and a
@@ -215,7 +215,7 @@ def test_default_report_verdict_first_and_every_figure_rendered(
         assert q in words
     assert f"tolerance {fmt_tolerance(default_run.tolerance)}" in words
 
-    # the sections of the issue, in order, the worked example with its checks
+    # the required sections, in order, the worked example with its checks
     ids = [s.attrs.get("id") for s in sections]
     assert ids == ["verdict", "setup", "errors", "worst-states", "worked-example",
                    "round-trips", "throughput"]

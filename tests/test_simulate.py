@@ -31,10 +31,10 @@ MODERATE_RATE = 5.0
 # Error ratio when dt halves for a fourth-order method is 2^4 = 16; this band allows the
 # higher-order terms still present at the coarser steps (seen: 14.6 to 17.8).
 ORDER_BAND = (13.0, 19.0)
-# Closed loop on the worked example: the issue's bar (seen ~5e-10 rad with cubic
+# Closed loop on the worked example: the required bar (seen ~5e-10 rad with cubic
 # interpolation of the 0.01 s torque samples).
 CLOSED_LOOP_TOL = 1e-4
-# zrp against MuJoCo's RK4, same model and step, 0.5 s: the issue's bar (seen: 6e-15 rad for
+# zrp against MuJoCo's RK4, same model and step, 0.5 s: the required bar (seen: 6e-15 rad for
 # zrp's RK4, the same scheme; 2.4e-7 rad for ABM4, a different scheme of the same order).
 MUJOCO_TOL = 1e-6
 # Cubic (4-point) interpolation of sin(3t) sampled every h: |f''''| / 4! * max|prod(t - t_i)|

@@ -56,7 +56,7 @@ from .engine import Engine
 from .states import StateSet, state_set
 from .zrp_engine import ZrpEngine
 
-# Converter round trips must reproduce every field to this relative tolerance (issue: 1e-12;
+# Converter round trips must reproduce every field to this relative tolerance (required: 1e-12;
 # the files print floats with repr, so only the SI conversion's round-off remains).
 ROUND_TRIP_TOL = 1e-12
 
