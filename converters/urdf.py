@@ -149,6 +149,16 @@ def _where(el, what: str | None = None) -> str:
     return label + (f" (line {el.sourceline})" if el.sourceline else "")
 
 
+def _register(el, seen: dict, src: str) -> None:
+    """Record a named <link> or <joint> in ``seen``; a missing or repeated name is an error."""
+    name = el.get("name")
+    if not name:
+        raise ModelError(f"{src}: {_where(el)}: no name attribute")
+    if name in seen:
+        raise ModelError(f"{src}: {_where(el)}: a second {el.tag} named {name!r}")
+    seen[name] = el
+
+
 def _numbers(el, attr: str, count: int, src: str, owner, default: str | None = None):
     """Check that attribute ``attr`` of ``el`` holds ``count`` finite numbers."""
     text = el.get(attr, default)
@@ -187,12 +197,7 @@ def _check_document(root, src: str) -> tuple[dict, dict]:
         raise ModelError(f"{src}: <robot> (line {root.sourceline}): no name attribute")
     links: dict = {}
     for el in root.findall("link"):
-        name = el.get("name")
-        if not name:
-            raise ModelError(f"{src}: {_where(el)}: no name attribute")
-        if name in links:
-            raise ModelError(f"{src}: {_where(el)}: a second link named {name!r}")
-        links[name] = el
+        _register(el, links, src)
         inertial = el.find("inertial")
         if inertial is not None:
             origin = inertial.find("origin")
@@ -214,12 +219,7 @@ def _check_document(root, src: str) -> tuple[dict, dict]:
                 _numbers(inertia, a, 1, src, el)
     joints: dict = {}
     for el in root.findall("joint"):
-        name = el.get("name")
-        if not name:
-            raise ModelError(f"{src}: {_where(el)}: no name attribute")
-        if name in joints:
-            raise ModelError(f"{src}: {_where(el)}: a second joint named {name!r}")
-        joints[name] = el
+        _register(el, joints, src)
         jtype = el.get("type")
         if jtype not in _JOINT_TYPES:
             raise ModelError(

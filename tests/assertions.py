@@ -25,3 +25,21 @@ def rel(a, b) -> float:
     """Largest difference relative to the largest entry of the reference ``b``."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+
+
+# Two engines' torques and accelerations from the same numbers: only round-off of different
+# recursions remains (~1e-14 seen); 1e-9 is the required bar.
+DYNAMICS_RTOL = 1e-9
+# Above this condition number of H, forward dynamics is compared through the backward error
+# |H (a1 - a2)| (the accelerations themselves are then only defined to cond(H) * 1e-16).
+WELL_CONDITIONED = 1e4
+
+
+def assert_accelerations(a, a_ref, H, tau) -> None:
+    """Forward dynamics agree: plainly when H is well conditioned, else by backward error."""
+    for i in range(len(a)):
+        if np.linalg.cond(H[i]) < WELL_CONDITIONED:
+            assert rel(a[i], a_ref[i]) < DYNAMICS_RTOL
+        else:
+            scale = np.abs(tau[i]).max() + np.abs(H[i] @ a_ref[i]).max()
+            assert np.abs(H[i] @ (a[i] - a_ref[i])).max() < DYNAMICS_RTOL * scale

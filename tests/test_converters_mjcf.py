@@ -10,7 +10,13 @@ import numpy as np
 import pin_direct
 import pinocchio as pin
 import pytest
-from assertions import ROUND_TRIP_RTOL, assert_same_arm, rel
+from assertions import (
+    DYNAMICS_RTOL,
+    ROUND_TRIP_RTOL,
+    assert_accelerations,
+    assert_same_arm,
+    rel,
+)
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -22,13 +28,8 @@ from validation.strategies import arms
 
 DATA = Path(__file__).parent / "data"
 
-# MuJoCo (restored exact inertias) vs Pinocchio from the numbers vs zrp: only round-off of
-# different recursions remains (~1e-14 seen); 1e-9 is the required bar.
-DYNAMICS_RTOL = 1e-9
 # Poses from MuJoCo's kinematics: products of a few rotations (quaternions), ~1e-15.
 POSE_ATOL = 1e-12
-# Above this condition number of H, forward dynamics is compared by backward error.
-WELL_CONDITIONED = 1e4
 STATES = 8
 
 
@@ -48,15 +49,6 @@ def mujoco_dynamics(m, q, qd, qdd, tau):
             mujoco.mj_fullM(m, d, full)
             H.append(full.copy())
     return np.array(out_tau), np.array(out_acc), np.array(H)
-
-
-def assert_accelerations(a, a_ref, H, tau):
-    for i in range(len(a)):
-        if np.linalg.cond(H[i]) < WELL_CONDITIONED:
-            assert rel(a[i], a_ref[i]) < DYNAMICS_RTOL
-        else:
-            scale = np.abs(tau[i]).max() + np.abs(H[i] @ a_ref[i]).max()
-            assert np.abs(H[i] @ (a[i] - a_ref[i])).max() < DYNAMICS_RTOL * scale
 
 
 def pinocchio_direct(arm, q, qd, qdd, tau):

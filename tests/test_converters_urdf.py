@@ -11,7 +11,13 @@ import pin_direct
 import pinocchio as pin
 import pytest
 import yourdfpy
-from assertions import ROUND_TRIP_RTOL, assert_same_arm, rel
+from assertions import (
+    DYNAMICS_RTOL,
+    ROUND_TRIP_RTOL,
+    assert_accelerations,
+    assert_same_arm,
+    rel,
+)
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -24,15 +30,8 @@ from validation.strategies import arms, rotations
 
 DATA = Path(__file__).parent / "data"
 
-# Pinocchio from the URDF vs Pinocchio from the numbers vs zrp: the URDF holds the numbers
-# exactly (repr floats), so only the engines' round-off differs; 1e-9 is the required bar,
-# far above the ~1e-14 seen.
-DYNAMICS_RTOL = 1e-9
 # Link poses (m and rotation entries): one product of a few rotations, round-off ~1e-15.
 POSE_ATOL = 1e-12
-# Above this condition number of H, forward dynamics is compared through the backward error
-# |H (a1 - a2)| (the accelerations themselves are then only defined to cond(H) * 1e-16).
-WELL_CONDITIONED = 1e4
 STATES = 8
 
 
@@ -48,16 +47,6 @@ def pin_states(model, data, q, qd, qdd, tau):
     out_acc = np.array([pin.aba(model, data, Q[i], qd[i], tau[i]).copy() for i in range(len(q))])
     H = np.array([symmetric(pin.crba(model, data, Q[i])) for i in range(len(q))])
     return out_tau, out_acc, H
-
-
-def assert_accelerations(a, a_ref, H, tau):
-    """Forward dynamics agree: plainly when H is well conditioned, else by backward error."""
-    for i in range(len(a)):
-        if np.linalg.cond(H[i]) < WELL_CONDITIONED:
-            assert rel(a[i], a_ref[i]) < DYNAMICS_RTOL
-        else:
-            scale = np.abs(tau[i]).max() + np.abs(H[i] @ a_ref[i]).max()
-            assert np.abs(H[i] @ (a[i] - a_ref[i])).max() < DYNAMICS_RTOL * scale
 
 
 # -- writing: engines load to_urdf(arm) and agree ---------------------------------------------

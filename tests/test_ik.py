@@ -117,15 +117,20 @@ def _targets(arm, q):
     return np.array([r for r, _ in poses]), np.array([p for _, p in poses])
 
 
-@given(arm=arms(min_joints=6, max_joints=6), seed=st.integers(0, 2**32 - 1))
-def test_recovers_reachable_poses_of_random_six_joint_arms(arm, seed):
-    """Every target from a 0.1-0.3 rad start, except nearly singular ones (NEARLY_SINGULAR)."""
+def _assert_random_targets_recovered(arm, seed) -> None:
+    """Random targets of ``arm``, each reached from its own 0.1-0.3 rad perturbed start."""
     q, _, _ = random_states(arm, STATES_PER_ARM, seed)
     q0 = _perturbed(arm, q, seed)
     kept = _not_nearly_singular(arm, q)
     assume(kept.any())
     R_t, p_t = _targets(arm, q[kept])
     _assert_recovered(arm, R_t, p_t, q0[kept])
+
+
+@given(arm=arms(min_joints=6, max_joints=6), seed=st.integers(0, 2**32 - 1))
+def test_recovers_reachable_poses_of_random_six_joint_arms(arm, seed):
+    """Every target from a 0.1-0.3 rad start, except nearly singular ones (NEARLY_SINGULAR)."""
+    _assert_random_targets_recovered(arm, seed)
 
 
 def test_recovers_reachable_poses_of_the_paper_arm(puma):
@@ -146,12 +151,7 @@ def test_recovers_reachable_poses_of_the_paper_arm(puma):
 @given(arm=arms(min_joints=2, max_joints=5), seed=st.integers(0, 2**32 - 1))
 def test_fewer_than_six_joints_solved_in_least_squares(arm, seed):
     """As for six joints: the poses of a 2-5 joint arm are reached exactly, not nearly."""
-    q, _, _ = random_states(arm, STATES_PER_ARM, seed)
-    q0 = _perturbed(arm, q, seed)
-    kept = _not_nearly_singular(arm, q)
-    assume(kept.any())
-    R_t, p_t = _targets(arm, q[kept])
-    _assert_recovered(arm, R_t, p_t, q0[kept])
+    _assert_random_targets_recovered(arm, seed)
 
 
 def test_redundant_arm_reaches_the_pose():
