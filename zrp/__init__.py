@@ -33,6 +33,7 @@ from .ik import (
 from .inverse_dynamics import hand_driven_inverse_dynamics, inverse_dynamics, joint_reactions
 from .jacobian import jacobian, jacobian_dot
 from .kinematics import forward_kinematics, joint_frames, link_poses, tool_pose
+from .regressor import base_parameters, inertial_parameters, regressor
 from .simulate import SimulationResult, sampled_torque, simulate
 from .trajectory import hand_trajectory
 
@@ -44,5 +45,6 @@ __all__ = [
     "joint_rates",
     "hand_driven_inverse_dynamics", "inverse_dynamics", "joint_reactions",
     "jacobian", "jacobian_dot", "forward_kinematics", "joint_frames", "link_poses", "tool_pose",
+    "base_parameters", "inertial_parameters", "regressor",
     "SimulationResult", "sampled_torque", "simulate", "hand_trajectory",
 ]
