@@ -14,6 +14,9 @@ zero position; :func:`arm_from_tree` then does what the two formats have in comm
    masses, mass centres and inertias combine exactly (parallel axis theorem);
 4. whatever hangs off the base, or off bodies fixed to it before the first moving joint, belongs
    to the fixed base and is ignored;
+   a body without mass data (a URDF link without ``<inertial>``, which URDF allows) is
+   massless; a defect in an element the chain does not use (a locked branch's ``<mimic>`` of
+   a joint the file lacks, a body off the chain) is a :class:`ConversionWarning`, not a refusal;
 5. everything is expressed in the base body's frame: the ZRP base frame is the base link's frame;
    the hand frame (point h, u_0a = z axis, u_0t = x axis) is the tip's frame.
 
@@ -45,7 +48,8 @@ MOVING_KINDS = ("revolute", "prismatic")
 
 class ConversionWarning(UserWarning):
     """Something in a URDF or MJCF file that the ZRP description cannot hold and was dropped
-    (MJCF armature, joint damping, friction loss, springs, gravity compensation)."""
+    (MJCF armature, joint damping, friction loss, springs, gravity compensation), or a defect
+    in a part of the file that the chain does not use."""
 
 
 @dataclass
@@ -69,6 +73,7 @@ class TreeJoint:
     limits: tuple[float, float] = (-np.inf, np.inf)
     mimic: str | None = None  # name of the joint it mimics (URDF <mimic>)
     distal: bool = False  # prismatic collar on the moved link (zrp's own extension element)
+    defect: str | None = None  # what is wrong with it: refused on the chain, a warning off it
 
 
 @dataclass
@@ -80,7 +85,9 @@ class TreeBody:
     frame: np.ndarray  # (4, 4) pose in world coordinates
     element: str  # how messages name it: "link 'forearm' (line 30)"
     joints: list[TreeJoint] = field(default_factory=list)  # parent -> body, in order; [] = fixed
-    inertial: Inertial | None = None  # None: the file gives no mass properties at all
+    inertial: Inertial | None = None  # None: the file gives no mass properties (massless)
+    defect: str | None = None  # what is wrong with its mass data: refused when the chain uses
+    # it, a warning otherwise
 
 
 @dataclass(frozen=True)
@@ -275,10 +282,13 @@ def find_chain(
     links: list[_Link] = []
     locked: list[str] = []
     ignored: list[str] = []
+    lumped: set[int] = set()  # bodies whose mass the arm uses
     current: _Link | None = None
     for i in path[1:]:
         body = bodies[i]
         for jt in body.joints:
+            if jt.defect is not None:
+                raise ModelError(f"{source}: {jt.defect}")
             if jt.kind not in MOVING_KINDS:
                 raise ModelError(
                     f"{source}: {jt.element}: a {jt.kind} joint on the chain; zrp describes "
@@ -299,6 +309,8 @@ def find_chain(
             ignored.extend(bodies[k].name for k in group)
             continue
         for k in group:
+            if bodies[k].defect is not None:
+                raise ModelError(f"{source}: {bodies[k].defect}")
             if k != i:
                 for jt in bodies[k].joints:
                     if jt.kind not in MOVING_KINDS:
@@ -307,6 +319,7 @@ def find_chain(
                             f"chain cannot be locked; remove it or choose another tip"
                         )
                     locked.append(jt.name)
+            lumped.add(k)
             current.bodies.append(bodies[k].name)
             if bodies[k].inertial is not None:
                 current.parts.append(bodies[k].inertial)
@@ -318,13 +331,20 @@ def find_chain(
     for k in children[base_i]:
         if k not in on_path:
             ignored.extend(bodies[x].name for x in _subtree(k, children))
-    for lk in links:
-        if not lk.intermediate and not lk.parts:
-            raise ModelError(
-                f"{source}: {lk.owner.element}: moved by {lk.joint.element} but has no "
-                f"<inertial>, nor has any {kind} fixed to it; zrp needs the mass of every "
-                f"moving {kind} (give it an <inertial> with mass 0 if it is massless)"
-            )
+    # Defects the chain does not use (a locked branch's joint, a body off the chain): the
+    # import is exact without them, so they are said, not refused.
+    chain_joints = {id(jt) for i in path[1:] for jt in bodies[i].joints}
+    unused = [b.defect for k, b in enumerate(bodies) if b.defect and k not in lumped]
+    unused += [jt.defect for b in bodies for jt in b.joints
+               if jt.defect and id(jt) not in chain_joints]
+    if unused:
+        warnings.warn(f"{source}: not used by the chain {bodies[base_i].name} -> "
+                      f"{tip_name or bodies[tip_i].name}, so not refused: " + "; ".join(unused),
+                      ConversionWarning, stacklevel=4)
+    massless = [lk.owner.name for lk in links if not lk.intermediate and not lk.parts]
+    notes = []
+    if massless:  # URDF allows links without <inertial> (virtual links between joints)
+        notes.append(f"no mass data (no <inertial>), read as massless: {', '.join(massless)}")
     frame = bodies[tip_i].frame if tip_frame is None else tip_frame
     chain = Chain(
         base=bodies[base_i].name,
@@ -334,6 +354,7 @@ def find_chain(
         locked=tuple(locked),
         ignored=tuple(ignored),
         source=source,
+        notes=tuple(notes),
     )
     return chain, links, base_i, frame
 
@@ -416,7 +437,7 @@ def arm_from_tree(
     for msg in arm.triangle_violations():
         warnings.warn(msg, NonPhysicalInertiaWarning, stacklevel=4)
     if notes:
-        chain = replace(chain, notes=tuple(notes))
+        chain = replace(chain, notes=chain.notes + tuple(notes))
     return arm, chain
 
 

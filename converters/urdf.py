@@ -186,11 +186,15 @@ def _parse_xml(data: bytes, src: str):
         raise ModelError(f"{src}: malformed XML: {exc.msg or exc}") from None
 
 
-def _check_document(root, src: str) -> tuple[dict, dict]:
+def _check_document(root, src: str) -> tuple[dict, dict, dict]:
     """Everything yourdfpy would trip over, with messages naming the element and line.
 
-    Returns the ``<link>`` and ``<joint>`` elements by name.
+    Returns the ``<link>`` and ``<joint>`` elements by name, and the defects that matter only
+    where the chain uses the element (a negative mass, a zero axis, a ``<mimic>`` of a joint
+    the file lacks), by link or joint name: :func:`converters.tree.find_chain` refuses them on
+    the chain and warns about them off it.
     """
+    defects: dict = {}
     if root.tag != "robot":
         raise ModelError(f"{src}: not a URDF: the root element is <{root.tag}>, not <robot>")
     if not root.get("name"):
@@ -209,7 +213,7 @@ def _check_document(root, src: str) -> tuple[dict, dict]:
                 raise ModelError(f"{src}: {_where(el, '<inertial>')}: no <mass>")
             (m,) = _numbers(mass, "value", 1, src, el, "")
             if m < 0:
-                raise ModelError(f"{src}: {_where(el, '<mass>')}: negative mass {m!r}")
+                defects[("link", el.get("name"))] = f"{_where(el, '<mass>')}: negative mass {m!r}"
             inertia = inertial.find("inertia")
             if inertia is None:
                 raise ModelError(f"{src}: {_where(el, '<inertial>')}: no <inertia>")
@@ -242,7 +246,8 @@ def _check_document(root, src: str) -> tuple[dict, dict]:
         if axis is not None:
             xyz = _numbers(axis, "xyz", 3, src, el, "1 0 0")
             if jtype in ("revolute", "continuous", "prismatic") and not np.any(xyz):
-                raise ModelError(f"{src}: {_where(el, '<axis>')}: zero axis {axis.get('xyz')!r}")
+                defects[("joint", el.get("name"))] = (f"{_where(el, '<axis>')}: zero axis "
+                                                      f"{axis.get('xyz')!r}")
         limit = el.find("limit")
         if limit is not None:
             for a in ("lower", "upper", "effort", "velocity"):
@@ -264,11 +269,27 @@ def _check_document(root, src: str) -> tuple[dict, dict]:
     for el in joints.values():
         mimic = el.find("mimic")
         if mimic is not None and mimic.get("joint") not in joints:
-            raise ModelError(
-                f"{src}: {_where(el, '<mimic>')}: mimics joint {mimic.get('joint')!r}, which "
-                f"the file does not have"
+            defects[("joint", el.get("name"))] = (
+                f"{_where(el, '<mimic>')}: mimics joint {mimic.get('joint')!r}, which the file "
+                f"does not have"
             )
-    return links, joints
+    return links, joints, defects
+
+
+def _limits(limit) -> tuple[float, float]:
+    """A revolute or prismatic joint's range from its ``<limit>`` element (-inf/inf: unknown).
+
+    A missing ``lower`` or ``upper`` is unknown, not 0 (urdfdom's default), and so is a range
+    with ``lower == upper`` (a range of one point, which is what a ``<limit>`` giving only
+    ``effort`` and ``velocity`` reads as): MuJoCo's URDF importer ignores such a limit too.
+    The :data:`~converters.tree.UNLIMITED` stand-ins are read back as unknown.
+    """
+    lower, upper = (limit.get(a) for a in ("lower", "upper"))
+    lo = -np.inf if lower is None else float(lower)
+    hi = np.inf if upper is None else float(upper)
+    if lo == hi:
+        return -np.inf, np.inf
+    return read_limit(lo, hi)
 
 
 def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
@@ -281,7 +302,7 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
 
     data, src, _ = read_source(source)
     root = _parse_xml(data, src)
-    link_el, joint_el = _check_document(root, src)
+    link_el, joint_el, defects = _check_document(root, src)
     try:
         robot = yourdfpy.URDF.load(
             io.BytesIO(data), build_scene_graph=False, load_meshes=False,
@@ -324,17 +345,16 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
         joints = []
         if joint is not None and joint.type != "fixed":
             el = joint_el[joint.name]
+            defect = defects.get(("joint", joint.name))
             axis = frame[:3, :3] @ np.asarray(joint.axis, dtype=float)
-            axis = axis / np.linalg.norm(axis)
+            if np.any(axis):
+                axis = axis / np.linalg.norm(axis)
+            limits = (-np.inf, np.inf)
             if joint.type in ("revolute", "prismatic"):
-                limits = read_limit(joint.limit.lower or 0.0, joint.limit.upper or 0.0)
+                limits = _limits(el.find("limit"))
                 if limits[0] > limits[1]:
-                    raise ModelError(
-                        f"{src}: {_where(el, '<limit>')}: lower {limits[0]!r} > upper "
-                        f"{limits[1]!r}"
-                    )
-            else:
-                limits = (-np.inf, np.inf)
+                    defect = (f"{_where(el, '<limit>')}: lower {limits[0]!r} > upper "
+                              f"{limits[1]!r}")
             collar = el.find("zrp")
             joints.append(TreeJoint(
                 name=joint.name,
@@ -345,6 +365,7 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
                 limits=limits,
                 mimic=joint.mimic.joint if joint.mimic is not None else None,
                 distal=collar is not None and collar.get("collar") == "distal",
+                defect=defect,
             ))
         inertial = None
         if link.inertial is not None:
@@ -357,7 +378,8 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
             )
         index[name] = len(bodies)
         bodies.append(TreeBody(name=name, parent=parent, frame=frame, element=_where(link_el[name]),
-                               joints=joints, inertial=inertial))
+                               joints=joints, inertial=inertial,
+                               defect=defects.get(("link", name))))
         for child_joint in children[name]:
             origin = np.eye(4) if child_joint.origin is None else np.asarray(child_joint.origin)
             queue.append((child_joint.child, index[name], child_joint, frame @ origin))

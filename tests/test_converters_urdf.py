@@ -257,8 +257,6 @@ ERRORS = [
      "tcp", "no root link"),
     ("several roots", _edit('<link name="tcp"/>', '<link name="tcp"/><link name="stray"/>'),
      "tcp", "several root links \\('world', 'stray'\\)"),
-    ("missing inertial", _without_inertials("l4", "sensor"),
-     "tcp", "link 'l4'.*moved by joint 'j4'.*no <inertial>"),
     ("ambiguous tip", BASE, None, "ambiguous tip.*'sensor', 'finger', 'finger2', 'tcp'"),
     ("zero axis", _edit('<axis xyz="0 0.6 0.8"/>', '<axis xyz="0 0 0"/>'),
      "tcp", "joint 'j3': <axis>.*zero axis '0 0 0'"),
@@ -286,6 +284,28 @@ def test_bad_urdf_gives_model_error_naming_the_element(label, text, tip, message
     base = "l3" if label == "tip above base" else None
     with pytest.raises(zrp.ModelError, match=message):
         converters.from_urdf(text, base_link=base, tip_link=tip)
+
+
+def test_link_without_inertial_is_massless():
+    arm, chain = import_urdf(_without_inertials("l4", "sensor"), tip_link="tcp")
+    assert arm.mass[3] == 0.0 and not arm.inertia[3].any()
+    np.testing.assert_array_equal(arm.c[3], [0.0, 0.0, 0.0])  # at the joint centre
+    assert chain.notes == ("no mass data (no <inertial>), read as massless: l4",)
+
+
+@pytest.mark.parametrize("label, text, message", [
+    ("mimic of a missing joint", _edit('<mimic joint="finger_joint"', '<mimic joint="gone"'),
+     "joint 'finger_mimic': <mimic>.*mimics joint 'gone', which the file does not have"),
+    ("zero axis", _edit('<axis xyz="0 0.6 0.8"/>', '<axis xyz="0 0 0"/>'),
+     "joint 'j3': <axis>.*zero axis"),
+])
+def test_defect_is_refused_on_the_chain_and_a_warning_off_it(label, text, message):
+    with pytest.warns(converters.ConversionWarning, match="not used by the chain.*" + message):
+        converters.from_urdf(text, base_link="l3" if label == "zero axis" else None,
+                             tip_link="tcp" if label == "zero axis" else "l2")
+    if label == "zero axis":
+        with pytest.raises(zrp.ModelError, match=message):
+            converters.from_urdf(text, tip_link="tcp")
 
 
 def test_missing_file_gives_model_error(tmp_path):

@@ -78,8 +78,10 @@ def check_arm(arm: Arm) -> list[ModelWarning]:
 
     - ``triangle``: principal moments A + B < C (no rigid body has them);
     - ``massless``: a moving link with (nearly) no mass;
-    - ``mass``: a link heavier than a solid tungsten block of its size;
-    - ``gyration``: a radius of gyration sqrt(I/m) larger than the link;
+    - ``mass``: a link heavier than a solid tungsten block of its size (at least its radius of
+      gyration);
+    - ``gyration``: a radius of gyration sqrt(I/m) larger than the link (not checked when all
+      joint centres and the hand point coincide);
     - ``mass_centre``: a mass centre far from every link of the arm (not checked when all
       joint centres and the hand point coincide).
     """
@@ -108,13 +110,16 @@ def check_arm(arm: Arm) -> list[ModelWarning]:
                 f"moving link with mass {m:.3g} kg and principal moments "
                 f"{', '.join(f'{x:.3g}' for x in moments)} kg m^2{last}")))
             continue
-        block = MAX_DENSITY * (2.0 * size) ** 3
+        radius = float(np.sqrt(max(C, 0.0) / m))
+        # The link reaches at least as far from its mass centre as its radius of gyration:
+        # a rotor whose tip sits on its joint has no length, but it has a radius.
+        extent = max(size, radius)
+        block = MAX_DENSITY * (2.0 * extent) ** 3
         if m > block:
             out.append(ModelWarning(link, "mass", (
-                f"mass {m:.4g} kg exceeds a solid tungsten block {2 * size:.3g} m across "
+                f"mass {m:.4g} kg exceeds a solid tungsten block {2 * extent:.3g} m across "
                 f"({block:.3g} kg): a unit error?")))
-        radius = float(np.sqrt(max(C, 0.0) / m))
-        if radius > GYRATION_FACTOR * size:
+        if lengths.sum() > 0 and radius > GYRATION_FACTOR * size:  # a point arm has no size
             out.append(ModelWarning(link, "gyration", (
                 f"radius of gyration {radius:.3g} m (sqrt({C:.4g} kg m^2 / {m:.4g} kg)) is "
                 f"larger than the link ({size:.3g} m)")))
