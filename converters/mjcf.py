@@ -342,7 +342,7 @@ def mujoco_model(arm: Arm, *, limits: bool = True) -> MujocoModel:
                          f"{one_line(exc)}") from None
     si = arm.to_si()
     notes = [f"MuJoCo's compiler warned: {w}" for w in dict.fromkeys(said)]
-    patched: list[int] = []
+    exact = {}
     for b in plan:
         fixes = int(b.placeholder) + int(b.balanced)
         if fixes:
@@ -350,15 +350,35 @@ def mujoco_model(arm: Arm, *, limits: bool = True) -> MujocoModel:
                          f"of body {b.name!r} were restored to the exact values")
         notes.extend(b.notes[fixes:])  # massless links merged into the body: exact
         i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name)
-        j = b.link
-        moments, axes = principal_axes(si.inertia[j])
+        exact[i] = (si.mass[b.link], si.c[b.link], si.inertia[b.link])  # body axes = base axes
+    notes.extend(f"MuJoCo warned: {w}" for w in set_mass_properties(model, exact))
+    notes.append("every link's mass, mass centre and inertia (principal moments and axes of the "
+                 "exact tensor) were set in the compiled model, body_sameframe cleared")
+    return MujocoModel(model, notes)
+
+
+def set_mass_properties(model, exact: dict) -> list[str]:
+    """Set bodies' mass properties in a compiled MuJoCo model (in place), bypassing the
+    compiler's limits (see :func:`mujoco_model` for why each step is needed).
+
+    Args:
+        model: the compiled ``mujoco.MjModel``.
+        exact: body id -> (mass, mass centre, inertia tensor about it), in the body's frame.
+
+    Returns:
+        what MuJoCo warned about while recomputing the derived constants (``mj_setConst``).
+    """
+    import mujoco
+
+    patched = list(exact)
+    for i, (mass, com, inertia) in exact.items():
+        moments, axes = principal_axes(np.asarray(inertia, dtype=float))
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, axes.ravel())
-        model.body_mass[i] = si.mass[j]
-        model.body_ipos[i] = si.c[j]
+        model.body_mass[i] = mass
+        model.body_ipos[i] = com
         model.body_inertia[i] = np.maximum(moments, 0.0)
         model.body_iquat[i] = quat
-        patched.append(i)
 
     def clear_flags():
         model.body_sameframe[patched] = int(mujoco.mjtSameFrame.mjSAMEFRAME_NONE)
@@ -368,11 +388,8 @@ def mujoco_model(arm: Arm, *, limits: bool = True) -> MujocoModel:
     clear_flags()  # mj_setConst refuses a body flagged simple whose frames no longer agree
     with mujoco_warnings() as said:
         mujoco.mj_setConst(model, mujoco.MjData(model))
-    notes.extend(f"MuJoCo warned: {w}" for w in dict.fromkeys(said))
     clear_flags()  # mj_setConst derives body_sameframe anew, with the compiler's tolerance
-    notes.append("every link's mass, mass centre and inertia (principal moments and axes of the "
-                 "exact tensor) were set in the compiled model, body_sameframe cleared")
-    return MujocoModel(model, notes)
+    return list(dict.fromkeys(said))
 
 
 # -- reading --------------------------------------------------------------------------------

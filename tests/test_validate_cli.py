@@ -152,8 +152,9 @@ MASSLESS = """<robot name="m">
 """
 
 
-def test_engine_refusing_a_file_is_left_out_with_a_note(tmp_path, capsys):
-    # MuJoCo refuses a massless moving body; zrp and Pinocchio are still compared
+def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path, capsys):
+    # MuJoCo's compiler refuses a massless moving body: a placeholder is compiled and the
+    # exact (zero) mass properties set in the compiled model, so all three engines compare
     path = tmp_path / "massless.urdf"
     path.write_text(MASSLESS)
     report = tmp_path / "report"
@@ -161,10 +162,11 @@ def test_engine_refusing_a_file_is_left_out_with_a_note(tmp_path, capsys):
                  "--no-progress"])
     out = capsys.readouterr().out
     assert code == 0, out
-    assert ("note: massless.urdf: mujoco[massless.urdf]: NOT COMPARED: MuJoCo refuses "
-            "massless.urdf: Error: mass and inertia of moving bodies must be larger than "
-            "mjMINVAL") in out
+    assert ("note: massless.urdf: mujoco[massless.urdf]: MuJoCo refuses massless.urdf as it is "
+            "(Error: mass and inertia of moving bodies must be larger than mjMINVAL") in out
+    assert "l1: below the compiler's minimum mass or inertia for a moving body" in out
     assert "warning: massless.urdf: link 2 (joint 1 'j1'): moving link with mass 0 kg" in out
     run = ValidationRun.from_json((report / "run.json").read_text())
-    assert {e.name for e in run.engines} == {"zrp[massless.urdf]", "pinocchio[massless.urdf]"}
-    assert len(run.comparisons) == len(QUANTITIES)
+    assert {e.name for e in run.engines} == {"zrp[massless.urdf]", "pinocchio[massless.urdf]",
+                                             "mujoco[massless.urdf]"}
+    assert len(run.comparisons) == 3 * len(QUANTITIES)

@@ -15,6 +15,8 @@ from converters import robots
 from converters.tree import ConversionWarning
 from converters.urdf import import_urdf
 from validation.checks import check_arm
+from validation.compare import QUANTITIES
+from validation.run import ModelFile, validate
 from validation.states import random_states
 from zrp.cli import main
 
@@ -85,3 +87,40 @@ def test_rotor_on_its_joint_is_not_denser_than_tungsten():
     # ... while a grams-as-kilograms rotor still is
     heavy = arm.replace(mass=arm.mass * 1e6)
     assert "mass" in [w.kind for w in check_arm(heavy)]
+
+
+# -- every engine loads what the chain needs ---------------------------------------------------
+
+CHAINS = [  # file, base, tip, what the engines had to do
+    ("so_arm_description/urdf/so100.urdf", "base", "gripper", "buildReducedModel refuses"),
+    ("go1_description/urdf/go1.urdf", "trunk", "FL_foot", "reduced to the chain"),
+    ("hyq_description/robots/hyq_no_sensors.urdf", "base_link", "lf_foot",
+     "lumped into it ('lf_foot' was refused)"),
+    ("tiago_description/robots/tiago.urdf", "torso_lift_link", "arm_tool_link",
+     "'base_antenna_left_link' was refused"),
+    ("anymal_c_simple_description/urdf/anymal.urdf", "base", "RH_FOOT", "reduced to the chain"),
+    ("human_description/robots/human.urdf", None, "left_foot", "compiled with a placeholder"),
+    ("alex_description/urdf/alex_psyonic_hands.urdf", None, "RightGripperYawLink",
+     "lumped into it"),
+]
+
+
+@pytest.mark.parametrize("path, base, tip, said", CHAINS, ids=[c[0].split("/")[0] for c in CHAINS])
+def test_every_engine_compares_the_chain_of_a_file_it_refuses_as_a_whole(path, base, tip, said):
+    run = validate([ModelFile(erd(path), base, tip)], states=40, progress=False, worked=False)
+    assert sorted(e.name.split("[")[0] for e in run.engines) == ["mujoco", "pinocchio", "zrp"]
+    assert len(run.comparisons) == 3 * len(QUANTITIES)
+    assert run.passed, [str(c.max_rel) for c in run.failures]
+    notes = run.models[0].notes
+    assert any(said in n for n in notes), notes
+    assert not any("NOT COMPARED" in n or "NOT the file's" in n for n in notes)
+
+
+def test_mujoco_warnings_go_into_the_notes(tmp_path, monkeypatch, capfd):
+    monkeypatch.chdir(tmp_path)
+    run = validate([erd(DOUBLE_PENDULUM)], states=10, progress=False, worked=False)
+    out, err = capfd.readouterr()
+    assert "WARNING" not in out + err
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert ("mujoco[double_pendulum.urdf]: MuJoCo warned: joint 'joint1' has equal lower and "
+            "upper limits, limit ignored") in run.models[0].notes

@@ -18,13 +18,14 @@ warns about while computing (a nearly singular mass matrix, say) is kept in the 
 from __future__ import annotations
 
 import contextlib
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from converters.mjcf import mujoco_warnings
+from converters.mjcf import mujoco_warnings, set_mass_properties
 from converters.tree import one_line
 from zrp.errors import ModelError
 
@@ -250,6 +251,11 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
     visual and collision elements are dropped and ``fusestatic`` turned off, so that every link,
     also the tip behind fixed joints, stays a body.
 
+    When MuJoCo's compiler refuses a URDF for a body off the chain (go1's ``base`` with an
+    inertia of 1e-6 in every entry, tiago's antennas) or for a massless link on it (a link
+    without ``<inertial>``), a copy reduced to the chain is compiled instead, exactly as zrp's
+    import reads the file (:func:`_reduce_to_chain`), and the notes say so.
+
     Args:
         path: a ``.urdf`` or MJCF (``.xml``/``.mjcf``) file.
         joint_names: the chain's moving joints, base to tip (the ZRP import's).
@@ -262,14 +268,15 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
     notes = [f"{name}: {path.name} loaded directly by MuJoCo's "
              + ("URDF importer (visual and collision elements dropped, fusestatic off)"
                 if urdf else "MJCF compiler")]
-    if urdf:
-        spec = mujoco.MjSpec.from_string(_strip_urdf_geometry(path))
-        spec.compiler.fusestatic = False
-        spec.compiler.discardvisual = True
-        for e in list(spec.equalities):  # mimic joints; their branch is locked below
-            spec.delete(e)
-    else:
-        spec = mujoco.MjSpec.from_file(str(path))
+    with mujoco_warnings() as said:  # MuJoCo's importer warns, e.g. about limits it ignores
+        if urdf:
+            spec = mujoco.MjSpec.from_string(_strip_urdf_geometry(path))
+            spec.compiler.fusestatic = False
+            spec.compiler.discardvisual = True
+            for e in list(spec.equalities):  # mimic joints; their branch is locked below
+                spec.delete(e)
+        else:
+            spec = mujoco.MjSpec.from_file(str(path))
     names = [j.name for j in spec.joints]
     missing = [j for j in joint_names if j not in names]
     if missing:
@@ -284,20 +291,30 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
         if not urdf:
             for e in list(spec.equalities):
                 spec.delete(e)
-    with mujoco_warnings() as said:
+    exact: dict = {}
+    with mujoco_warnings() as more:
         try:
             model = spec.compile()
         except ValueError as exc:
-            if "inertia" not in str(exc) or spec.compiler.balanceinertia:
+            if urdf:
+                model, exact, reduced = _reduce_to_chain(spec, path, exc, joint_names,
+                                                         tip_link, base_link)
+                notes += [f"{name}: {x}" for x in reduced]
+            elif "inertia" not in str(exc) or spec.compiler.balanceinertia:
                 raise
-            # MuJoCo refuses inertias violating the triangle inequality; loading the file as
-            # it is would be impossible, so let MuJoCo balance them and say that its model
-            # differs.
-            spec.compiler.balanceinertia = True
-            model = spec.compile()
-            notes.append(f"{name}: MuJoCo refused an inertia ({one_line(exc)}); compiled with "
-                         "balanceinertia, so MuJoCo's model is NOT the file's")
-    notes.extend(f"{name}: MuJoCo's compiler warned: {w}" for w in dict.fromkeys(said))
+            else:
+                # MuJoCo refuses inertias violating the triangle inequality; loading the file
+                # as it is would be impossible, so let MuJoCo balance them and say that its
+                # model differs.
+                spec.compiler.balanceinertia = True
+                model = spec.compile()
+                notes.append(f"{name}: MuJoCo refused an inertia ({one_line(exc)}); compiled "
+                             "with balanceinertia, so MuJoCo's model is NOT the file's")
+    said += more
+    notes.extend(f"{name}: MuJoCo warned: {w}" for w in dict.fromkeys(said))
+    if exact:
+        ids = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b): v for b, v in exact.items()}
+        notes.extend(f"{name}: MuJoCo warned: {w}" for w in set_mass_properties(model, ids))
     bodies = [model.body(i).name for i in range(model.nbody)]
     sites = [model.site(i).name for i in range(model.nsite)]
     offset = None
@@ -322,3 +339,154 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
     ids = [model.joint(j).id for j in joint_names]
     return MujocoEngine(model, hand, hand_offset=offset, joint_ids=ids, base=base, name=name,
                         model_name=model_name, notes=notes)
+
+
+_ELEMENT = re.compile(r"Element name '([^']*)'")
+
+
+def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_link: str,
+                     base_link: str | None):
+    """Compile a URDF's spec that MuJoCo refused, changed only where the refusal is and only
+    as zrp's import reads the file (:mod:`converters.tree`), until MuJoCo accepts it:
+
+    - a body the chain does not move (the base, what is above it or hangs off it): its mass
+      is dropped (it cannot change the chain's dynamics);
+    - a body in a branch of the chain (locked at zero): the branches of the chain body they
+      hang from are lumped into it (mass, mass centre and inertia combined exactly) and
+      removed;
+    - a moving body below the compiler's minimum mass or inertia (a link without
+      ``<inertial>``): compiled with :mod:`converters.mjcf`'s placeholder, its exact mass
+      properties set in the compiled model afterwards.
+
+    An inertia on the chain violating the triangle inequality is compiled with
+    ``balanceinertia`` (and said to be NOT the file's); anything else is refused as MuJoCo
+    refused it.
+
+    Returns:
+        (compiled model, body name -> exact (mass, mass centre, inertia) in the body's frame
+        to set in the compiled model, notes).
+
+    Raises:
+        ValueError: MuJoCo's refusal, when it is not of the kinds above.
+    """
+    from converters.mjcf import PLACEHOLDER_MASS, PLACEHOLDER_MOMENT
+    from converters.tree import combine
+    from converters.urdf import urdf_tree
+
+    tree, *_ = urdf_tree(path)
+    by_name = {b.name: b for b in tree}
+    world = spec.worldbody.name
+    # (the spec's bodies' own child lists cannot be read after a failed compile)
+    parent = {b.name: b.parent.name for b in spec.bodies if b.name != world}
+    children: dict = {}
+    for child, up in parent.items():
+        children.setdefault(up, []).append(child)
+
+    def subtree(name: str) -> list[str]:
+        out = [name]
+        for c in children.get(name, ()):
+            out += subtree(c)
+        return out
+
+    with_joint = {j.parent.name for j in spec.joints if j.name in joint_names}
+    path_bodies = [tip_link if tip_link in parent else world]
+    while path_bodies[-1] != (base_link or world) and path_bodies[-1] != world:
+        path_bodies.append(parent[path_bodies[-1]])
+    path_bodies.reverse()
+    on_path = set(path_bodies)
+    link_of: dict = {}  # a body the chain moves -> the body of the chain joint moving it
+    owner = None
+    for b in path_bodies:
+        owner = b if b in with_joint else owner
+        if owner is not None:
+            link_of[b] = owner
+            for child in children.get(b, ()):
+                if child not in on_path:
+                    link_of.update((k, owner) for k in subtree(child))
+    exact: dict = {}
+    dropped = None
+    lumped: list[str] = []
+    placeholders: list[str] = []
+    notes = [f"MuJoCo refuses {path.name} as it is ({one_line(refusal)}); compiled a copy "
+             f"reduced to the chain, as zrp's import reads it:"]
+    for _ in range(len(parent) + 3):
+        message = one_line(refusal)
+        found = _ELEMENT.search(message)
+        body = found.group(1) if found else None
+        if body is not None and body not in link_of and dropped is None:
+            dropped = [b for b in parent if b not in link_of]
+            for b in dropped:
+                _set_inertial(spec.body(b), 0.0, np.zeros(3), np.zeros((3, 3)))
+            notes.append(f"the mass of the {len(dropped)} bodies the chain does not move "
+                         f"dropped ({body!r} was refused)")
+        elif body in link_of and body != link_of[body] and link_of[body] not in lumped:
+            # zrp's link: the joint's body, the bodies fixed to it and the branches off them
+            owner = link_of[body]
+            group = [k for k, v in link_of.items() if v == owner and k != owner]
+            parts = [by_name[k].inertial for k in [owner, *group]
+                     if by_name[k].inertial is not None]
+            frame = by_name[owner].frame
+            mass, com, inertia = combine(parts) if parts else (0.0, None, np.zeros((3, 3)))
+            R, p = frame[:3, :3], frame[:3, 3]
+            local = (mass, np.zeros(3) if com is None else R.T @ (com - p), R.T @ inertia @ R)
+            _set_inertial(spec.body(owner), *local)
+            exact.pop(owner, None)
+            for k in group:
+                if k in on_path:  # kept, for the frames on the way to the tip
+                    _set_inertial(spec.body(k), 0.0, np.zeros(3), np.zeros((3, 3)))
+                elif parent[k] in on_path:
+                    spec.delete(spec.body(k))
+            lumped.append(owner)
+            notes.append(f"the bodies moving with {owner!r} lumped into it ({body!r} was "
+                         f"refused): {', '.join(group)}")
+            if mass < PLACEHOLDER_MASS or np.linalg.eigvalsh(local[2])[0] < PLACEHOLDER_MOMENT:
+                exact[owner] = local
+                _set_inertial(spec.body(owner), max(mass, PLACEHOLDER_MASS), local[1],
+                              local[2] + PLACEHOLDER_MOMENT * np.eye(3))
+        elif body in link_of and body not in lumped and "mjMINVAL" in message and \
+                body not in exact:
+            t = by_name[body]
+            R, p = t.frame[:3, :3], t.frame[:3, 3]
+            if t.inertial is None:
+                local = (0.0, np.zeros(3), np.zeros((3, 3)))
+            else:
+                i = t.inertial
+                local = (i.mass, R.T @ (i.com - p), R.T @ i.inertia @ R)
+            exact[body] = local
+            _set_inertial(spec.body(body), max(local[0], PLACEHOLDER_MASS), local[1],
+                          local[2] + PLACEHOLDER_MOMENT * np.eye(3))
+            placeholders.append(body)
+        elif "balanceinertia" in message and not spec.compiler.balanceinertia:
+            spec.compiler.balanceinertia = True  # on the chain: said, and compared as it is
+            notes.append(f"MuJoCo refuses the inertia of {body!r} on the chain; compiled with "
+                         f"balanceinertia, so MuJoCo's model is NOT the file's")
+        else:
+            raise refusal
+        try:
+            model = spec.compile()
+            break
+        except ValueError as exc:
+            refusal = exc
+    else:  # pragma: no cover - every step changes a body that was refused
+        raise refusal
+    if placeholders:
+        notes.append(f"{', '.join(placeholders)}: below the compiler's minimum mass or "
+                     f"inertia for a moving body; compiled with a placeholder (mass "
+                     f"{PLACEHOLDER_MASS:g} kg, {PLACEHOLDER_MOMENT:g} kg m^2 added to each "
+                     f"moment), the exact values set in the compiled model")
+    return model, exact, [notes[0] + " " + "; ".join(notes[1:])]
+
+
+def _set_inertial(body, mass: float, com: np.ndarray, inertia: np.ndarray) -> None:
+    """An explicit inertial for a spec body (SI, body frame)."""
+    from converters.tree import principal_axes
+
+    moments, axes = principal_axes(np.asarray(inertia, dtype=float))
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.ravel())
+    body.explicitinertial = True
+    body.mass = float(mass)
+    body.ipos = np.asarray(com, dtype=float)
+    body.iquat = quat
+    body.inertia = np.maximum(moments, 0.0)  # principal moments, as the compiler stores them
+    body.fullinertia = [np.nan] * 6  # (unset: the compiler would check it again)

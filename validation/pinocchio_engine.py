@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from converters.tree import one_line
 from converters.urdf import pinocchio_configuration
 from zrp.errors import ModelError
 
@@ -21,12 +22,18 @@ from .engine import BaseFrame, states_2d
 
 
 class PinocchioEngine:
-    """Pinocchio on a model whose joints are exactly the arm's, in order (SI).
+    """Pinocchio on a model whose joints include the arm's (SI).
+
+    Joints of the model that are not the arm's are locked at zero: held at their neutral
+    configuration with zero rate and acceleration, and forward dynamics solves for the arm's
+    joints only (the mass matrix block and bias forces of the arm's joints), which is what a
+    model with those joints removed computes.
 
     Args:
         model: the Pinocchio model (revolute and prismatic joints, one dof each).
         hand_frame: id of the frame whose placement is zrp's tool frame at the hand point.
-        joint_ids: Pinocchio joint id of each arm joint, in the arm's order (default: 1..n).
+        joint_ids: Pinocchio joint id of each arm joint, in the arm's order (default: every
+            joint of the model, 1..njoints-1).
         base: pose of zrp's base frame in Pinocchio's world (default: the same).
         name, model_name, notes: see :class:`validation.engine.Engine`.
     """
@@ -41,14 +48,13 @@ class PinocchioEngine:
         self.name = name
         self.version = pin.__version__
         self.model = model_name
-        self.n = model.nv
         self.notes = list(notes or [])
         ids = list(range(1, model.njoints)) if joint_ids is None else list(joint_ids)
-        if len(ids) != model.nv:
-            raise ValueError(f"{len(ids)} joint ids for a model with nv = {model.nv}")
-        joints = [model.joints[i] for i in ids]
-        if any(j.nv != 1 for j in joints):
+        self.n = len(ids)
+        if any(j.nv != 1 for j in list(model.joints)[1:]):
             raise ValueError("Pinocchio model has joints with more than one dof")
+        joints = [model.joints[i] for i in ids]
+        self._locked = self.n < model.nv  # other joints held at zero
         # v index of each arm joint (the configuration layout is pinocchio_configuration's)
         self._iv = np.array([j.idx_v for j in joints])
 
@@ -59,8 +65,8 @@ class PinocchioEngine:
         return pinocchio_configuration(self.pin_model, self._v(q))
 
     def _v(self, x: np.ndarray) -> np.ndarray:
-        """Arm-ordered (N, n) -> Pinocchio v order."""
-        out = np.empty_like(x)
+        """Arm-ordered (N, n) -> Pinocchio v order (N, nv), locked joints at zero."""
+        out = np.zeros((len(x), self.pin_model.nv))
         out[:, self._iv] = x
         return out
 
@@ -75,20 +81,23 @@ class PinocchioEngine:
         m, d = self.pin_model, self.data
         Q, V, A = self._config(q), self._v(qd), self._v(qdd)
         out = np.array([pin.rnea(m, d, Q[i], V[i], A[i]) for i in range(len(Q))])
-        return self._arm(out.reshape(len(Q), self.n))
+        return self._arm(out.reshape(len(Q), m.nv))
 
     def forward_dynamics(self, q, qd, tau):
         q, qd, tau = states_2d(q, qd, tau, n=self.n)
         m, d = self.pin_model, self.data
         Q, V, T = self._config(q), self._v(qd), self._v(tau)
+        if self._locked:  # the arm's joints accelerate, the locked ones do not
+            H, b = self.mass_matrix(q), self.bias_forces(q, qd)
+            return np.linalg.solve(H, (tau - b)[..., None])[..., 0]
         out = np.array([pin.aba(m, d, Q[i], V[i], T[i]) for i in range(len(Q))])
-        return self._arm(out.reshape(len(Q), self.n))
+        return self._arm(out.reshape(len(Q), m.nv))
 
     def mass_matrix(self, q):
         (q,) = states_2d(q, n=self.n)
         m, d = self.pin_model, self.data
         Q = self._config(q)
-        M = np.array([pin.crba(m, d, Q[i]) for i in range(len(Q))]).reshape(-1, self.n, self.n)
+        M = np.array([pin.crba(m, d, Q[i]) for i in range(len(Q))]).reshape(-1, m.nv, m.nv)
         # crba fills the upper triangle only: mirror it
         M = np.triu(M) + np.triu(M, 1).transpose(0, 2, 1)
         return M[:, self._iv][:, :, self._iv]
@@ -98,7 +107,7 @@ class PinocchioEngine:
         m, d = self.pin_model, self.data
         Q, V = self._config(q), self._v(qd)
         out = np.array([pin.nonLinearEffects(m, d, Q[i], V[i]) for i in range(len(Q))])
-        return self._arm(out.reshape(len(Q), self.n))
+        return self._arm(out.reshape(len(Q), m.nv))
 
     def hand_pose(self, q):
         (q,) = states_2d(q, n=self.n)
@@ -118,7 +127,7 @@ class PinocchioEngine:
         Q = self._config(q)
         frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         J = np.array([pin.computeFrameJacobian(m, d, Q[i], f, frame) for i in range(len(Q))])
-        return self.base.jacobian(J.reshape(len(Q), 6, self.n)[:, :, self._iv])
+        return self.base.jacobian(J.reshape(len(Q), 6, m.nv)[:, :, self._iv])
 
 
 def from_arm(arm, *, name: str = "pinocchio", model_name: str | None = None) -> PinocchioEngine:
@@ -140,7 +149,10 @@ def from_urdf(path: str | Path, *, joint_names: list[str] | tuple[str, ...], tip
 
     Joints not in ``joint_names`` (branches such as fingers, and anything above the base link)
     are locked at zero with ``pinocchio.buildReducedModel``; their links' masses stay attached
-    to the links they hang from. The hand is the ``tip_link`` frame.
+    to the links they hang from. Where ``buildReducedModel`` fails (it cannot tell a joint
+    from a link of the same name, as in so100's ``gripper``), the full model is kept and
+    :class:`PinocchioEngine` holds those joints at zero instead. The hand is the
+    ``tip_link`` frame.
 
     Args:
         path: the URDF file.
@@ -156,12 +168,15 @@ def from_urdf(path: str | Path, *, joint_names: list[str] | tuple[str, ...], tip
         raise ModelError(f"{path}: Pinocchio's model has no joint {missing[0]!r}")
     lock = [i for i in range(1, full.njoints) if names[i] not in joint_names]
     notes = [f"{name}: {Path(path).name} loaded directly by pinocchio.buildModelFromUrdf"]
+    model = full
     if lock:
-        model = pin.buildReducedModel(full, lock, pin.neutral(full))
-        notes.append(f"{name}: locked at zero with buildReducedModel: "
-                     + ", ".join(names[i] for i in lock))
-    else:
-        model = full
+        locked = ", ".join(names[i] for i in lock)
+        try:
+            model = pin.buildReducedModel(full, lock, pin.neutral(full))
+            notes.append(f"{name}: locked at zero with buildReducedModel: {locked}")
+        except (RuntimeError, ValueError) as exc:
+            notes.append(f"{name}: buildReducedModel refuses the model ({one_line(exc)}); "
+                         f"the full model is used with these joints held at zero: {locked}")
     ids = [model.getJointId(j) for j in joint_names]
     body = pin.FrameType.BODY  # a link's frame (a joint may have the same name)
     if not model.existFrame(tip_link, body):
