@@ -11,8 +11,9 @@ function                       what
 ``mujoco_model(arm)``          MuJoCo's model of ``to_mjcf(arm)``, exact inertias restored
 ``from_dh(table)``             an arm from Denavit-Hartenberg parameters (:mod:`converters.dh`)
 ``to_dh(arm)``                 DH parameters of an arm (warns when ill-conditioned)
-``load_model(path)``           any of ``.toml``, ``.urdf``, ``.xml``/``.mjcf`` by extension
-``save_model(arm, path)``      the same, writing
+``load_model(path)``           any of ``.toml``, ``.urdf``, ``.xml``/``.mjcf`` by suffix
+                               (:func:`zrp.load`; the table: :mod:`zrp.formats`)
+``save_model(arm, path)``      the same, writing (:func:`zrp.save`)
 ``chain(path)``                which chain an import takes (base, tip, joints, lumped links)
 ``load_robot(name)``           a robot of example-robot-data (:mod:`converters.robots`)
 =============================  ==========================================================
@@ -28,8 +29,8 @@ import importlib
 import os
 from pathlib import Path
 
+from zrp import formats
 from zrp.arm import Arm
-from zrp.errors import ModelError
 
 _LAZY = {
     "to_urdf": "urdf",
@@ -52,8 +53,8 @@ _LAZY = {
     "robot_names": "robots",
 }
 
-#: file extension -> format
-FORMATS = {".toml": "zrp", ".urdf": "urdf", ".xml": "mjcf", ".mjcf": "mjcf"}
+#: file suffix -> format name (a view of :data:`zrp.formats.BY_SUFFIX`)
+FORMATS = {suffix: f.name for suffix, f in formats.BY_SUFFIX.items()}
 
 __all__ = ["FORMATS", "chain", "dumps_model", "load_model", "save_model", *_LAZY]
 
@@ -72,57 +73,29 @@ def __dir__():
 
 
 def _format(path: Path) -> str:
-    fmt = FORMATS.get(path.suffix.lower())
-    if fmt is None:
-        raise ModelError(
-            f"{path}: unknown file type {path.suffix or '(none)'!r}; valid: "
-            + ", ".join(FORMATS)
-        )
-    return fmt
+    return formats.of(path).name
 
 
 def load_model(path: str | os.PathLike, *, base_link: str | None = None,
                tip_link: str | None = None) -> Arm:
-    """An arm from a file, by extension: ``.toml`` (:func:`zrp.load`), ``.urdf``
-    (:func:`from_urdf`), ``.xml``/``.mjcf`` (:func:`from_mjcf`; ``base_link``/``tip_link`` name
-    bodies).
+    """An arm from a file, by suffix: :func:`zrp.load` (``base_link``/``tip_link`` choose the
+    chain of a URDF or MJCF file).
 
     Raises:
-        ModelError: unknown extension (listing the valid ones), or whatever the reader refuses.
+        ModelError: unknown suffix (listing the valid ones), or whatever the reader refuses.
     """
-    path = Path(path)
-    fmt = _format(path)
-    if fmt == "zrp":
-        if base_link is not None or tip_link is not None:
-            raise ModelError(f"{path}: base and tip links (--base-link, --tip-link) apply to "
-                             f"URDF and MJCF files only")
-        from zrp.io import load
-
-        return load(path)
-    if not path.is_file():
-        raise ModelError(f"{path}: no such file")
-    reader = __getattr__("from_urdf" if fmt == "urdf" else "from_mjcf")
-    return reader(path, base_link=base_link, tip_link=tip_link)
+    return formats.load(path, base_link=base_link, tip_link=tip_link)
 
 
 def dumps_model(arm: Arm, fmt: str) -> str:
     """The arm as text in a format of :data:`FORMATS` ("zrp", "urdf" or "mjcf")."""
-    if fmt == "zrp":
-        from zrp.io import dumps
-
-        return dumps(arm)
-    if fmt == "urdf":
-        return __getattr__("to_urdf")(arm)
-    if fmt == "mjcf":
-        return __getattr__("to_mjcf")(arm)
-    raise ModelError(f"unknown format {fmt!r}; valid: zrp, urdf, mjcf")
+    return formats.dumps(arm, fmt)
 
 
 def save_model(arm: Arm, path: str | os.PathLike) -> None:
-    """Write an arm to a file, the format by extension (``.toml``, ``.urdf``, ``.xml``,
-    ``.mjcf``). URDF and MJCF are written in SI."""
-    path = Path(path)
-    Path(path).write_text(dumps_model(arm, _format(path)))
+    """Write an arm to a file, the format by suffix (:func:`zrp.save`). URDF and MJCF are
+    written in SI."""
+    formats.save(arm, path)
 
 
 def chain(source, *, base_link: str | None = None, tip_link: str | None = None):

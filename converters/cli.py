@@ -14,9 +14,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
+from zrp import formats
 from zrp.errors import ModelError
-
-from . import FORMATS, _format, dumps_model
 
 
 def write_atomically(path: Path, text: str) -> None:
@@ -42,24 +41,15 @@ def convert(src: Path, dst: Path, *, base_link: str | None = None,
         ModelError: unknown extensions, unreadable or invalid input, an output directory that
             does not exist.
     """
-    in_fmt, out_fmt = _format(src), _format(dst)
+    formats.of(src)  # an unknown input suffix is named before the output's
+    out_fmt = formats.of(dst)
     if not dst.parent.is_dir():  # checked first: the temporary file would be named instead
         raise ModelError(f"{dst}: no such directory {str(dst.parent)!r}")
     notes: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if in_fmt == "zrp":
-            from . import load_model
-
-            arm = load_model(src, base_link=base_link, tip_link=tip_link)
-        else:
-            if not src.is_file():
-                raise ModelError(f"{src}: no such file")
-            if in_fmt == "urdf":
-                from .urdf import import_urdf as reader
-            else:
-                from .mjcf import import_mjcf as reader
-            arm, chain = reader(src, base_link=base_link, tip_link=tip_link)
+        arm, chain = formats.read(src, base_link=base_link, tip_link=tip_link)
+        if chain is not None:
             notes.append(f"chain {chain.base} -> {chain.tip}")
             if chain.locked:
                 notes.append("locked at zero: " + ", ".join(chain.locked))
@@ -67,8 +57,8 @@ def convert(src: Path, dst: Path, *, base_link: str | None = None,
             if lumped:
                 notes.append("lumped: " + ", ".join(lumped))
             notes.extend(chain.notes)
-        text = dumps_model(arm, out_fmt)
-        if out_fmt == "mjcf":
+        text = out_fmt.dumps(arm)
+        if out_fmt.name == "mjcf":
             from .mjcf import file_notes
 
             notes.extend(file_notes(arm))
@@ -82,7 +72,7 @@ def convert_command(args: argparse.Namespace) -> int:
     src, dst = Path(args.input), Path(args.output)
     arm, notes = convert(src, dst, base_link=args.base_link, tip_link=args.tip_link)
     line = (f"{src} -> {dst}: {arm.name!r}, {arm.n} joints ({''.join(arm.joint_types)}), "
-            f"{FORMATS[dst.suffix.lower()].upper()}")
+            f"{formats.of(dst).name.upper()}")
     if notes:
         line += " (" + "; ".join(n.replace("\n", " ") for n in notes) + ")"
     print(line)

@@ -185,7 +185,10 @@ def test_same_arm_in_three_formats_agrees(tmp_path, capsys, puma):
     assert len(run.engines) == 9 and len(run.comparisons) == 36 * len(QUANTITIES)
     notes = " ".join(run.models[2].notes)
     assert "c.xml loaded directly by MuJoCo's MJCF compiler" in notes
-    assert "written as URDF by converters.to_urdf (Pinocchio reads no MJCF)" in notes
+    readers = {e.name: e.reader for e in run.engines}
+    assert readers["mujoco[c.xml]"] == "MuJoCo's MJCF compiler on c.xml"
+    assert readers["mujoco[b.urdf]"] == "MuJoCo's URDF importer on b.urdf"
+    assert readers["pinocchio[b.urdf]"] == "pinocchio.buildModelFromUrdf on b.urdf"
     assert len(run.round_trips) == 6 and all(t.passed for t in run.round_trips)
 
 

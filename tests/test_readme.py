@@ -20,13 +20,27 @@ def _blocks(lang: str) -> list[str]:
 
 
 def test_python_api_block_runs_and_its_comments_hold():
-    (block,) = _blocks("python")
+    block = _blocks("python")[0]
     env: dict = {}
     exec(compile(block, "README.md", "exec"), env)
     np.testing.assert_allclose(env["p"], [17.0, 10.0, -22.0], atol=1e-12)
     np.testing.assert_allclose(env["R"], np.eye(3), atol=1e-12)
     assert env["J"].shape == (6, 6) and env["H"].shape == (1000, 6, 6)
     assert env["tau"].shape == (6,)
+
+
+def test_third_party_engine_example_is_a_working_engine():
+    """The README's third-party engine module, as written, compared with zrp in a run."""
+    from validation import validate
+
+    (block,) = re.findall(r"<!-- engine-example -->\n```python\n(.*?)```", README, flags=re.S)
+    env: dict = {}
+    exec(compile(block, "README.md", "exec"), env)
+    run = validate([], states=5, progress=False, worked=False, engines=["zrp", env["SPEC"]])
+    assert [e.kind for e in run.engines] == ["zrp", "rnea"]
+    assert sorted(c.quantity for c in run.comparisons) == [
+        "bias_forces", "inverse_dynamics", "mass_matrix"]
+    assert run.passed
 
 
 def test_file_format_block_is_the_shipped_arm():

@@ -13,8 +13,9 @@ import math
 from pathlib import Path
 
 from zrp.cli import BadInput
+from zrp.formats import BY_SUFFIX
 
-from .compare import QuantityComparison, ValidationRun
+from .compare import QUANTITIES, QuantityComparison, ValidationRun
 
 
 def _fmt(x: float) -> str:
@@ -65,8 +66,18 @@ def validate_command(args: argparse.Namespace) -> int:
         raise BadInput(f"--tolerance must be a finite number >= 0, got {args.tolerance}")
     if Path(args.report).exists() and not Path(args.report).is_dir():
         raise BadInput(f"--report {args.report}: exists and is not a directory")
+    engines = None
+    if args.engines is not None:
+        from .registry import select
+
+        engines = [e.strip() for e in args.engines.split(",") if e.strip()]
+        try:
+            select(engines)
+        except ValueError as exc:
+            raise BadInput(f"--engines: {exc}") from None
     models = list(args.models)
-    files = [m for m in models if Path(m).suffix.lower() in (".urdf", ".xml", ".mjcf")]
+    files = [m for m in models if Path(m).suffix.lower() in BY_SUFFIX
+             and BY_SUFFIX[Path(m).suffix.lower()].chains]
     if (args.base_link or args.tip_link) and not (files or args.robot):
         raise BadInput("--base-link and --tip-link apply to URDF and MJCF models only")
     if args.robot:
@@ -80,11 +91,14 @@ def validate_command(args: argparse.Namespace) -> int:
                         "--states", str(args.states), "--seed", str(args.seed),
                         "--tolerance", str(args.tolerance)]
                        + (["--base-link", args.base_link] if args.base_link else [])
-                       + (["--tip-link", args.tip_link] if args.tip_link else []))
+                       + (["--tip-link", args.tip_link] if args.tip_link else [])
+                       + (["--engines", ",".join(engines)] if engines else []))
     run = validate(models, states=args.states, seed=args.seed, tolerance=args.tolerance,
                    progress=not args.no_progress, base_link=args.base_link,
-                   tip_link=args.tip_link, command=command)
+                   tip_link=args.tip_link, command=command, engines=engines)
     print(summary(run))
+    for name, why in run.unavailable.items():
+        print(f"note: engine {name} not compared: {why}")
     for m in run.models:
         for note in m.notes:
             print(f"note: {m.name}: {note}")
@@ -107,3 +121,31 @@ def validate_command(args: argparse.Namespace) -> int:
     print(f"{len(run.failures)} of {len(run.comparisons)} comparisons disagree"
           + (f", {len(bad_trips)} round trips failed" if bad_trips else ""))
     return 1
+
+
+def engines_command(args: argparse.Namespace) -> int:
+    """Handler of ``zrp engines``: every registered engine, its version, the file formats its
+    library reads itself, the quantities it computes and its tolerance class; then the
+    registered engines that cannot be used here, and why."""
+    from .registry import engines
+
+    usable, unavailable = engines()
+    rows = [("engine", "library", "version", "reads", "quantities", "tolerance")]
+    for s in usable:
+        every = set(s.quantities) >= set(QUANTITIES)
+        looser = "; ".join(f"{q} {t:g}" for q, t in s.tolerances.items()) or "the run's"
+        rows.append((s.name, s.library, s.library_version(),
+                     ", ".join(s.readers) if s.from_file else "-",
+                     "all" if every else ", ".join(s.quantities), looser))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for k, r in enumerate(rows):
+        print("  ".join(x.ljust(w) for x, w in zip(r, widths, strict=True)).rstrip())
+        if k == 0:
+            print("  ".join("-" * w for w in widths))
+    print(f"quantities: {', '.join(QUANTITIES)}")
+    for s in usable:
+        if s.tolerance_note:
+            print(f"tolerance of {s.name}: {s.tolerance_note}")
+    for name, why in unavailable.items():
+        print(f"not available: {name}: {why}")
+    return 0

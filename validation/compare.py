@@ -55,25 +55,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-#: the compared quantities, in report order
-QUANTITIES = (
-    "inverse_dynamics",
-    "forward_dynamics",
-    "mass_matrix",
-    "bias_forces",
-    "hand_pose",
-    "hand_jacobian",
-)
+from .quantities import TABLE
 
-#: which state arrays each quantity is computed from (the keys of ``worst_state``)
-QUANTITY_INPUTS = {
-    "inverse_dynamics": ("q", "qd", "qdd"),
-    "forward_dynamics": ("q", "qd", "tau"),
-    "mass_matrix": ("q",),
-    "bias_forces": ("q", "qd"),
-    "hand_pose": ("q",),
-    "hand_jacobian": ("q",),
-}
+#: the compared quantities, in report order, and the state arrays each is computed from (the
+#: keys of ``worst_state``): views of the one table, :data:`validation.quantities.TABLE`
+QUANTITIES = tuple(TABLE)
+QUANTITY_INPUTS = {q.name: q.inputs for q in TABLE.values()}
 
 # A state's magnitude counts as at least this fraction of the quantity's median magnitude over
 # the run: 1e-3 lets values a thousand times smaller than typical still be judged relatively,
@@ -84,7 +71,7 @@ FLOOR_FRACTION = 1e-3
 ABS_FLOOR = 1e-12
 
 #: quantities judged also against the effort of a unit acceleration (module docstring)
-EFFORTS = ("inverse_dynamics", "bias_forces", "forward_dynamics")
+EFFORTS = tuple(q.name for q in TABLE.values() if q.effort)
 
 #: version of the JSON layout written by :meth:`ValidationRun.to_dict`
 SCHEMA = 1
@@ -208,17 +195,38 @@ class ModelInfo:
 
 @dataclass(frozen=True)
 class EngineInfo:
-    """An engine instance: ``name`` (e.g. ``"mujoco[a.xml]"``), library ``version``, ``model``."""
+    """An engine instance of a run.
+
+    Attributes:
+        name: unique in the run, e.g. ``"mujoco[a.xml]"``.
+        version: the library's version.
+        model: the model's name.
+        kind: the registry name of its engine (:mod:`validation.registry`), e.g. ``"mujoco"``.
+        library: the library's name as it spells it, e.g. ``"MuJoCo"``.
+        reader: how the engine got the model (its own parser on the file, or a converter).
+        quantities: the quantities it computed values of, in report order.
+        tolerances: quantity -> the least relative tolerance its comparisons are held to, where
+            the engine's arithmetic warrants more than the run's (``tolerance_note`` says why).
+        tolerance_note: why, or empty.
+    """
 
     name: str
     version: str
     model: str
+    kind: str = ""
+    library: str = ""
+    reader: str = ""
+    quantities: list[str] = field(default_factory=list)
+    tolerances: dict[str, float] = field(default_factory=dict)
+    tolerance_note: str = ""
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> EngineInfo:
+        d = dict(d)
+        d.setdefault("kind", d["name"].split("[")[0])  # run.json written before the registry
         return cls(**d)
 
 
@@ -285,6 +293,11 @@ class ValidationRun:
             :func:`validation.run.worked_example_record`), else None.
         started: ISO 8601 time the run started.
         duration_s: wall time of the run.
+        requested: the registry names of the engines asked for (:mod:`validation.registry`),
+            whether or not each could read every model; which of them computed what is in
+            ``engines`` (each one's ``kind`` and ``quantities``).
+        unavailable: registered engines that could not be used here (name -> why, e.g. not
+            installed), for a run that asked for every engine.
     """
 
     command: str
@@ -299,6 +312,13 @@ class ValidationRun:
     worked_example: dict | None
     started: str
     duration_s: float
+    requested: list[str] = field(default_factory=list)
+    unavailable: dict[str, str] = field(default_factory=dict)
+
+    def computed_by(self, quantity: str, model: str | None = None) -> list[str]:
+        """Names of the engines that computed ``quantity`` (on ``model``, if given)."""
+        return [e.name for e in self.engines if quantity in e.quantities
+                and (model is None or e.model == model)]
 
     @property
     def failures(self) -> list[QuantityComparison]:
@@ -326,6 +346,8 @@ class ValidationRun:
             "worked_example": _jsonable(self.worked_example),
             "started": self.started,
             "duration_s": float(self.duration_s),
+            "requested": list(self.requested),
+            "unavailable": dict(self.unavailable),
         }
 
     def to_json(self, indent: int | None = None) -> str:
@@ -346,6 +368,8 @@ class ValidationRun:
             worked_example=d["worked_example"],
             started=d["started"],
             duration_s=d["duration_s"],
+            requested=list(d.get("requested", [])),
+            unavailable=dict(d.get("unavailable", {})),
         )
 
     @classmethod

@@ -193,3 +193,15 @@ def from_urdf(path: str | Path, *, joint_names: list[str] | tuple[str, ...], tip
     model.gravity = pin.Motion(base.to_world(gravity), np.zeros(3))
     return PinocchioEngine(model, hand, joint_ids=ids, base=base, name=name,
                            model_name=model_name, notes=notes)
+
+
+def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | None = None,
+              gravity=None, name: str = "pinocchio", model_name: str = "") -> PinocchioEngine:
+    """Pinocchio reading a user's file with its own parser, by format (see :func:`from_urdf`).
+
+    Args:
+        gravity: base axes, SI; None: standard gravity along -z (URDF carries none).
+    """
+    gravity = (0.0, 0.0, -9.80665) if gravity is None else gravity
+    return from_urdf(path, joint_names=joint_names, tip_link=tip_link, base_link=base_link,
+                     gravity=gravity, name=name, model_name=model_name)

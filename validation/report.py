@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import report_figures
-from .compare import QUANTITIES, QuantityComparison, ValidationRun
+from . import quantities, report_figures
+from .compare import QuantityComparison, ValidationRun
 
 #: disagreements spelled out in full at the top of the page: the worst of each quantity, the
 #: worst quantity first (the verdict table above them marks every one)
@@ -98,9 +98,7 @@ def _pair_label(c: QuantityComparison) -> str:
     return f"{short_engine(c.engine_a, c.model)} vs {short_engine(c.engine_b, c.model)}"
 
 
-def _quantity_order(names: Iterable[str]) -> list[str]:
-    names = set(names)
-    return [q for q in QUANTITIES if q in names] + sorted(names - set(QUANTITIES))
+_quantity_order = quantities.order
 
 
 def _unique(items: Iterable[str]) -> list[str]:
@@ -119,21 +117,6 @@ def _severity(c: QuantityComparison) -> float:
     if not math.isfinite(c.max_rel):
         return math.inf
     return c.max_rel / c.tolerance if c.tolerance > 0 else math.inf
-
-
-def _component_names(quantity: str, size: int) -> list[str]:
-    """Names of the flattened components of a quantity's value (``M[2,3]``, ``J[vx,1]``, ...)."""
-    if quantity == "mass_matrix":
-        n = math.isqrt(size)
-        if n * n == size:
-            return [f"M[{i + 1},{j + 1}]" for i in range(n) for j in range(n)]
-    if quantity == "hand_jacobian" and size % 6 == 0:
-        rows = ("vx", "vy", "vz", "wx", "wy", "wz")
-        return [f"J[{r},{j + 1}]" for r in rows for j in range(size // 6)]
-    if quantity == "hand_pose" and size == 12:
-        return [f"R[{i + 1},{j + 1}]" for i in range(3) for j in range(3)] + ["px", "py", "pz"]
-    symbol = {"inverse_dynamics": "tau", "forward_dynamics": "qdd", "bias_forces": "h"}
-    return [f"{symbol.get(quantity, 'x')}[{k + 1}]" for k in range(size)]
 
 
 # -- restricting a run to one model --------------------------------------------------------------
@@ -217,7 +200,7 @@ def section_verdict(run: ValidationRun, pages: dict[str, str] | None = None) -> 
         "tolerance": run.tolerance,
         "states": run.states,
         "seed": run.seed,
-        "engines": _unique(e.name.split("[")[0] for e in run.engines),
+        "engines": _unique(e.kind for e in run.engines),
         "models": [m.name for m in run.models],
         "warnings": {m.name: len(m.warnings) for m in run.models if m.warnings},
         "round_trip_failures": [r.name for r in run.round_trips if not r.passed],
@@ -234,7 +217,7 @@ def _failure(c: QuantityComparison) -> dict:
     if len(values) == 2:
         (name_a, va), (name_b, vb) = values.items()
         if va.shape == vb.shape and va.size:
-            names = _component_names(c.quantity, va.size)
+            names = quantities.component_names(c.quantity, va.size)
             with np.errstate(invalid="ignore"):
                 diff = np.abs(va - vb)
             order = np.argsort(-np.nan_to_num(diff, nan=np.inf))[:MAX_COMPONENTS]
@@ -278,11 +261,23 @@ def section_setup(run: ValidationRun) -> dict:
         "models": [{"name": m.name, "source": m.source, "kind": m.kind, "n": m.n,
                     "joint_types": m.joint_types, "notes": list(m.notes),
                     "warnings": list(m.warnings)} for m in run.models],
-        "engines": [{"name": e.name, "version": e.version, "model": e.model}
+        "engines": [{"name": e.name, "library": e.library or e.kind, "version": e.version,
+                     "model": e.model, "reader": e.reader,
+                     "tolerance": _tolerance_text(e.tolerances, e.tolerance_note, run.tolerance)}
                     for e in run.engines],
+        "unavailable": dict(run.unavailable),
         "environment": f"zrp {zrp.__version__}, Python {platform.python_version()}, "
                        f"numpy {np.__version__}, {platform.system()} {platform.machine()}",
     }
+
+
+def _tolerance_text(tolerances: dict[str, float], note: str, run_tolerance: float) -> str:
+    """An engine's tolerance class in words: the run's, or the quantities held to more."""
+    looser = {q: t for q, t in tolerances.items() if t > run_tolerance}
+    if not looser:
+        return "the run's"
+    return ("; ".join(f"{q} {fmt_tolerance(t)}" for q, t in looser.items())
+            + (f" ({note})" if note else ""))
 
 
 def section_errors(run: ValidationRun) -> dict:
@@ -345,12 +340,14 @@ def section_worked_example(run: ValidationRun) -> dict | None:
     t = np.asarray(w["t"], float)
     tau = np.asarray(w["tau"], float)
     others = []
-    for key, name in (("tau_pinocchio", "Pinocchio"), ("tau_mujoco", "MuJoCo")):
-        if w.get(key) is None:
-            continue
-        other = np.asarray(w[key], float)
+    # run.json written before the engine registry kept tau_pinocchio, tau_mujoco
+    tau_of = w.get("tau_of") or {k[4:]: v for k, v in w.items()
+                                 if k.startswith("tau_") and v is not None}
+    labels = w.get("labels") or {}
+    for kind, values in tau_of.items():
+        other = np.asarray(values, float)
         diff = np.abs(other - tau)
-        others.append({"key": key, "engine": name, "values": other,
+        others.append({"key": kind, "engine": labels.get(kind, kind), "values": other,
                        "max_abs": float(np.max(diff)) if diff.size else 0.0,
                        "max_rel": float(np.max(diff) / max(np.max(np.abs(tau)), 1e-300))
                        if diff.size else 0.0})
@@ -386,7 +383,8 @@ def section_throughput(run: ValidationRun) -> dict:
     for model in _unique(t.model for t in run.throughput):
         ts = [t for t in run.throughput if t.model == model]
         engines = _unique(t.engine for t in ts)
-        base = next((e for e in engines if e.split("[")[0] == "zrp"), None)
+        kind = {e.name: e.kind for e in run.engines}
+        base = next((e for e in engines if kind.get(e) == "zrp"), None)
         times = {(t.quantity, t.engine): t for t in ts}
         rows = []
         for q in _quantity_order(t.quantity for t in ts):
@@ -562,8 +560,15 @@ def render_setup(ctx: dict) -> str:
                f'warnings</b> (engines agreeing does not make a model physical):<ul>{warns}</ul>'
                '</div></td></tr>' if warns else ""))
     engines = "".join(
-        f'<tr><td>{esc(e["name"])}</td><td class="mono">{esc(e["version"])}</td>'
-        f'<td>{esc(e["model"])}</td></tr>' for e in ctx["engines"])
+        f'<tr><td>{esc(e["name"])}</td><td>{esc(e["library"])}</td>'
+        f'<td class="mono">{esc(e["version"])}</td><td>{esc(e["model"])}</td>'
+        f'<td>{esc(e["reader"])}</td><td>{esc(e["tolerance"])}</td></tr>'
+        for e in ctx["engines"])
+    missing = "".join(f"<li><b>{esc(k)}</b>: {esc(v)}</li>"
+                      for k, v in ctx.get("unavailable", {}).items())
+    if missing:
+        missing = ('<p class="warn">Registered engines not compared here:</p>'
+                   f'<ul class="notes">{missing}</ul>')
     return (
         '<section id="setup"><h2>What was compared</h2>'
         '<h3>Reproduce</h3>'
@@ -579,8 +584,9 @@ def render_setup(ctx: dict) -> str:
         '</table>'
         '<h3>Models</h3><table class="grid"><thead><tr><th>model</th><th>kind</th><th>joints</th>'
         f'<th>source</th></tr></thead><tbody>{"".join(models)}</tbody></table>'
-        '<h3>Engines</h3><table class="grid"><thead><tr><th>engine</th><th>version</th>'
-        f'<th>model</th></tr></thead><tbody>{engines}</tbody></table>'
+        '<h3>Engines</h3><table class="grid"><thead><tr><th>engine</th><th>library</th>'
+        '<th>version</th><th>model</th><th>reads the model by</th><th>tolerance</th></tr>'
+        f'</thead><tbody>{engines}</tbody></table>{missing}'
         '</section>')
 
 
@@ -629,22 +635,18 @@ def render_worst_states(ctx: dict) -> str:
 
 
 def render_worked_example(ctx: dict) -> str:
-    overlays = {o["key"]: o for o in ctx["overlays"]}
+    overlays = [(o["engine"], o["values"]) for o in ctx["overlays"]]
+    styles = "; ".join(f"{label}: {style}" for (label, _), style in
+                       zip(overlays, report_figures.OVERLAY_STYLES, strict=False))
     out = ['<section id="worked-example"><h2>Worked example: the paper\'s section 3</h2>',
            '<p>The paper\'s arm (Tables 1 and 2) follows the circular hand path of eqs 30 to 38 '
            f'for {ctx["duration"]:g} s ({ctx["steps"]} time steps); the joint values, rates and '
            'accelerations come '
            'from zrp\'s inverse kinematics, and each engine computes the torques that hold the '
-           'path. Solid lines: zrp; dashed: Pinocchio; circles: MuJoCo.</p>']
+           f'path. Solid lines: zrp{"; " + esc(styles) if styles else ""}.</p>']
     for f in ctx["figures"]:
-        dashed = markers = None
-        if f["key"] == "tau":
-            if "tau_pinocchio" in overlays:
-                dashed = ("Pinocchio", overlays["tau_pinocchio"]["values"])
-            if "tau_mujoco" in overlays:
-                markers = ("MuJoCo", overlays["tau_mujoco"]["values"])
         svg = report_figures.joint_series(ctx["t"], f["values"], ylabel=f["ylabel"],
-                                          dashed=dashed, markers=markers)
+                                          overlays=overlays if f["key"] == "tau" else ())
         out.append(f'<figure class="fig" id="{esc(f["id"])}"><h3>{esc(f["title"])}</h3>{svg}'
                    f'<figcaption>{esc(f["caption"])}</figcaption></figure>')
     if ctx["overlays"]:
@@ -687,7 +689,7 @@ def render_round_trips(ctx: dict) -> str:
 def render_throughput(ctx: dict) -> str:
     out = ['<section id="throughput"><h2>Throughput</h2>',
            '<p>Wall time per state measured in this run: zrp is called once on the whole batch; '
-           'Pinocchio and MuJoCo once per state from Python, so their times include about a '
+           'the other engines once per state from Python, so their times include about a '
            'microsecond of loop overhead. The ratio is the time relative to zrp\'s.</p>']
     if not ctx["tables"]:
         out.append("<p>No timings in this run.</p>")

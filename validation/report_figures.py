@@ -148,26 +148,50 @@ def error_histogram(
         return to_svg(fig)
 
 
+#: how the worked example draws other engines over zrp's solid lines, in order: matplotlib
+#: keyword arguments (the colour is the joint's, or dark grey for lines), and its legend words
+_OVERLAYS = (
+    ("dashed", {"linestyle": (0, (4, 3)), "linewidth": 0.8, "color": "#222222"}),
+    ("circles", {"linestyle": "none", "marker": "o", "markersize": 4.5}),
+    ("dotted", {"linestyle": (0, (1, 2)), "linewidth": 1.2, "color": "#222222"}),
+    ("squares", {"linestyle": "none", "marker": "s", "markersize": 4.0}),
+    ("triangles", {"linestyle": "none", "marker": "^", "markersize": 4.5}),
+    ("crosses", {"linestyle": "none", "marker": "x", "markersize": 4.5}),
+    ("dash-dot", {"linestyle": (0, (5, 2, 1, 2)), "linewidth": 0.8, "color": "#222222"}),
+    ("diamonds", {"linestyle": "none", "marker": "D", "markersize": 3.5}),
+)
+#: the legend words of the overlay styles, in order
+OVERLAY_STYLES = tuple(name for name, _ in _OVERLAYS)
+
+
+def _overlay_style(k: int, colour: str) -> tuple[dict, bool]:
+    """Line keywords of the k-th overlay (cycling), and whether it is drawn as markers."""
+    style = dict(_OVERLAYS[k % len(_OVERLAYS)][1])
+    markers = "marker" in style
+    if markers:
+        style.update(markerfacecolor="none", markeredgecolor=colour, markeredgewidth=1.0)
+    return style, markers
+
+
 def joint_series(
     t: np.ndarray,
     values: np.ndarray,
     *,
     ylabel: str,
-    dashed: tuple[str, np.ndarray] | None = None,
-    markers: tuple[str, np.ndarray] | None = None,
+    overlays: Sequence[tuple[str, np.ndarray]] = (),
     main_label: str = "zrp",
 ) -> str:
     """One of the paper's Figures 5 to 8: joint quantities against time, two panels.
 
-    Panel (a) shows joints 1 to 3, panel (b) joints 4 to n, as the paper splits them. A second
-    engine's values can be overlaid dashed and a third's as markers, in the joint's colour.
+    Panel (a) shows joints 1 to 3, panel (b) joints 4 to n, as the paper splits them. Other
+    engines' values are overlaid in the joint's colour, each in its own style
+    (:data:`OVERLAY_STYLES`: dashed, circles, dotted, squares, ...).
 
     Args:
         t: times, shape (T,).
         values: shape (T, n), drawn as solid lines.
         ylabel: y axis label with units.
-        dashed: ``(label, values (T, n))`` drawn dashed over the solid lines.
-        markers: ``(label, values (T, n))`` drawn as open circles.
+        overlays: ``(label, values (T, n))`` of other engines, drawn over the solid lines.
         main_label: legend name of the solid lines.
 
     Returns:
@@ -186,13 +210,12 @@ def joint_series(
                 colour = COLOURS[j % len(COLOURS)]
                 ax.plot(t[idx], values[idx, j], color=colour, linewidth=2.0,
                         label=f"joint {j + 1}")
-                if dashed is not None:
-                    ax.plot(t[idx], np.asarray(dashed[1], float)[idx, j], color="#222222",
-                            linewidth=0.8, linestyle=(0, (4, 3)))
-                if markers is not None:
-                    ax.plot(t[every], np.asarray(markers[1], float)[every, j], linestyle="none",
-                            marker="o", markersize=4.5, markerfacecolor="none",
-                            markeredgecolor=colour, markeredgewidth=1.0)
+                for k, (_, other) in enumerate(overlays):
+                    style, markers = _overlay_style(k, colour)
+                    at = every if markers else idx
+                    if markers:  # staggered, so that coinciding markers stay visible
+                        at = at[(k * 3) % max(1, len(at)):]
+                    ax.plot(t[at], np.asarray(other, float)[at, j], **style)
             ax.set_xlabel("time t (s)")
             ax.set_ylabel(ylabel)
             ax.set_xlim(t[0], t[-1])
@@ -204,17 +227,15 @@ def joint_series(
         handles = [Line2D([], [], color=COLOURS[j % len(COLOURS)], linewidth=2.0)
                    for j in range(n)]
         labels = [f"joint {j + 1}" for j in range(n)]
-        if dashed is not None or markers is not None:
+        if overlays:
             handles.append(Line2D([], [], color="#555555", linewidth=2.0))
             labels.append(f"{main_label} (solid)")
-        if dashed is not None:
-            handles.append(Line2D([], [], color="#222222", linewidth=0.8, linestyle=(0, (4, 3))))
-            labels.append(f"{dashed[0]} (dashed)")
-        if markers is not None:
-            handles.append(Line2D([], [], color="#555555", linestyle="none", marker="o",
-                                  markerfacecolor="none", markersize=4.5))
-            labels.append(f"{markers[0]} (circles)")
-        fig.legend(handles, labels, loc="outside upper center", ncols=len(labels), frameon=False)
+        for k, (label, _) in enumerate(overlays):
+            style, _ = _overlay_style(k, "#555555")
+            handles.append(Line2D([], [], **style))
+            labels.append(f"{label} ({OVERLAY_STYLES[k % len(OVERLAY_STYLES)]})")
+        fig.legend(handles, labels, loc="outside upper center", ncols=min(len(labels), 7),
+                   frameon=False)
         return to_svg(fig)
 
 

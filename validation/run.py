@@ -3,18 +3,15 @@ quantity compared for every engine pair, throughput measured, converter round tr
 
 >>> from validation.run import validate
 >>> run = validate([], states=50, progress=False, worked=False)
->>> run.passed, sorted({c.quantity for c in run.comparisons}) == sorted(QUANTITIES)
+>>> run.passed, sorted({c.quantity for c in run.comparisons}) == sorted(TABLE)
 (True, True)
 
-How each kind of model reaches the engines (the notes of each :class:`ModelInfo` repeat it):
-
-=========================  =================  ========================  ======================
-model                      zrp                Pinocchio                 MuJoCo
-=========================  =================  ========================  ======================
-ZRP file, Arm, built-in    the arm            ``converters.to_urdf``    ``converters.to_mjcf``
-URDF file                  ``from_urdf``      the file, directly        the file, directly
-MJCF file                  ``from_mjcf``      ``to_urdf`` of the import the file, directly
-=========================  =================  ========================  ======================
+How a model reaches an engine (:func:`build_engines`; each engine's ``reader`` in the run and
+the notes of each :class:`ModelInfo` say which way it went): zrp computes on the arm (a URDF or
+MJCF file imported by ``converters.from_urdf`` / ``from_mjcf``); an engine whose library
+parses the file's format itself (its registry entry's ``readers``,
+:mod:`validation.registry`) reads the user's file directly; otherwise it gets the arm written
+by zrp's converters (its ``arm_reader``).
 
 Several models are taken to describe the same arm: every engine of every model is compared with
 every other on the same states (drawn on the first model).
@@ -32,17 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-from converters import FORMATS  # file suffix -> "zrp", "urdf" or "mjcf"
 from converters.tree import one_line
+from zrp import formats
 from zrp.arm import Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
 
-from . import mujoco_engine, pinocchio_engine
+from . import registry
 from .checks import check_arm
 from .compare import (
-    EFFORTS,
-    QUANTITIES,
-    QUANTITY_INPUTS,
     EngineInfo,
     ModelInfo,
     QuantityComparison,
@@ -53,8 +47,9 @@ from .compare import (
     unit_acceleration_effort,
 )
 from .engine import Engine
+from .quantities import TABLE
+from .registry import EngineSpec
 from .states import StateSet, state_set
-from .zrp_engine import ZrpEngine
 
 # Converter round trips must reproduce every field to this relative tolerance (required: 1e-12;
 # the files print floats with repr, so only the SI conversion's round-off remains).
@@ -138,19 +133,14 @@ def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None
         tip_link = arg.tip_link if arg.tip_link is not None else tip_link
         arg = arg.path
     path = Path(arg)
-    kind = FORMATS.get(path.suffix.lower())
-    if kind is None:
-        raise ModelError(f"{path}: unknown model format {path.suffix!r}; valid: "
-                         + ", ".join(sorted(FORMATS)))
+    kind = formats.of(path).name
     if not path.is_file():
         raise ModelError(f"{path}: no such file")
     if kind == "zrp":
-        import zrp
-
         with warnings.catch_warnings():
             # the triangle inequality is reported with the other model checks
             warnings.simplefilter("ignore", NonPhysicalInertiaWarning)
-            arm = zrp.load(path)
+            arm = formats.load(path)
         return _Model(path.name, str(path), kind, arm, path)
     said = []
     if kind == "urdf" and base_link is None and tip_link is None:
@@ -159,17 +149,9 @@ def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None
             base_link, tip_link = robot.base_link, robot.tip_link
             said.append(f"zrp[{path.name}]: example-robot-data's {robot.name}: chain from "
                         f"{base_link!r} to {tip_link!r} (converters.robots)")
-    links = {"base_link": base_link, "tip_link": tip_link}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if kind == "urdf":
-            from converters.urdf import import_urdf
-
-            arm, chain = import_urdf(path, **links)
-        else:
-            from converters.mjcf import import_mjcf
-
-            arm, chain = import_mjcf(path, **links)
+        arm, chain = formats.read(path, base_link=base_link, tip_link=tip_link)
     said += [f"zrp[{path.name}]: {w.message}" for w in caught]
     note = (f"zrp[{path.name}]: imported by converters.from_{kind}: chain from "
             f"{chain.base!r} to {chain.tip!r}"
@@ -178,51 +160,66 @@ def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None
                   notes=[note, *(f"zrp[{path.name}]: {x}" for x in chain.notes), *said])
 
 
-def _load(model: _Model, library: str, build, **kw) -> list[Engine]:
-    """An engine loading a user's file, or none and a note when the library refuses the file
-    (MuJoCo refuses massless moving bodies, for one): the other engines are still compared."""
-    try:
-        return [build(model.path, **kw)]
-    except (ValueError, RuntimeError) as exc:  # ModelError is a ValueError
-        model.notes.append(f"{kw['name']}: NOT COMPARED: {library} refuses {model.path.name}: "
-                           f"{one_line(exc)}")
-        return []
+@dataclass
+class _Built:
+    """An engine built for a model, with its registry entry and how it got the model."""
+
+    engine: Engine
+    spec: EngineSpec
+    reader: str
+
+    def info(self, computed: list[str]) -> EngineInfo:
+        e, s = self.engine, self.spec
+        return EngineInfo(e.name, e.version, e.model, kind=s.name, library=s.library,
+                          reader=self.reader, quantities=computed,
+                          tolerances=dict(s.tolerances), tolerance_note=s.tolerance_note)
 
 
-def build_engines(model: _Model) -> list[Engine]:
-    """zrp, Pinocchio and MuJoCo for one model (see the module docstring for the routes)."""
+def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[_Built]:
+    """The engines of ``specs`` (default: zrp, Pinocchio, MuJoCo) for one model.
+
+    An engine whose library parses the model's file format reads the user's file itself
+    (``from_file``); otherwise it gets the arm (``from_arm``: zrp's converters write it in a
+    format the library reads). An engine whose library refuses the file (MuJoCo refuses
+    massless moving bodies, for one) is left out with a note; the others are still compared.
+    """
+    specs = registry.builtin() if specs is None else specs
     tag = f"[{model.name}]"
-    engines: list[Engine] = [ZrpEngine(model.arm, name=f"zrp{tag}", model=model.name)]
-    if model.kind in ("zrp", "builtin"):
-        engines.append(pinocchio_engine.from_arm(model.arm, name=f"pinocchio{tag}",
-                                                 model_name=model.name))
-        engines.append(mujoco_engine.from_arm(model.arm, name=f"mujoco{tag}",
-                                              model_name=model.name))
-    else:
-        si = model.arm.to_si()
+    built: list[_Built] = []
+    si = model.arm.to_si()
+    links = {}
+    if model.chain is not None:
         links = {"joint_names": list(model.chain.joints), "tip_link": model.chain.tip,
-                 "base_link": model.chain.base, "model_name": model.name}
-        if model.kind == "urdf":
-            # URDF has no gravity: every engine uses the import's (standard, along -z)
-            engines += _load(model, "Pinocchio", pinocchio_engine.from_urdf,
-                             gravity=si.gravity, name=f"pinocchio{tag}", **links)
-            engines += _load(model, "MuJoCo", mujoco_engine.from_file,
-                             gravity=si.gravity, name=f"mujoco{tag}", **links)
-            where = ("zrp's <zrp gravity> element" if _has_zrp_gravity(model.path)
-                     else "standard gravity along -z of the root link")
-            model.notes.append(f"URDF has no gravity element: all engines use "
-                               f"{np.round(si.gravity, 6).tolist()} m/s^2 ({where})")
-        else:
-            pin = pinocchio_engine.from_arm(model.arm, name=f"pinocchio{tag}",
-                                            model_name=model.name)
-            pin.notes = [f"pinocchio{tag}: the import (converters.from_mjcf) written as URDF "
-                         "by converters.to_urdf (Pinocchio reads no MJCF)"]
-            engines.append(pin)
-            engines += _load(model, "MuJoCo", mujoco_engine.from_file,
-                             name=f"mujoco{tag}", **links)
-    for e in engines:
-        model.notes.extend(e.notes)
-    return engines
+                 "base_link": model.chain.base}
+    for spec in specs:
+        name = f"{spec.name}{tag}"
+        direct = model.path is not None and model.chain is not None and spec.reads(model.kind)
+        try:
+            if direct:
+                # URDF has no gravity: every engine uses the import's; MJCF: the file's own
+                gravity = si.gravity if model.kind == "urdf" else None
+                engine = spec.from_file(model.path, gravity=gravity, name=name,
+                                        model_name=model.name, **links)
+                reader = f"{spec.readers[model.kind]} on {model.path.name}"
+            else:
+                engine = spec.from_arm(model.arm, name=name, model_name=model.name)
+                reader = spec.arm_reader
+                if model.chain is not None:
+                    reader = f"converters.from_{model.kind} import, then {reader}"
+        except (ValueError, RuntimeError) as exc:  # ModelError is a ValueError
+            what = model.path.name if direct else "the arm"
+            model.notes.append(f"{name}: NOT COMPARED: {spec.library} refuses {what}: "
+                               f"{one_line(exc)}")
+            continue
+        built.append(_Built(engine, spec, reader))
+    if model.kind == "urdf" and any(b.reader.endswith(model.path.name) for b in built):
+        where = ("zrp's <zrp gravity> element" if _has_zrp_gravity(model.path)
+                 else "standard gravity along -z of the root link")
+        model.notes.append(f"URDF has no gravity element: all engines use "
+                           f"{np.round(si.gravity, 6).tolist()} m/s^2 ({where})")
+    for b in built:
+        model.notes.extend(b.engine.notes)
+    return built
 
 
 def _has_zrp_gravity(path: Path) -> bool:
@@ -296,40 +293,35 @@ def round_trips(model: _Model) -> list[RoundTrip]:
 # -- the run --------------------------------------------------------------------------------
 
 
-def _value(quantity: str, result) -> np.ndarray:
-    """An engine's result as an (N, ...) array; hand_pose's (R, p) become one (N, 12)."""
-    if quantity == "hand_pose":
-        R, p = result
-        return np.concatenate([np.asarray(R).reshape(len(p), 9), np.asarray(p)], axis=1)
-    return np.asarray(result, dtype=float)
-
-
-def evaluate(engine: Engine, states: StateSet, notes: list[str] | None = None, bar=None
-             ) -> tuple[dict[str, np.ndarray | None], list[Throughput]]:
-    """Every quantity from one engine on the states, each timed (one batch call).
+def evaluate(engine: Engine, states: StateSet, notes: list[str] | None = None, bar=None,
+             quantities=None) -> tuple[dict[str, np.ndarray | None], list[Throughput]]:
+    """Quantities (default: every one of the table) from one engine on the states, each timed
+    (one batch call).
 
     Returns:
-        (values, throughput): quantity -> values (N, ...) (hand_pose as (N, 12): R row by row,
-        then p), or None when the engine raised (and a line in ``notes``).
+        (values, throughput): quantity -> values (N, m), flattened by the quantity table
+        (hand_pose as (N, 12): R row by row, then p), or None when the engine raised (and a
+        line in ``notes``).
     """
     values, speed = {}, []
     arrays = states.arrays()
-    for q in QUANTITIES:
-        args = [arrays[k] for k in QUANTITY_INPUTS[q]]
+    for q in (TABLE[k] for k in (TABLE if quantities is None else quantities)):
+        method = getattr(engine, q.name)
+        args = [arrays[k] for k in q.inputs]
         try:  # first call: compiled kernels load, caches fill; not part of the throughput
-            getattr(engine, q)(*(a[:1] for a in args))
+            method(*(a[:1] for a in args))
         except (ValueError, ArithmeticError):
             pass
         start = time.perf_counter()
         try:
-            values[q] = _value(q, getattr(engine, q)(*args))
+            values[q.name] = q.flatten(method(*args))
         except (ValueError, ArithmeticError) as exc:  # StateError is a ValueError
-            values[q] = None
+            values[q.name] = None
             if notes is not None:
-                notes.append(f"{engine.name}: {q} failed: {exc}")
+                notes.append(f"{engine.name}: {q.name} failed: {exc}")
         elapsed = time.perf_counter() - start
-        if values[q] is not None:
-            speed.append(Throughput(engine.name, q, engine.model,
+        if values[q.name] is not None:
+            speed.append(Throughput(engine.name, q.name, engine.model,
                                     1e6 * elapsed / states.count, states.count))
         if bar is not None:
             bar.update(1)
@@ -360,12 +352,19 @@ def compare_pair(quantity: str, a: str, b: str, va: dict, vb: dict, *, model: st
     values: efforts are also judged against the effort of a unit acceleration (the larger of
     the mass matrices' and ``arm_scale``, :func:`arm_effort_scale` of the arms), forward dynamics
     through the mass matrix (:mod:`validation.compare`)."""
-    x, y = va[quantity], vb[quantity]
-    Ma, Mb = va["mass_matrix"], vb["mass_matrix"]
-    if x is None or y is None or (quantity == "forward_dynamics" and (Ma is None or Mb is None)):
+    x, y = va.get(quantity), vb.get(quantity)
+    spec = TABLE[quantity]
+    W = [v.get(spec.weight) for v in (va, vb)] if spec.weight else []
+    if x is None or y is None or any(w is None for w in W):
         return _failed(quantity, a, b, model, tolerance, states)
-    scale = max(unit_acceleration_effort([Ma, Mb]), arm_scale) if quantity in EFFORTS else 0.0
-    weight = 0.5 * (Ma + Mb) if quantity == "forward_dynamics" else None
+    scale = 0.0
+    if spec.effort:
+        scale = max(unit_acceleration_effort([va.get("mass_matrix"), vb.get("mass_matrix")]),
+                    arm_scale)
+    weight = None
+    if W:
+        weight = 0.5 * (W[0] + W[1])
+        weight = weight.reshape(len(weight), x.shape[1], x.shape[1])
     return compare_values(quantity, x, y, engine_a=a, engine_b=b, model=model,
                           tolerance=tolerance, states=states.arrays(), seed=states.seed,
                           scale=scale, weight=weight)
@@ -377,7 +376,7 @@ def _failed(quantity, a, b, model, tolerance, states: StateSet) -> QuantityCompa
         quantity=quantity, engine_a=a, engine_b=b, model=model, tolerance=tolerance,
         max_abs=np.inf, max_rel=np.inf, passed=False, rel_errors=np.full(states.count, np.inf),
         worst_index=0,
-        worst_state={k: states.arrays()[k][0].tolist() for k in QUANTITY_INPUTS[quantity]},
+        worst_state={k: states.arrays()[k][0].tolist() for k in TABLE[quantity].inputs},
         seed=states.seed)
 
 
@@ -392,8 +391,9 @@ def validate(
     tip_link: str | None = None,
     worked: bool = True,
     command: str | None = None,
+    engines=None,
 ) -> ValidationRun:
-    """Run zrp, Pinocchio and MuJoCo on the same random states and compare them.
+    """Run the engines on the same random states and compare them, every pair, every quantity.
 
     Args:
         models: model arguments: paths to ZRP (``.toml``), URDF or MJCF (``.xml``, ``.mjcf``)
@@ -407,10 +407,15 @@ def validate(
         base_link, tip_link: URDF/MJCF: the chain's first and last link (body).
         worked: include the paper's worked example when the paper's arm is validated.
         command: the command line to record (default: rebuilt from the arguments).
+        engines: registry names (:mod:`validation.registry`) or
+            :class:`~validation.registry.EngineSpec` objects, in order; default: every
+            registered engine usable here (those that are not are listed in the run's
+            ``unavailable``).
 
     Raises:
         ModelError: a model that cannot be read, or models with different joint counts.
-        ValueError: ``states`` < 1, a negative ``seed`` or a negative ``tolerance``.
+        ValueError: ``states`` < 1, a negative ``seed`` or a negative ``tolerance``; an
+            engine that is unknown or not installed (naming it).
     """
     from tqdm import tqdm
 
@@ -420,6 +425,10 @@ def validate(
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
     if not tolerance >= 0:
         raise ValueError(f"tolerance must be >= 0, got {tolerance}")
+    if engines is None:
+        specs, unavailable = registry.engines()
+    else:
+        specs, unavailable = registry.select(engines), {}
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     args = list(models) or [None]
@@ -428,28 +437,32 @@ def validate(
     if len({m.arm.n for m in loaded}) > 1:
         raise ModelError("models describe different arms: "
                          + ", ".join(f"{m.name} has {m.arm.n} joints" for m in loaded))
-    engines_of = {}
-    for m in loaded:
-        engines_of[m.name] = build_engines(m)
-    engines = [e for m in loaded for e in engines_of[m.name]]
+    built_of = {m.name: build_engines(m, specs) for m in loaded}
+    built = [b for m in loaded for b in built_of[m.name]]
     s = state_set(loaded[0].arm.to_si(), states, seed)
 
-    pairs = list(itertools.combinations(engines, 2))
-    bar = tqdm(total=len(engines) * len(QUANTITIES) + len(pairs), desc="zrp validate",
-               unit="step", file=sys.stderr, disable=not progress, leave=False, delay=0.5)
+    pairs = list(itertools.combinations(built, 2))
+    bar = tqdm(total=sum(len(b.spec.quantities) for b in built) + len(pairs),
+               desc="zrp validate", unit="step", file=sys.stderr, disable=not progress,
+               leave=False, delay=0.5)
     values, throughput = {}, []
     notes_of = {m.name: m.notes for m in loaded}
-    for e in engines:
-        values[e.name], speed = evaluate(e, s, notes_of[e.model], bar)
+    for b in built:
+        e = b.engine
+        values[e.name], speed = evaluate(e, s, notes_of[e.model], bar, b.spec.quantities)
         throughput.extend(speed)
     comparisons = []
     scale_of = {m.name: arm_effort_scale(m.arm) for m in loaded}
-    for q in QUANTITIES:
-        for a, b in pairs:
+    for q in TABLE:
+        for x, y in pairs:
+            a, b = x.engine, y.engine
+            if q not in x.spec.quantities or q not in y.spec.quantities:
+                continue
             model = a.model if a.model == b.model else f"{a.model} vs {b.model}"
+            tol = max(x.spec.tolerance(q, tolerance), y.spec.tolerance(q, tolerance))
             comparisons.append(compare_pair(
                 q, a.name, b.name, values[a.name], values[b.name], model=model,
-                tolerance=tolerance, states=s,
+                tolerance=tol, states=s,
                 arm_scale=max(scale_of[a.model], scale_of[b.model])))
     bar.update(len(pairs))
     bar.close()
@@ -458,14 +471,18 @@ def validate(
     example = None
     if worked and any(m.kind == "builtin" for m in loaded):
         m = next(m for m in loaded if m.kind == "builtin")
-        example = worked_example_record(engines_of[m.name])
+        example = worked_example_record(built_of[m.name])
+    names = [sp.name for sp in specs]
     return ValidationRun(
-        command=command or _command(args, states, seed, tolerance, base_link, tip_link),
+        command=command or _command(args, states, seed, tolerance, base_link, tip_link,
+                                    None if engines is None else names),
         seed=seed, states=states, tolerance=tolerance,
         models=[m.info() for m in loaded],
-        engines=[EngineInfo(e.name, e.version, e.model) for e in engines],
+        engines=[b.info([q for q in b.spec.quantities if values[b.engine.name].get(q)
+                         is not None]) for b in built],
         comparisons=comparisons, throughput=throughput, round_trips=trips,
         worked_example=example, started=started, duration_s=time.perf_counter() - t0,
+        requested=names, unavailable=unavailable,
     )
 
 
@@ -478,7 +495,7 @@ def _unique_names(models: list[_Model]) -> None:
             m.name = f"{m.name}#{k + 1}"
 
 
-def _command(args, states, seed, tolerance, base_link, tip_link) -> str:
+def _command(args, states, seed, tolerance, base_link, tip_link, engines=None) -> str:
     parts = ["zrp", "validate"]
     for a in args:
         if isinstance(a, ModelFile):
@@ -492,6 +509,8 @@ def _command(args, states, seed, tolerance, base_link, tip_link) -> str:
         parts += ["--base-link", base_link]
     if tip_link:
         parts += ["--tip-link", tip_link]
+    if engines:
+        parts += ["--engines", ",".join(engines)]
     return " ".join(parts)
 
 
@@ -550,14 +569,16 @@ def worked_example_checks(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, tau: n
     return out
 
 
-def worked_example_record(engines: list[Engine]) -> dict:
+def worked_example_record(built: list[_Built]) -> dict:
     """The paper's section-3 example, with every engine's torques along its path.
 
     Returns a dict of plain lists: ``t`` (s), ``q``, ``qd``, ``qdd`` (rad, rad/s, rad/s^2),
-    ``tau`` (zrp), ``tau_pinocchio``, ``tau_mujoco`` (each (T, 6), in the paper's lbf in, as its
-    Figure 8), ``units`` (axis labels where not SI), ``checks`` (the paper's findings,
-    :func:`worked_example_checks`, gravity torques from Pinocchio) and ``max_rel`` (each
-    engine's largest torque difference from zrp's, relative to zrp's largest torque).
+    ``tau`` (zrp's), ``tau_of`` (registry name -> that engine's torques, for every other engine
+    computing inverse dynamics), ``labels`` (registry name -> the library's name), each torque
+    (T, 6) in the paper's lbf in, as its Figure 8; ``units`` (axis labels where not SI),
+    ``checks`` (the paper's findings, :func:`worked_example_checks`, gravity torques from the
+    first other engine) and ``max_rel`` (each engine's largest torque difference from zrp's,
+    relative to zrp's largest torque).
     """
     from zrp.example import worked_example
 
@@ -566,20 +587,24 @@ def worked_example_record(engines: list[Engine]) -> dict:
                           for k in ("t", "q", "qd", "qdd", "tau"))
     to_arm = 1.0 / w.arm.effort_scale_to_si()  # N m -> lbf in
     record = {"t": t.tolist(), "q": q.tolist(), "qd": qd.tolist(), "qdd": qdd.tolist(),
-              "tau": tau.tolist(), "units": {"tau": "\u03c4 (lbf in)"}, "max_rel": {}}
+              "tau": tau.tolist(), "units": {"tau": "\u03c4 (lbf in)"}, "tau_of": {},
+              "labels": {}, "max_rel": {}}
     zero = np.zeros_like(q)
     scale = max(np.abs(tau).max(), 1e-300)
     gravity = None
-    for e in engines:
-        kind = e.name.split("[")[0]
-        if kind == "zrp":
-            continue
-        other = e.inverse_dynamics(q, qd, qdd) * to_arm
-        record[f"tau_{kind}"] = other.tolist()
+    others = [b for b in built if b.spec.name != "zrp"
+              and "inverse_dynamics" in b.spec.quantities]
+    for b in others:
+        kind = b.spec.name
+        other = b.engine.inverse_dynamics(q, qd, qdd) * to_arm
+        record["tau_of"][kind] = other.tolist()
+        record["labels"][kind] = b.spec.library
         record["max_rel"][kind] = float(np.abs(other - tau).max() / scale)
-        if kind == "pinocchio":
-            gravity = e.inverse_dynamics(q, zero, zero) * to_arm
-    if gravity is None:  # no Pinocchio in the run: zrp's own static torques
-        gravity = engines[0].inverse_dynamics(q, zero, zero) * to_arm
+        if gravity is None:
+            gravity = b.engine.inverse_dynamics(q, zero, zero) * to_arm
+    if gravity is None:  # no other engine in the run: zrp's own static torques
+        from zrp.inverse_dynamics import inverse_dynamics
+
+        gravity = inverse_dynamics(w.arm, q, zero, zero)
     record["checks"] = worked_example_checks(q, qd, qdd, tau, gravity)
     return record

@@ -15,7 +15,8 @@ from __future__ import annotations
 from . import examples
 from .arm import Arm
 from .errors import IKError, ModelError, NonPhysicalInertiaWarning, StateError
-from .io import dump, dumps, load, loads
+from .formats import load, save
+from .io import dump, dumps, loads
 from .units import SI, Units
 
 __version__ = "0.1.0"
@@ -39,7 +40,7 @@ from .trajectory import hand_trajectory
 
 __all__ = [
     "Arm", "IKError", "ModelError", "NonPhysicalInertiaWarning", "SI", "StateError", "Units",
-    "dump", "dumps", "examples", "load", "loads",
+    "dump", "dumps", "examples", "load", "loads", "save",
     "bias_forces", "forward_dynamics", "mass_matrix", "mass_matrix_and_bias",
     "follow_path", "inverse_kinematics", "inverse_kinematics_branches", "joint_accelerations",
     "joint_rates",

@@ -20,6 +20,7 @@ _HANDLERS = {
     "example": "zrp.example:example_command",
     "simulate": "zrp.simulate:simulate_command",
     "opcount": "zrp.opcount:opcount_command",
+    "engines": "validation.cli:engines_command",
 }
 
 
@@ -66,7 +67,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", default="reports", metavar="DIR",
                    help="directory for the HTML report (default reports/)")
     _chain_arguments(p)
+    p.add_argument("--engines", metavar="NAMES",
+                   help="comma-separated engines to compare (default: every installed one; "
+                        "see zrp engines)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("engines", help="list the engines the harness can compare")
 
     p = sub.add_parser("example", help="the paper's worked example (section 3)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")

@@ -15,43 +15,23 @@ import numpy as np
 
 from .arm import Arm
 
-#: file extensions read by the converters (URDF, MJCF) rather than the ZRP TOML reader
-_CONVERTED = {".urdf", ".xml", ".mjcf"}
-
 
 def load_any(path: str | Path, *, base_link: str | None = None,
              tip_link: str | None = None) -> tuple[Arm, list[str]]:
-    """Load an arm by file extension, collecting warnings (e.g. a non-physical inertia).
-
-    ``.toml`` is read by :func:`zrp.load`, ``.urdf``, ``.xml`` and ``.mjcf`` by
-    ``converters.load_model`` (``base_link``, ``tip_link`` choose the chain of a URDF or MJCF).
+    """Load an arm by file suffix (:func:`zrp.load`), collecting warnings (e.g. a
+    non-physical inertia); ``base_link``, ``tip_link`` choose the chain of a URDF or MJCF.
 
     Returns:
         ``(arm, warning messages)``.
 
     Raises:
-        zrp.cli.BadInput: an unknown extension.
-        ModelError: the file is not a valid description.
+        ModelError: an unknown suffix, or a file that is not a valid description.
     """
-    from .cli import BadInput
+    from .formats import load
 
-    path = Path(path)
-    ext = path.suffix.lower()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if ext == ".toml":
-            from .io import load
-
-            arm = load(path)
-        elif ext in _CONVERTED:
-            import converters  # imported here: it pulls in yourdfpy and mujoco
-
-            arm = converters.load_model(path, base_link=base_link, tip_link=tip_link)
-        else:
-            raise BadInput(
-                f"{path}: unknown file type {ext or '(none)'!r}; expected .toml, .urdf, .xml "
-                f"or .mjcf"
-            )
+        arm = load(path, base_link=base_link, tip_link=tip_link)
     return arm, [str(w.message) for w in caught]
 
 

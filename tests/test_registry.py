@@ -1,0 +1,165 @@
+"""The engine registry: engines by name, a third-party engine through the entry point, and
+``--engines``; the file-format table behind ``zrp.load`` / ``zrp.save``."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+
+import zrp
+from converters.robots import robot_path
+from validation import registry, validate
+from validation.compare import QUANTITIES
+from validation.report import render_pages
+from zrp.cli import main
+
+# A third-party engine: Pinocchio under another name, registered by an installed distribution's
+# entry point. Its values are Pinocchio's, computed for real; only the registry knows its name.
+TWIN = '''
+from validation import pinocchio_engine
+from validation.registry import EngineSpec
+
+
+def from_arm(arm, *, name, model_name):
+    return pinocchio_engine.from_arm(arm, name=name, model_name=model_name)
+
+
+SPEC = EngineSpec(name="twin", library="Twin", distribution="zrp-twin", from_arm=from_arm,
+                  arm_reader="converters.to_urdf, then Pinocchio (under another name)",
+                  tolerances={"forward_dynamics": 1e-8}, tolerance_note="for the test")
+'''
+
+
+def install(where, monkeypatch, dist: str, entry: str) -> None:
+    """A distribution ``dist`` 1.0 on sys.path whose entry point in ``zrp.engines`` is
+    ``entry`` (``"name = module:attribute"``), as pip would install it."""
+    info = where / f"{dist.replace('-', '_')}-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(f"[zrp.engines]\n{entry}\n")
+    monkeypatch.syspath_prepend(str(where))
+    importlib.invalidate_caches()
+
+
+@pytest.fixture
+def twin(tmp_path, monkeypatch):
+    """Install a distribution ``zrp-twin`` whose entry point registers the engine ``twin``."""
+    (tmp_path / "twin_engine.py").write_text(TWIN)
+    install(tmp_path, monkeypatch, "zrp-twin", "twin = twin_engine:SPEC")
+    yield "twin"
+
+
+def test_builtin_engines():
+    usable, _ = registry.engines()
+    names = [s.name for s in usable]
+    assert names[:3] == ["zrp", "pinocchio", "mujoco"]
+    assert registry.get("mujoco").reads("mjcf") and not registry.get("zrp").reads("urdf")
+    with pytest.raises(ValueError, match="unknown engine 'nope'; registered: zrp, pinocchio"):
+        registry.select(["zrp", "nope"])
+    with pytest.raises(ValueError, match="requested twice"):
+        registry.select(["zrp", "zrp"])
+
+
+def test_entry_point_engine_appears_in_the_run_and_the_report(twin):
+    run = validate([], states=30, progress=False)
+    names = [e.name for e in run.engines]
+    assert "twin[puma-type]" in names and twin in run.requested
+    info = next(e for e in run.engines if e.kind == "twin")
+    import pinocchio
+
+    assert info.version == pinocchio.__version__ and info.library == "Twin"  # what it runs
+    assert info.quantities == list(QUANTITIES)
+    # compared with every other engine on every quantity, and it agrees (it is Pinocchio)
+    mine = [c for c in run.comparisons if "twin[puma-type]" in (c.engine_a, c.engine_b)]
+    assert len(mine) == len(QUANTITIES) * (len(names) - 1) and run.passed
+    assert all(c.max_rel < 1e-12 for c in mine if c.pair.startswith("pinocchio")
+               or c.pair.endswith("pinocchio[puma-type]"))
+    # its tolerance class holds its forward dynamics comparisons, and only those
+    assert {c.tolerance for c in mine if c.quantity == "forward_dynamics"} == {1e-8}
+    assert {c.tolerance for c in mine if c.quantity != "forward_dynamics"} == {1e-9}
+    # the worked example's torques
+    assert run.worked_example["labels"]["twin"] == "Twin"
+    assert run.worked_example["max_rel"]["twin"] < 1e-12
+    page = render_pages(run)["index.html"]
+    assert "twin[puma-type]" in page and "Twin (" in page  # setup table, figure legend
+    assert "forward_dynamics 1e-8 (for the test)" in page
+    throughput = page[page.index('id="throughput"'):]
+    assert "<th colspan=\"2\">twin</th>" in throughput
+    # a run asking for it by name
+    run = validate([], states=5, progress=False, worked=False, engines=["zrp", twin])
+    assert [e.kind for e in run.engines] == ["zrp", "twin"] and run.passed
+
+
+def test_engine_passed_through_the_python_api():
+    spec = registry.EngineSpec(
+        "pin2", "Pinocchio", "pin", registry.get("pinocchio").from_arm, "converters.to_urdf")
+    run = validate([], states=5, progress=False, worked=False, engines=["zrp", spec])
+    assert [e.name for e in run.engines] == ["zrp[puma-type]", "pin2[puma-type]"]
+    assert run.passed and len(run.comparisons) == len(QUANTITIES)
+
+
+def test_zrp_engines_lists_them(twin, capsys):
+    assert main(["engines"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[0].split() == ["engine", "library", "version", "reads", "quantities",
+                                "tolerance"]
+    assert any(line.split()[:3] == ["mujoco", "MuJoCo", registry.get("mujoco")
+                                    .library_version()] for line in lines)
+    assert any(line.startswith("twin ") and "forward_dynamics 1e-08" in line for line in lines)
+
+
+def test_validate_names_engines_it_cannot_use(tmp_path, capsys):
+    code = main(["validate", "--engines", "zrp,nosuch", "--report", str(tmp_path / "r"),
+                 "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "--engines: unknown engine 'nosuch'" in err[0]
+    assert not (tmp_path / "r").exists()
+
+
+def test_broken_entry_point_is_named_not_fatal(tmp_path, monkeypatch):
+    install(tmp_path, monkeypatch, "zrp-broken", "broken = no_such_module:SPEC")
+    usable, unavailable = registry.engines()
+    assert "broken" not in [s.name for s in usable]
+    assert "no_such_module" in unavailable["broken"]
+    with pytest.raises(ValueError, match="engine 'broken' cannot be used: its entry point"):
+        registry.select(["broken"])
+
+
+# -- file formats by suffix ---------------------------------------------------------------------
+
+
+def test_load_and_save_every_format_by_suffix(tmp_path):
+    ur5 = zrp.load(robot_path("ur5"), base_link="base_link", tip_link="tool0")
+    assert ur5.n == 6 and ur5.joint_names[0] == "shoulder_pan_joint"
+    for suffix in (".toml", ".urdf", ".xml", ".MJCF"):
+        path = tmp_path / f"ur5{suffix}"
+        zrp.save(ur5, path)
+        back = zrp.load(path)
+        np.testing.assert_allclose(back.to_si().inertia, ur5.to_si().inertia, rtol=0,
+                                   atol=1e-15)
+    with pytest.raises(zrp.ModelError, match=r"arm\.step: unknown file type '\.step'; valid: "
+                                             r"\.toml, \.urdf, \.xml, \.mjcf"):
+        zrp.load(tmp_path / "arm.step")
+    with pytest.raises(zrp.ModelError, match="unknown file type"):
+        zrp.save(ur5, tmp_path / "arm.step")
+    assert not (tmp_path / "arm.step").exists()
+    with pytest.raises(zrp.ModelError, match="apply to URDF and MJCF files only"):
+        zrp.load(tmp_path / "ur5.toml", tip_link="tool0")
+    with pytest.raises(zrp.ModelError, match="no such file"):
+        zrp.load(tmp_path / "nowhere.urdf")
+
+
+def test_strict_applies_to_every_format(tmp_path):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        arm = zrp.examples.puma_type()
+        zrp.save(arm, tmp_path / "puma.urdf")
+    with pytest.raises(zrp.ModelError, match="triangle inequality.*strict"):
+        zrp.load(tmp_path / "puma.urdf", strict=True)
+

@@ -1,0 +1,113 @@
+"""The compared quantities: one table of what each is computed from and how it is compared.
+
+Each entry says which state arrays the engine method of the same name takes (``q``, ``qd``,
+``qdd``, ``tau``, each (N, n), SI), how its result becomes one vector per state (``flatten``),
+what the vector's components are called in the report, and how the comparison weighs it
+(:mod:`validation.compare`): ``effort`` quantities are judged also against the effort of a unit
+acceleration, and a quantity with a ``weight`` is compared after multiplying by the other
+quantity's values (forward dynamics through the mass matrix). Adding a quantity is one entry
+here plus the engine method of its name.
+
+>>> [q.name for q in TABLE.values() if "qd" in q.inputs]
+['inverse_dynamics', 'forward_dynamics', 'bias_forces']
+>>> TABLE["hand_pose"].components(12)[-3:]
+['px', 'py', 'pz']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _array(result) -> np.ndarray:
+    a = np.asarray(result, dtype=float)
+    return a.reshape(len(a), -1)
+
+
+def _pose(result) -> np.ndarray:
+    """(R (N, 3, 3), p (N, 3)) -> (N, 12): R row by row, then p."""
+    R, p = result
+    p = np.asarray(p, dtype=float)
+    return np.concatenate([np.asarray(R, dtype=float).reshape(len(p), 9), p], axis=1)
+
+
+def _indexed(symbol: str) -> Callable[[int], list[str]]:
+    return lambda size: [f"{symbol}[{k + 1}]" for k in range(size)]
+
+
+def _matrix(size: int) -> list[str]:
+    n = int(round(size**0.5))
+    return [f"M[{i + 1},{j + 1}]" for i in range(n) for j in range(n)]
+
+
+def _pose_names(size: int) -> list[str]:
+    return [f"R[{i + 1},{j + 1}]" for i in range(3) for j in range(3)] + ["px", "py", "pz"]
+
+
+def _jacobian(size: int) -> list[str]:
+    rows = ("vx", "vy", "vz", "wx", "wy", "wz")
+    return [f"J[{r},{j + 1}]" for r in rows for j in range(size // 6)]
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One compared quantity (see the module docstring).
+
+    Attributes:
+        name: the engine method computing it, e.g. ``"mass_matrix"``.
+        inputs: the state arrays it is computed from, in the method's argument order.
+        meaning: one line for the documentation and the report.
+        flatten: engine result -> (N, m) array, one vector per state.
+        components: m -> the names of the vector's components (``M[2,3]``, ``J[vx,1]``).
+        effort: judged also against the effort of a unit acceleration (joint efforts).
+        weight: a quantity whose per-state matrices (N, m, m) multiply the vectors before the
+            relative error is taken (forward dynamics: ``"mass_matrix"``), or None.
+    """
+
+    name: str
+    inputs: tuple[str, ...]
+    meaning: str
+    flatten: Callable[[object], np.ndarray] = _array
+    components: Callable[[int], list[str]] = _indexed("x")
+    effort: bool = False
+    weight: str | None = None
+
+
+#: quantity name -> :class:`Quantity`, in report order
+TABLE: dict[str, Quantity] = {q.name: q for q in (
+    Quantity("inverse_dynamics", ("q", "qd", "qdd"), "joint efforts tau (n,) giving qdd",
+             components=_indexed("tau"), effort=True),
+    Quantity("forward_dynamics", ("q", "qd", "tau"), "accelerations qdd (n,) under tau",
+             components=_indexed("qdd"), effort=True, weight="mass_matrix"),
+    Quantity("mass_matrix", ("q",), "joint-space inertia M (n, n)", components=_matrix),
+    Quantity("bias_forces", ("q", "qd"), "h (n,): Coriolis, centrifugal and gravity efforts",
+             components=_indexed("h"), effort=True),
+    Quantity("hand_pose", ("q",), "tool frame R (3, 3) and hand point p (3,)",
+             flatten=_pose, components=_pose_names),
+    Quantity("hand_jacobian", ("q",), "J (6, n): hand point velocity, angular velocity",
+             components=_jacobian),
+)}
+
+
+def quantity(name: str) -> Quantity:
+    """The table's entry for ``name``; ValueError naming the valid ones."""
+    try:
+        return TABLE[name]
+    except KeyError:
+        raise ValueError(f"unknown quantity {name!r}; valid: {', '.join(TABLE)}") from None
+
+
+def order(names) -> list[str]:
+    """Quantity names in the table's order (unknown names last, sorted)."""
+    names = set(names)
+    return [q for q in TABLE if q in names] + sorted(names - set(TABLE))
+
+
+def component_names(name: str, size: int) -> list[str]:
+    """Names of the ``size`` components of a quantity's flattened value."""
+    q = TABLE.get(name)
+    names = q.components(size) if q is not None else []
+    return names if len(names) == size else [f"x[{k + 1}]" for k in range(size)]
