@@ -15,8 +15,10 @@ do not depend on qdd. Eqs 25-29 then run inward and give, row by row, the n x (n
 Gravity enters as an upward acceleration -g of the base (so W_k + F_k = -m_k a*_Gk, a standard
 saving, exact), and a wrench applied to the hand enters as the load N*, T* the hand passes
 on at the hand point, so that eq 39's g(q) includes "gravity and end-effector loading".
-``forward_dynamics`` solves eq 39 by an LDL^T decomposition of H (the paper's observation 3),
-in compiled code, without forming an inverse.
+``forward_dynamics(..., method="crb")`` solves eq 39 by an LDL^T decomposition of H (the
+paper's observation 3), in compiled code, without forming an inverse; ``method="articulated"``
+(and ``"auto"``, the default) computes the same accelerations in O(n) by the articulated-body
+recursion of :mod:`zrp.articulated`, which never forms H.
 
 All kernels are scalar, component-wise numba code (see :mod:`zrp._jit`) with the loop over
 states inside compiled code; large batches are split over the machine's cores
@@ -32,12 +34,25 @@ import numpy as np
 from ._jit import kernel, model_arrays, row, run_batch
 from .arguments import dynamics_arguments, joint_array
 from .arm import Arm
+from .articulated import _articulated_batch
 from .errors import StateError
 from .spatial import cross, dot, rotate, rotate_t, rotation
 
 # An LDL^T pivot D_k below this fraction of H_kk means H is not (numerically) positive
 # definite: a massless chain, or a conditioning so poor (> 1e13) that qdd carries no digits.
 _PIVOT_RTOL = 1e-13
+
+#: The methods of :func:`forward_dynamics`: "crb" is the paper's (H and C + g by eqs 40-44 and
+#: 25-29, then LDL^T, O(n^3)); "articulated" the O(n) articulated-body recursion of
+#: :mod:`zrp.articulated`; "auto" picks by the number of joints.
+FORWARD_METHODS = ("auto", "crb", "articulated")
+#: "auto" uses the articulated-body recursion from this many joints on, the crb method below.
+#: Measured on one core (2-core Xeon, random chains, 4,000 states, best of 15), us per state,
+#: crb vs articulated: n = 1: 0.20 vs 0.05; 2: 0.28 vs 0.18; 3: 0.38 vs 0.27; 4: 0.50 vs 0.38;
+#: 6: 0.76 vs 0.61; 8: 2.6 vs 2.5; 16: 6.3 vs 2.9; 48: 66 vs 15 (load average 7: other work on
+#: the cores, ratios within one run). The articulated recursion is the faster from
+#: one joint on (H alone, which it never forms, costs about as much as the whole recursion).
+ARTICULATED_FROM = 1
 
 
 # -- kernels ------------------------------------------------------------------------------------
@@ -680,12 +695,16 @@ def forward_dynamics(
     *,
     gravity: np.ndarray | None = None,
     hand_wrench: np.ndarray | None = None,
+    method: str = "auto",
 ) -> np.ndarray:
     """Joint accelerations qdd from H(q) qdd + C + g = tau  (eq 39).
 
-    H and C + g come from :func:`mass_matrix_and_bias`'s recursion; the system is solved by
-    an LDL^T decomposition of H (a triangular decomposition, section 4 observation 3) in
-    compiled code, state by state, without forming an inverse.
+    ``method="crb"`` is the paper's: H and C + g come from :func:`mass_matrix_and_bias`'s
+    recursion and the system is solved by an LDL^T decomposition of H (a triangular
+    decomposition, section 4 observation 3) in compiled code, state by state, without forming
+    an inverse; O(n^3). ``method="articulated"`` is Featherstone's articulated-body recursion
+    in the same star quantities (:mod:`zrp.articulated`), O(n). ``"auto"`` (the default)
+    takes the faster of the two for the arm's number of joints (see ``ARTICULATED_FROM``).
 
     Args:
         arm: the arm.
@@ -693,13 +712,15 @@ def forward_dynamics(
         tau: actuator forces or torques f, shape ``(..., n)``.
         gravity: acceleration of gravity, base axes, ``(..., 3)``; default ``arm.gravity``.
         hand_wrench: (force, moment) applied to the hand at h, base axes, ``(..., 6)``.
+        method: ``"auto"``, ``"crb"`` or ``"articulated"`` (above); the methods agree to
+            round-off.
 
     Returns:
         qdd, shape ``(..., n)``.
 
     Raises:
-        StateError: wrong shapes, NaN or inf (naming the argument), or H not positive
-            definite (e.g. a chain that ends in massless links).
+        StateError: wrong shapes, NaN or inf (naming the argument), an unknown method, or H
+            not positive definite (e.g. a chain that ends in massless links).
 
     >>> import numpy as np, zrp
     >>> arm = zrp.examples.puma_type()
@@ -708,16 +729,27 @@ def forward_dynamics(
     >>> bool(np.abs(zrp.forward_dynamics(arm, q, q, h)).max() < 1e-12)  # static equilibrium
     True
     """
+    method = _forward_method(arm, method)
     q = joint_array(arm, q, "q")
     qd = joint_array(arm, qd, "qd")
     tau = joint_array(arm, tau, "tau")
     batch, (qf, qdf, tauf), g, w = dynamics_arguments(arm, [q, qd, tau], gravity, hand_wrench)
-    return forward_dynamics_rows(arm, qf, qdf, tauf, g, w, batch).reshape(batch + (arm.n,))
+    return forward_dynamics_rows(arm, qf, qdf, tauf, g, w, batch,
+                                 method).reshape(batch + (arm.n,))
+
+
+def _forward_method(arm: Arm, method: str) -> str:
+    """"crb" or "articulated" for ``method`` on ``arm``, or a StateError."""
+    if method == "auto":
+        return "articulated" if arm.n >= ARTICULATED_FROM else "crb"
+    if method not in FORWARD_METHODS:
+        raise StateError(f"method must be one of {', '.join(FORWARD_METHODS)}; got {method!r}")
+    return method
 
 
 def forward_dynamics_rows(arm: Arm, q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
-                          g: np.ndarray, wrench: np.ndarray, batch: tuple[int, ...] = ()
-                          ) -> np.ndarray:
+                          g: np.ndarray, wrench: np.ndarray, batch: tuple[int, ...] = (),
+                          method: str = "auto") -> np.ndarray:
     """:func:`forward_dynamics` on arguments already checked and flattened (no checks).
 
     For loops that call the dynamics many times on arrays they made themselves, such as the
@@ -729,16 +761,23 @@ def forward_dynamics_rows(arm: Arm, q: np.ndarray, qd: np.ndarray, tau: np.ndarr
         g: gravity rows, ``(1, 3)`` or ``(N, 3)``.
         wrench: hand wrench rows, ``(1, 6)`` or ``(N, 6)``, or ``(0, 6)`` for none.
         batch: the batch shape the N rows come from (for the error message).
+        method: as for :func:`forward_dynamics`.
 
     Returns:
         qdd, ``(N, n)``.
 
     Raises:
-        StateError: H not positive definite.
+        StateError: H not positive definite, or an unknown method.
     """
     qdd = np.empty(q.shape)
-    failed = run_batch(_forward_dynamics_batch, (*_arm(arm), q, qd, tau, g, wrench, qdd),
-                       q.shape[0])
+    if _forward_method(arm, method) == "articulated":
+        m = model_arrays(arm)
+        failed = run_batch(_articulated_batch,
+                           (m.u, m.c, m.b, m.mass, m.inertia, m.prismatic, -g, q, qd, tau,
+                            wrench, qdd), q.shape[0])
+    else:
+        failed = run_batch(_forward_dynamics_batch, (*_arm(arm), q, qd, tau, g, wrench, qdd),
+                           q.shape[0])
     if failed >= 0:
         raise _not_positive_definite(arm, q, failed, batch)
     return qdd

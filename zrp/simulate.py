@@ -8,7 +8,9 @@ fourth-order Runge-Kutta method (``method="rk4"``, four evaluations per step, th
 as MuJoCo's ``mjINT_RK4``).
 
 Each evaluation is one call of the compiled forward dynamics
-(:func:`zrp.forward_dynamics`) on the whole batch of initial states.
+(:func:`zrp.forward_dynamics`, ``method="auto"``: the O(n) articulated-body recursion of
+:mod:`zrp.articulated` or the paper's H and LDL^T, whichever is faster for the arm) on the
+whole batch of initial states.
 
 ``zrp simulate ARM --t-end T --dt DT [--torque ...] --out FILE.csv`` runs it from the command
 line.
@@ -237,7 +239,8 @@ def simulate(
                 f"{arm.source}: the simulation diverged near t = {time:.6g} s (q or qd is not "
                 "finite); try a smaller dt"
             )
-        return forward_dynamics_rows(arm, q, qd, tau_of(time, q, qd), g, no_wrench, batch)
+        return forward_dynamics_rows(arm, q, qd, tau_of(time, q, qd), g, no_wrench, batch,
+                                     method="auto")
 
     Q = np.empty((steps + 1, count, n))
     QD = np.empty((steps + 1, count, n))

@@ -1,0 +1,157 @@
+"""The O(n) articulated-body forward dynamics against Pinocchio's aba and the paper's method.
+
+Accelerations are compared as the harness compares them (validation/compare.py): through the
+mass matrix, ||H (qdd_a - qdd_b)|| / ||H qdd||, the relative difference of the joint efforts
+that would produce them, which stays at round-off however ill-conditioned H is (the long
+chains below have condition numbers up to ~1e9).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pin_direct
+import pinocchio as pin
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import zrp
+from validation.compare import relative_errors
+from validation.states import random_states
+from validation.strategies import arms
+from zrp.examples import random_chain
+from zrp.inverse_dynamics import inverse_dynamics
+
+# Both methods and Pinocchio solve the same equations in double precision; the worst seen,
+# H-weighted, is ~2e-13 (n = 96); 1e-9 is the bar the harness applies.
+RTOL = 1e-9
+# The same compiled code for a batch and for one state: bit-identical.
+EXACT = 0.0
+STATES_PER_ARM = 10
+seeds = st.integers(0, 2**32 - 1)
+
+
+def _weighted(H: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    rel, _, _ = relative_errors(a, b, weight=H)
+    return float(rel.max())
+
+
+def _pin_aba(arm, q, qd, tau, wrench=None) -> np.ndarray:
+    model, data, _ = pin_direct.build(arm)
+    out = []
+    for i in range(len(q)):
+        if wrench is None:
+            out.append(pin.aba(model, data, q[i], qd[i], tau[i]))
+        else:
+            fext = pin_direct.hand_fext(model, data, q[i], wrench[i])
+            out.append(pin.aba(model, data, q[i], qd[i], tau[i], fext))
+    return np.array(out)
+
+
+def _check(arm, q, qd, tau, wrench=None) -> None:
+    """articulated == crb == pinocchio.aba, H-weighted, to RTOL."""
+    kwargs = {} if wrench is None else {"hand_wrench": wrench}
+    art = zrp.forward_dynamics(arm, q, qd, tau, method="articulated", **kwargs)
+    crb = zrp.forward_dynamics(arm, q, qd, tau, method="crb", **kwargs)
+    ref = _pin_aba(arm, q, qd, tau, wrench)
+    H = zrp.mass_matrix(arm, q)
+    assert _weighted(H, art, ref) <= RTOL
+    assert _weighted(H, art, crb) <= RTOL
+    assert _weighted(H, crb, ref) <= RTOL
+
+
+@pytest.mark.parametrize("joint_types", ["R", "P", "RP"])
+@given(data=st.data())
+def test_articulated_matches_pinocchio_and_the_papers_method(joint_types, data):
+    """Random arms (both collars, gravity in any direction), with and without a hand wrench."""
+    arm = data.draw(arms(joint_types=joint_types), label="arm")
+    seed = data.draw(seeds, label="seed")
+    q, qd, _ = random_states(arm, STATES_PER_ARM, seed)
+    rng = np.random.default_rng(seed)
+    tau = rng.standard_normal(q.shape)
+    _check(arm, q, qd, tau)
+    _check(arm, q, qd, tau, rng.standard_normal((STATES_PER_ARM, 6)))
+
+
+@pytest.mark.parametrize("n, joint_types", [(24, "RP"), (96, "R"), (192, "RP")])
+def test_long_chains_agree(n, joint_types):
+    """Long random chains, up to 192 joints, a few states each (revolute and prismatic, both
+    collars, a hand wrench)."""
+    arm = random_chain(n, seed=n, joint_types=joint_types)
+    assert 0 < arm.prismatic.sum() < n or joint_types == "R"
+    q, qd, qdd = random_states(arm, 3, seed=n)
+    tau = inverse_dynamics(arm, q, qd, qdd)
+    wrench = np.random.default_rng(n).standard_normal((3, 6))
+    _check(arm, q, qd, tau, wrench)
+    # and it inverts the inverse dynamics
+    H = zrp.mass_matrix(arm, q)
+    assert _weighted(H, zrp.forward_dynamics(arm, q, qd, tau, method="articulated"), qdd) <= RTOL
+
+
+def test_paper_arm(puma):
+    q, qd, _ = random_states(puma, 50, seed=4)
+    tau = 100.0 * np.random.default_rng(4).standard_normal(q.shape)
+    _check(puma, q, qd, tau)
+
+
+def test_auto_picks_by_the_number_of_joints(puma, monkeypatch):
+    from zrp import direct_dynamics
+
+    q, qd, _ = random_states(puma, 3, seed=1)
+    tau = np.ones_like(q)
+    art = zrp.forward_dynamics(puma, q, qd, tau, method="articulated")
+    crb = zrp.forward_dynamics(puma, q, qd, tau, method="crb")
+    assert not np.array_equal(art, crb)  # two computations, equal to round-off only
+    monkeypatch.setattr(direct_dynamics, "ARTICULATED_FROM", puma.n)
+    assert np.array_equal(zrp.forward_dynamics(puma, q, qd, tau), art)
+    monkeypatch.setattr(direct_dynamics, "ARTICULATED_FROM", puma.n + 1)
+    assert np.array_equal(zrp.forward_dynamics(puma, q, qd, tau), crb)
+
+
+def test_batches_equal_single_states(puma):
+    q, qd, _ = random_states(puma, 6, seed=2)
+    tau = np.random.default_rng(2).standard_normal(q.shape)
+    w = np.random.default_rng(3).standard_normal((6, 6))
+    batch = zrp.forward_dynamics(puma, q.reshape(2, 3, 6), qd.reshape(2, 3, 6),
+                                 tau.reshape(2, 3, 6), hand_wrench=w.reshape(2, 3, 6),
+                                 method="articulated").reshape(6, 6)
+    for i in range(6):
+        one = zrp.forward_dynamics(puma, q[i], qd[i], tau[i], hand_wrench=w[i],
+                                   method="articulated")
+        assert np.abs(one - batch[i]).max() <= EXACT
+
+
+def test_unknown_method_is_named(puma):
+    with pytest.raises(zrp.StateError, match="method must be one of auto, crb, articulated"):
+        zrp.forward_dynamics(puma, np.zeros(6), np.zeros(6), np.zeros(6), method="aba")
+
+
+def test_massless_chain_is_refused(puma):
+    mass = puma.mass.copy()
+    inertia = puma.inertia.copy()
+    mass[-1] = 0.0
+    inertia[-1] = 0.0
+    arm = zrp.Arm(axes=puma.axes, c=puma.c, d=puma.d, mass=mass, inertia=inertia,
+                  prismatic=puma.prismatic, source="massless.toml")
+    with pytest.raises(zrp.StateError, match="massless.toml.*not positive definite"):
+        zrp.forward_dynamics(arm, np.zeros(6), np.zeros(6), np.zeros(6), method="articulated")
+
+
+def test_operation_count_grows_linearly():
+    """O(n): every further revolute (prismatic) joint costs the same operations."""
+    from zrp.opcount import count_operations
+
+    def count(types):
+        c = count_operations("forward_dynamics", random_chain(len(types), seed=3,
+                                                              joint_types=types[0]),
+                             method="articulated")
+        return c.m, c.a, c.t
+
+    for kind in "RP":
+        counts = [count(kind * n) for n in (3, 4, 5, 6)]
+        steps = {tuple(y - x for x, y in zip(a, b, strict=True))
+                 for a, b in zip(counts[:-1], counts[1:], strict=True)}
+        assert len(steps) == 1, steps
+    crb = count_operations("forward_dynamics", random_chain(12, seed=3), method="crb")
+    art = count_operations("forward_dynamics", random_chain(12, seed=3), method="articulated")
+    assert art.m < crb.m  # at 12 joints the O(n^3) method already costs more
