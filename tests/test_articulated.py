@@ -155,3 +155,30 @@ def test_operation_count_grows_linearly():
     crb = count_operations("forward_dynamics", random_chain(12, seed=3), method="crb")
     art = count_operations("forward_dynamics", random_chain(12, seed=3), method="articulated")
     assert art.m < crb.m  # at 12 joints the O(n^3) method already costs more
+
+
+# -- the mass matrix by the composite-rigid-body recursion --------------------------------------
+
+
+def _pin_crba(arm, q) -> np.ndarray:
+    model, data, _ = pin_direct.build(arm)
+    out = []
+    for qi in q:
+        M = pin.crba(model, data, qi)
+        out.append(np.triu(M) + np.triu(M, 1).T)  # crba fills the upper triangle only
+    return np.array(out)
+
+
+@pytest.mark.parametrize("n, joint_types", [(1, "P"), (7, "RP"), (48, "RP"), (192, "RP")])
+def test_mass_matrix_of_long_chains(n, joint_types):
+    """H by the composite-rigid-body recursion against pinocchio.crba and against the paper's
+    recursion (the qdd columns of mass_matrix_and_bias), up to 192 joints."""
+    arm = random_chain(n, seed=n + 1, joint_types=joint_types)
+    q, qd, _ = random_states(arm, 3, seed=n)
+    H = zrp.mass_matrix(arm, q)
+    paper, _ = zrp.mass_matrix_and_bias(arm, q, qd)
+    ref = _pin_crba(arm, q)
+    scale = np.abs(ref).max(axis=(1, 2))
+    assert np.all(np.abs(H - ref).max(axis=(1, 2)) <= RTOL * scale)
+    assert np.all(np.abs(H - paper).max(axis=(1, 2)) <= RTOL * scale)
+    assert np.array_equal(H, np.swapaxes(H, 1, 2))

@@ -1,4 +1,4 @@
-"""O(n) forward dynamics: the articulated-body recursion in the star form.
+"""Spatial-inertia recursions in the star form: O(n) forward dynamics, O(n^2) mass matrix.
 
 The paper solves eq 39 by forming H and C + g and decomposing H (section 4), which costs
 O(n^3) and is kept as the reference (:func:`zrp.forward_dynamics` with ``method="crb"``).
@@ -33,6 +33,11 @@ so both collars give the same qdd. Three passes per state:
 
 D_k > 0 for every k exactly when H is positive definite; a pivot that is not is reported as
 for the reference method.
+
+The mass matrix alone (:func:`zrp.mass_matrix`) comes from the composite-rigid-body recursion
+(Featherstone, section 6.2) on the same constant link inertias, one pass from the hand to the
+base: O(n) composite inertias in the star quantities and one 6-D dot product per entry of H
+(:func:`_composite_rigid_body_batch`).
 """
 
 from __future__ import annotations
@@ -42,11 +47,13 @@ import math
 import numpy as np
 
 from ._jit import kernel, row
-from .spatial import cross, rotate, rotate_t, rotation
+from .spatial import compose, cross, rotate, rotate_t, rotation
 
 #: A pivot D_k below this fraction of the trace of the block of I^A_k it is taken from means
 #: the articulated body cannot be accelerated along S_k (H is not positive definite).
 PIVOT_RTOL = 1e-13
+#: Tile size of the mirroring of H (rows x columns of 8-byte numbers)
+_TILE = 16
 
 
 @kernel
@@ -521,3 +528,191 @@ def _articulated_batch(u, c, b, mass, inertia, prismatic, a_base, q, qd, tau, ha
                 aly = aly + x * uy
                 alz = alz + x * uz
     return -1
+
+
+@kernel
+def _mirror(H):
+    """The lower triangle of H from its upper one, in tiles: a row of H is a multiple of 4 KB
+    apart from the next for some n (n = 192: 1.5 KB, 8 cache sets), so a plain column walk
+    thrashes the cache."""
+    n = H.shape[0]
+    for j0 in range(0, n, _TILE):
+        for k0 in range(0, j0 + 1, _TILE):
+            for j in range(j0, min(j0 + _TILE, n)):
+                for k in range(k0, min(k0 + _TILE, j)):
+                    H[j, k] = H[k, j]
+
+
+@kernel
+def _composite_rigid_body_batch(u, c, b, mass, inertia, prismatic, q, H, start, stop):
+    """The mass matrix H by the composite-rigid-body recursion, states start..stop-1.
+
+    Featherstone's CRBA (*Rigid Body Dynamics Algorithms*, section 6.2, Table 6.2) with the
+    composite inertias in the star quantities: from the hand to the base, the composite inertia
+    I^C_k of links k+1..n+1 (a rigid-body inertia: mass, first moment, angular block about
+    O_k, in link k+1's zero-position axes) is link k+1's constant inertia plus its child's,
+    carried across joint k+1 by one rotation R(q_k+1, u_0,k+1) and a shift of reference point.
+    F_k = I^C_k S_k is the force that accelerates the composite body along S_k, and
+    H_jk = S_j^T F_k (j <= k) with both in one frame: the base's axes about joint 1's centre,
+    where each is one 6-D dot product. The star quantities reach the base by R_k of eq 3 (the
+    running product of the joint rotations) and the joint centres, computed once per state in
+    O(n); the O(n^2) part is the dot products alone.
+
+    Args:
+        u, c, b, mass, inertia, prismatic: :class:`zrp._jit.ModelArrays` fields.
+        q: joint values, ``(N, n)``.
+        H: out, ``(N, n, n)``, full (mirrored).
+
+    Work arrays: Rq (R(q_k, u_0k)), Rk (R_k of eq 3), both row major; P (O_k, base axes,
+    from O_1); S (S_k, base axes about
+    O_1: (u, p x u) revolute, (0, u) prismatic), F (F_k likewise, one column per joint).
+    """
+    n = u.shape[0]
+    rigid = link_inertias(c, mass, inertia)
+    Rq = np.empty((n, 9))
+    Rk = np.empty((n, 9))
+    P = np.empty((n, 3))
+    S = np.empty((n, 6))
+    F = np.empty((6, n))
+    for i in range(start, stop):
+        Hs = H[i]
+        # ---- base to hand: R_k (eq 3) and the joint centres in base axes ----
+        C = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        px = 0.0
+        py = 0.0
+        pz = 0.0
+        for j in range(n):
+            ux = u[j, 0]
+            uy = u[j, 1]
+            uz = u[j, 2]
+            if j > 0:
+                # O_k = O_k-1 + R_k-1 l, l = b_0k (+ q_k u_0k for a prismatic joint, eqs 20, 21)
+                lx = b[j - 1, 0]
+                ly = b[j - 1, 1]
+                lz = b[j - 1, 2]
+                if prismatic[j]:
+                    lx = lx + q[i, j] * ux
+                    ly = ly + q[i, j] * uy
+                    lz = lz + q[i, j] * uz
+                ex, ey, ez = rotate(C, lx, ly, lz)
+                px = px + ex
+                py = py + ey
+                pz = pz + ez
+            # u_k in base axes: R_k-1 u_0k (= R_k u_0k)
+            wx, wy, wz = rotate(C, ux, uy, uz)
+            if prismatic[j]:
+                S[j, 0] = 0.0
+                S[j, 1] = 0.0
+                S[j, 2] = 0.0
+                S[j, 3] = wx
+                S[j, 4] = wy
+                S[j, 5] = wz
+            else:
+                ex, ey, ez = cross(px, py, pz, wx, wy, wz)
+                S[j, 0] = wx
+                S[j, 1] = wy
+                S[j, 2] = wz
+                S[j, 3] = ex
+                S[j, 4] = ey
+                S[j, 5] = ez
+                # R(q_k, u_0k) (eq 1b), kept for the inward pass; R_k = R_k-1 R   (eq 3)
+                Rj = rotation(math.sin(q[i, j]), math.cos(q[i, j]), ux, uy, uz)
+                for r in range(9):
+                    Rq[j, r] = Rj[r]
+                C = compose(C, Rj)
+            for r in range(9):
+                Rk[j, r] = C[r]
+            P[j, 0] = px
+            P[j, 1] = py
+            P[j, 2] = pz
+
+        # ---- hand to base: composite inertias (star), F_k, row k of H ----
+        J00 = 0.0
+        J11 = 0.0
+        J22 = 0.0
+        J01 = 0.0
+        J02 = 0.0
+        J12 = 0.0
+        hx = 0.0
+        hy = 0.0
+        hz = 0.0
+        m = 0.0
+        for j in range(n - 1, -1, -1):
+            # I^C_k = I_k + the child's composite inertia (already in these axes, about O_k)
+            J00 = J00 + rigid[j, 0]
+            J11 = J11 + rigid[j, 1]
+            J22 = J22 + rigid[j, 2]
+            J01 = J01 + rigid[j, 3]
+            J02 = J02 + rigid[j, 4]
+            J12 = J12 + rigid[j, 5]
+            hx = hx + rigid[j, 6]
+            hy = hy + rigid[j, 7]
+            hz = hz + rigid[j, 8]
+            m = m + rigid[j, 9]
+            ux = u[j, 0]
+            uy = u[j, 1]
+            uz = u[j, 2]
+            if prismatic[j]:
+                # F = I^C (0, u) = (h x u, m u)
+                nx, ny, nz = cross(hx, hy, hz, ux, uy, uz)
+                fx = m * ux
+                fy = m * uy
+                fz = m * uz
+            else:
+                # F = I^C (u, 0) = (J u, u x h)
+                nx = J00 * ux + J01 * uy + J02 * uz
+                ny = J01 * ux + J11 * uy + J12 * uz
+                nz = J02 * ux + J12 * uy + J22 * uz
+                fx, fy, fz = cross(ux, uy, uz, hx, hy, hz)
+            # into base axes about O_1: f = R_k f*, n = R_k n* + O_k x f
+            Cj = Rk[j]
+            fx, fy, fz = rotate(Cj, fx, fy, fz)
+            nx, ny, nz = rotate(Cj, nx, ny, nz)
+            ex, ey, ez = cross(P[j, 0], P[j, 1], P[j, 2], fx, fy, fz)
+            F[0, j] = nx + ex
+            F[1, j] = ny + ey
+            F[2, j] = nz + ez
+            F[3, j] = fx
+            F[4, j] = fy
+            F[5, j] = fz
+            s0 = S[j, 0]
+            s1 = S[j, 1]
+            s2 = S[j, 2]
+            s3 = S[j, 3]
+            s4 = S[j, 4]
+            s5 = S[j, 5]
+            for k in range(j, n):
+                # H_jk = S_j^T F_k   (joint k's composite body is carried by joint j)
+                Hs[j, k] = (s0 * F[0, k] + s1 * F[1, k] + s2 * F[2, k]
+                            + s3 * F[3, k] + s4 * F[4, k] + s5 * F[5, k])
+            if j == 0:
+                break
+            # the composite inertia across joint k, into link k's axes about O_k-1
+            lx = b[j - 1, 0]
+            ly = b[j - 1, 1]
+            lz = b[j - 1, 2]
+            if prismatic[j]:
+                lx = lx + q[i, j] * ux
+                ly = ly + q[i, j] * uy
+                lz = lz + q[i, j] * uz
+            else:
+                R = Rq[j]
+                J00, J11, J22, J01, J02, J12 = _rotate_symmetric(R, J00, J11, J22, J01, J02, J12)
+                hx, hy, hz = rotate(R, hx, hy, hz)
+            # parallel axes, O_k = O_k-1 + l: h + m l; J + 2 (l . e) 1 - (e l^T + l e^T)
+            # with e = h + m l / 2
+            half = 0.5 * m
+            ex = hx + half * lx
+            ey = hy + half * ly
+            ez = hz + half * lz
+            s = 2.0 * (lx * ex + ly * ey + lz * ez)
+            J00 = J00 + s - 2.0 * ex * lx
+            J11 = J11 + s - 2.0 * ey * ly
+            J22 = J22 + s - 2.0 * ez * lz
+            J01 = J01 - (ex * ly + lx * ey)
+            J02 = J02 - (ex * lz + lx * ez)
+            J12 = J12 - (ey * lz + ly * ez)
+            hx = hx + m * lx
+            hy = hy + m * ly
+            hz = hz + m * lz
+        _mirror(Hs)

@@ -34,7 +34,7 @@ import numpy as np
 from ._jit import kernel, model_arrays, row, run_batch
 from .arguments import dynamics_arguments, joint_array
 from .arm import Arm
-from .articulated import _articulated_batch
+from .articulated import _articulated_batch, _composite_rigid_body_batch
 from .errors import StateError
 from .spatial import cross, dot, rotate, rotate_t, rotation
 
@@ -614,8 +614,10 @@ def mass_matrix_and_bias(
 def mass_matrix(arm: Arm, q: np.ndarray) -> np.ndarray:
     """The joint-space mass (inertia) matrix H(q) of eq 39.
 
-    The qdd columns of the recursion of :func:`mass_matrix_and_bias` alone (no velocity,
-    gravity or load terms).
+    The composite-rigid-body recursion in the star quantities (:mod:`zrp.articulated`): one
+    pass from the hand to the base, one rotation R(q_k, u_0k) per revolute joint, O(n^2). It
+    equals the qdd columns of the paper's recursion (:func:`mass_matrix_and_bias`) to
+    round-off, at a fraction of their cost for long chains.
 
     Args:
         arm: the arm.
@@ -629,7 +631,8 @@ def mass_matrix(arm: Arm, q: np.ndarray) -> np.ndarray:
         StateError: wrong shape, NaN or inf in ``q``.
 
     References:
-        Kazerounian and Gupta, eqs 39-44, 25-29, observations 1 and 2 of section 4.
+        Kazerounian and Gupta, eq 39 (H), eqs 1b, 17, 20, 21 (the star quantities);
+        Featherstone, Rigid Body Dynamics Algorithms, section 6.2 (the recursion).
 
     >>> import zrp
     >>> H = zrp.mass_matrix(zrp.examples.puma_type(), [0.0] * 6)
@@ -637,12 +640,13 @@ def mass_matrix(arm: Arm, q: np.ndarray) -> np.ndarray:
     0.01
     """
     q = joint_array(arm, q, "q")
-    batch, (qf,), g, w = dynamics_arguments(arm, [q])
+    batch, (qf,), _, _ = dynamics_arguments(arm, [q])
     count = qf.shape[0]
     n = arm.n
     H = np.empty((count, n, n))
-    run_batch(_mass_matrix_and_bias_batch,
-              (*_arm(arm), qf, qf, g, w, True, False, H, np.empty((0, n))), count)
+    m = model_arrays(arm)
+    run_batch(_composite_rigid_body_batch,
+              (m.u, m.c, m.b, m.mass, m.inertia, m.prismatic, qf, H), count)
     return H.reshape(batch + (n, n))
 
 

@@ -46,7 +46,7 @@ from .arguments import dynamics_arguments, joint_array, vector_array
 from .arm import Arm
 from .kinematics import forward_kinematics
 from .rotation import rotation_matrix
-from .spatial import cross, dot, rotate, rotate_t, rotation
+from .spatial import compose, cross, dot, rotate, rotate_t, rotation
 
 # ------------------------------------------------------------------------------------------
 # Kernels: one state, scalar arithmetic, one equation per line
@@ -70,20 +70,6 @@ def _hand_star(prismatic, R, w):
             fx, fy, fz = rotate_t(R[j], fx, fy, fz)
             mx, my, mz = rotate_t(R[j], mx, my, mz)
     return fx, fy, fz, mx, my, mz
-
-
-@kernel
-def _compose(A, B):
-    """A B for row-major 3x3 matrices (9-tuples or length-9 arrays): 27m + 18a."""
-    return (A[0] * B[0] + A[1] * B[3] + A[2] * B[6],
-            A[0] * B[1] + A[1] * B[4] + A[2] * B[7],
-            A[0] * B[2] + A[1] * B[5] + A[2] * B[8],
-            A[3] * B[0] + A[4] * B[3] + A[5] * B[6],
-            A[3] * B[1] + A[4] * B[4] + A[5] * B[7],
-            A[3] * B[2] + A[4] * B[5] + A[5] * B[8],
-            A[6] * B[0] + A[7] * B[3] + A[8] * B[6],
-            A[6] * B[1] + A[7] * B[4] + A[8] * B[7],
-            A[6] * B[2] + A[7] * B[5] + A[8] * B[8])
 
 
 @kernel
@@ -335,7 +321,7 @@ def _newton_euler_batch(u, c, b, mass, inertia, prismatic, proximal, a_base, q, 
         for j in range(n):
             if not prismatic[j]:
                 # R_k = R_k-1 R(q_k, u_0k)   (eq 3), row major
-                C = _compose(C, R[j])
+                C = compose(C, R[j])
             nx = Ns[j, 0]
             ny = Ns[j, 1]
             nz = Ns[j, 2]

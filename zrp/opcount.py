@@ -566,13 +566,15 @@ def opcount_command(args) -> int:
     lines.append("direct dynamics")
     ref = PAPER_DIRECT_DYNAMICS_6R if types_ == "RRRRRR" else None
     for name, label, kwargs in (
+            ("mass_matrix", "zrp.mass_matrix (H, composite rigid body)", {}),
             ("mass_matrix_and_bias", "zrp.mass_matrix_and_bias (H, C + g)", {}),
             ("forward_dynamics", "zrp.forward_dynamics crb (H, C + g, LDL^T)",
              {"method": "crb"}),
             ("forward_dynamics", "zrp.forward_dynamics articulated (O(n))",
              {"method": "articulated"})):
         try:
-            lines.append(_fmt(label, count_operations(name, arm, **kwargs), ref))
+            lines.append(_fmt(label, count_operations(name, arm, **kwargs),
+                              None if name == "mass_matrix" else ref))
         except (ImportError, AttributeError) as exc:
             lines.append(f"  zrp.{name}: not available ({exc})")
         except StateError as exc:  # e.g. H not positive definite on a massless chain end

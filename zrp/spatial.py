@@ -69,3 +69,17 @@ def cross(ax, ay, az, bx, by, bz):
 def dot(ax, ay, az, bx, by, bz):
     """a . b: 3m + 2a."""
     return ax * bx + ay * by + az * bz
+
+
+@kernel
+def compose(A, B):
+    """A B for row-major 3x3 matrices (9-tuples or length-9 arrays): 27m + 18a."""
+    return (A[0] * B[0] + A[1] * B[3] + A[2] * B[6],
+            A[0] * B[1] + A[1] * B[4] + A[2] * B[7],
+            A[0] * B[2] + A[1] * B[5] + A[2] * B[8],
+            A[3] * B[0] + A[4] * B[3] + A[5] * B[6],
+            A[3] * B[1] + A[4] * B[4] + A[5] * B[7],
+            A[3] * B[2] + A[4] * B[5] + A[5] * B[8],
+            A[6] * B[0] + A[7] * B[3] + A[8] * B[6],
+            A[6] * B[1] + A[7] * B[4] + A[8] * B[7],
+            A[6] * B[2] + A[7] * B[5] + A[8] * B[8])
