@@ -169,6 +169,36 @@ def test_direct_dynamics_counts_and_results(puma):
                                    atol=RTOL_COUNTED * np.abs(qdd).max())
 
 
+# -- derivatives (zrp/derivatives.py kernels) --------------------------------------------------
+
+
+@pytest.mark.parametrize("types", ["RRRRRR", "RPRPR", "PP"])
+def test_derivative_counts_and_results(types):
+    """Counted on the compiled kernels' source; the counted run's numbers are the compiled
+    ones. Cost: O(n) per link plus 6-vector dot products per pair of joints, so the ID
+    derivatives stay within a few inverse dynamics (~4.4x for 6R), the FD ones add the
+    factorisation and its substitutions (~1.3x more)."""
+    arm = chain(types, seed=3)
+    rng = np.random.default_rng(3)
+    state = {k: rng.standard_normal(arm.n) for k in ("q", "qd", "qdd", "tau")}
+    wrench = rng.standard_normal(6)
+    ident = count_operations("inverse_dynamics", arm, state=state)
+    for kwargs in ({}, {"hand_wrench": wrench}):
+        idd = count_operations("inverse_dynamics_derivatives", arm, state=state, **kwargs)
+        fdd = count_operations("forward_dynamics_derivatives", arm, state=state, **kwargs)
+        assert idd.t == fdd.t == 2 * types.count("R")
+        assert ident.m < idd.m < fdd.m and ident.a < idd.a < fdd.a
+        compiled = (*zrp.inverse_dynamics_derivatives(arm, state["q"], state["qd"], state["qdd"],
+                                                      **kwargs),
+                    *zrp.forward_dynamics_derivatives(arm, state["q"], state["qd"], state["tau"],
+                                                      **kwargs))
+        for a, b in zip((*idd.result, *fdd.result), compiled, strict=True):
+            np.testing.assert_allclose(a, b, rtol=RTOL_COUNTED,
+                                       atol=RTOL_COUNTED * np.abs(b).max())
+    if types == "RRRRRR":
+        assert idd.m < 5 * ident.m
+
+
 # -- zrp opcount ---------------------------------------------------------------------------------
 
 
@@ -180,6 +210,9 @@ def test_opcount_command_prints_zrp_and_paper_counts(puma, capsys, tmp_path):
     assert f"{ours.m:>6} {ours.a:>6} {ours.t:>5}" in out
     assert f"{hc.m:>6} {hc.a:>6} {hc.t:>5}" in out
     assert "   816    708    12" in out and "  2468   1879    12" in out
+    idd = count_operations("inverse_dynamics_derivatives", puma)
+    assert "zrp.inverse_dynamics_derivatives" in out
+    assert f"{idd.m:>6} {idd.a:>6} {idd.t:>5}   {idd.m / ours.m:5.1f}x m" in out
     path = tmp_path / "arm.toml"
     zrp.dump(puma, path)
     assert main(["opcount", str(path)]) == 0

@@ -23,6 +23,7 @@ __version__ = "0.1.0"
 
 # Several modules share their name with their main function (zrp.inverse_dynamics is both);
 # importing the functions here makes the package attribute the function, always.
+from .derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
 from .direct_dynamics import bias_forces, forward_dynamics, mass_matrix, mass_matrix_and_bias
 from .ik import (
     follow_path,
@@ -42,6 +43,7 @@ __all__ = [
     "Arm", "IKError", "ModelError", "NonPhysicalInertiaWarning", "SI", "StateError", "Units",
     "dump", "dumps", "examples", "load", "loads", "save",
     "bias_forces", "forward_dynamics", "mass_matrix", "mass_matrix_and_bias",
+    "forward_dynamics_derivatives", "inverse_dynamics_derivatives",
     "follow_path", "inverse_kinematics", "inverse_kinematics_branches", "joint_accelerations",
     "joint_rates",
     "hand_driven_inverse_dynamics", "inverse_dynamics", "joint_reactions",

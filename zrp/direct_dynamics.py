@@ -439,12 +439,12 @@ def _equations_of_motion(axes, c0, d0, mass, inertia, prismatic, distal,
 
 
 @kernel
-def _ldlt_solve(H, rhs, x, v):
-    """Solve H x = rhs by H = L D L^T (the lower triangle of ``H`` is overwritten).
+def _ldlt_factor(H, v):
+    """H = L D L^T in place: L (unit diagonal) below the diagonal of ``H``, D on it.
 
-    L has a unit diagonal and is stored below the diagonal of ``H``, D on it. ``v`` is a work
-    vector of size n. Returns -1, or the first joint whose pivot D_k is not positive (relative
-    to H_kk), i.e. H is not positive definite.
+    Only the lower triangle of ``H`` is read. ``v`` is a work vector of size n. Returns -1, or
+    the first joint whose pivot D_k is not positive (relative to H_kk), i.e. H is not
+    positive definite.
     """
     n = H.shape[0]
     for j in range(n):
@@ -465,6 +465,13 @@ def _ldlt_solve(H, rhs, x, v):
             for k in range(j):
                 s = s - H[i, k] * v[k]
             H[i, j] = s * inv
+    return -1
+
+
+@kernel
+def _ldlt_substitute(H, rhs, x):
+    """Solve L D L^T x = rhs with the factors :func:`_ldlt_factor` left in ``H``."""
+    n = H.shape[0]
     for i in range(n):
         # L y = rhs (forward substitution)
         s = rhs[i]
@@ -480,7 +487,19 @@ def _ldlt_solve(H, rhs, x, v):
         for k in range(i + 1, n):
             s = s - H[k, i] * x[k]
         x[i] = s
-    return -1
+
+
+@kernel
+def _ldlt_solve(H, rhs, x, v):
+    """Solve H x = rhs by H = L D L^T (the lower triangle of ``H`` is overwritten).
+
+    ``v`` is a work vector of size n. Returns -1, or the first joint whose pivot is not
+    positive (see :func:`_ldlt_factor`).
+    """
+    failed = _ldlt_factor(H, v)
+    if failed < 0:
+        _ldlt_substitute(H, rhs, x)
+    return failed
 
 
 @kernel

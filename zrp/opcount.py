@@ -583,6 +583,14 @@ def opcount_command(args) -> int:
         lines.append(_fmt("paper, 6R: H, C + g and solution", ref))
     else:
         lines.append("  paper: 2468m + 1879a + 12t, given for a 6R arm only")
+    lines.append("derivatives (d/dq, d/dqd; the paper has none)   times zrp.inverse_dynamics")
+    for name, label in (("inverse_dynamics_derivatives", "zrp.inverse_dynamics_derivatives"),
+                        ("forward_dynamics_derivatives", "zrp.forward_dynamics_derivatives")):
+        try:
+            c = count_operations(name, arm)
+            lines.append(_fmt(label, c) + f"   {c.m / ours.m:5.1f}x m  {c.a / ours.a:5.1f}x a")
+        except StateError as exc:
+            lines.append(f"  zrp.{name}: not counted on this arm: {exc}")
     lines.extend(f"note: {n}" for n in notes)
     print("\n".join(lines))
     return 0
