@@ -9,25 +9,13 @@ beside OUT and renamed onto it once the conversion has succeeded, so bad input l
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 import warnings
 from pathlib import Path
 
 from zrp import formats
-from zrp.errors import ModelError
+from zrp.files import check_output_file, write_atomically
 
-
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory (renamed)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+__all__ = ["convert", "convert_command", "write_atomically"]
 
 
 def convert(src: Path, dst: Path, *, base_link: str | None = None,
@@ -43,8 +31,7 @@ def convert(src: Path, dst: Path, *, base_link: str | None = None,
     """
     formats.of(src)  # an unknown input suffix is named before the output's
     out_fmt = formats.of(dst)
-    if not dst.parent.is_dir():  # checked first: the temporary file would be named instead
-        raise ModelError(f"{dst}: no such directory {str(dst.parent)!r}")
+    check_output_file(dst, [src])  # before reading: never onto the input, nor into nowhere
     notes: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -10,7 +10,6 @@ tolerance must pass.
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,12 +35,7 @@ def _no_html(monkeypatch):
     it would add 5 to 10 s to each of these runs); run.json is still written beside it."""
     import validation.report
 
-    def write_report(run, directory):
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        return directory / "index.html"
-
-    monkeypatch.setattr(validation.report, "write_report", write_report)
+    monkeypatch.setattr(validation.report, "render_pages", lambda run: {"index.html": ""})
 
 
 def _validate(tmp_path, capsys, a_name, a_text, b_name, b_text):

@@ -248,7 +248,7 @@ def test_default_report_is_one_small_page(default_run, default_report):
     assert default_run.states == DEFAULT_STATES and default_run.worked_example is not None
     size = default_report.stat().st_size
     assert size < MAX_PAGE_BYTES, f"{default_report} is {size} bytes"
-    assert sorted(p.name for p in default_report.parent.iterdir()) == ["index.html"]
+    assert sorted(p.name for p in default_report.parent.iterdir()) == ["index.html", "run.json"]
 
 
 def test_report_from_saved_json_is_the_same_page(default_run, default_report, tmp_path):

@@ -64,8 +64,12 @@ def validate_command(args: argparse.Namespace) -> int:
         raise BadInput(f"--seed must be a non-negative integer, got {args.seed}")
     if not (args.tolerance >= 0 and math.isfinite(args.tolerance)):
         raise BadInput(f"--tolerance must be a finite number >= 0, got {args.tolerance}")
-    if Path(args.report).exists() and not Path(args.report).is_dir():
-        raise BadInput(f"--report {args.report}: exists and is not a directory")
+    from zrp.files import OutputError, check_output_dir
+
+    try:  # before the work: an unwritable report directory is found at once
+        check_output_dir(args.report, "report directory")
+    except OutputError as exc:
+        raise BadInput(f"--report {args.report}: {exc.strerror}") from None
     engines = None
     if args.engines is not None:
         from .registry import select
@@ -106,8 +110,7 @@ def validate_command(args: argparse.Namespace) -> int:
             print(f"warning: {m.name}: {w}")
     from .report import write_report
 
-    index = write_report(run, args.report)
-    (Path(index).parent / "run.json").write_text(run.to_json(), encoding="utf-8")
+    index = write_report(run, args.report)  # the pages and run.json, as a unit
     print(f"report: {index}")
     for c in run.failures:
         print(describe_failure(c))

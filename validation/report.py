@@ -889,11 +889,15 @@ def render_pages(run: ValidationRun) -> dict[str, str]:
 
 
 def write_report(run: ValidationRun, directory: str | Path) -> Path:
-    """Write the HTML report of ``run`` into ``directory`` and return the path of index.html.
+    """Write the report of ``run`` (its pages and ``run.json``) as ``directory``; return the path
+    of index.html.
 
     One page, ``index.html``, for a run of one model; for several, ``index.html`` holds the
-    overall verdict and links to one page per model (``<model-slug>.html``). Every page is
-    rendered before the first is written, so a failure leaves no half-written report.
+    overall verdict and links to one page per model (``<model-slug>.html``); ``run.json`` is the
+    run as data. Every page is rendered first; then the directory is replaced as a unit
+    (:func:`zrp.files.replace_directory`): a failure or a kill at any moment leaves the previous
+    report or this one, whole, pages of an earlier run are not carried over, and files that are
+    not report pages (a README) are kept.
 
     Args:
         run: the validation run.
@@ -902,9 +906,7 @@ def write_report(run: ValidationRun, directory: str | Path) -> Path:
     Returns:
         The path of ``index.html``.
     """
-    pages = render_pages(run)
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    for name, text in pages.items():
-        (directory / name).write_text(text, encoding="utf-8")
-    return directory / "index.html"
+    from zrp.files import replace_directory
+
+    files = {**render_pages(run), "run.json": run.to_json()}
+    return Path(replace_directory(directory, files)) / "index.html"

@@ -218,40 +218,26 @@ def _remove_created(path: Path, created: Path | None) -> None:
 def write_outputs(result: WorkedExample, out: Path) -> list[Path]:
     """Write the CSV and the figures into ``out`` (created if missing), all or nothing.
 
-    Everything is rendered in memory first; each file goes to a temporary name in ``out`` and
-    is renamed into place only when all are written; on a failure the temporary files and any
-    new file already renamed are removed (and ``out`` if this call created it), so no partial
-    output is left.
+    Everything is rendered in memory first, then placed by :func:`zrp.files.write_files`
+    (temporary names, renames with interrupts held back, put back on a failure); if that fails
+    and this call created ``out``, ``out`` is removed again, so no partial output is left.
     """
+    from .files import write_files
+
     files = {CSV_NAME: csv_text(result).encode()}
     for name, spec in FIGURES.items():
         files[name] = figure_png(result, *spec)
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    temps: dict[str, Path] = {}
-    placed: list[Path] = []
     try:
-        for name, data in files.items():
-            tmp = out / f".{name}.{os.getpid()}.tmp"
-            temps[name] = tmp
-            with open(tmp, "xb") as fh:  # "x": never overwrite; mode from the umask
-                fh.write(data)
-        for name, tmp in temps.items():
-            target = out / name
-            existed = target.exists()
-            os.replace(tmp, target)
-            if not existed:
-                placed.append(target)
+        return write_files(out, files)
     except BaseException:
-        for path in [*temps.values(), *placed]:
-            path.unlink(missing_ok=True)
         if created:
             try:
                 out.rmdir()
             except OSError:
                 pass
         raise
-    return [out / name for name in files]
 
 
 def example_command(args) -> int:

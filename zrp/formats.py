@@ -167,11 +167,10 @@ def dumps(arm: Arm, fmt: str) -> str:
 def save(arm: Arm, path: str | os.PathLike) -> None:
     """Write an arm to a file, the format by suffix; URDF and MJCF in SI. The file is written
     whole or not at all (through a temporary file renamed onto it)."""
-    from converters.cli import write_atomically
+    from .files import check_output_file, write_atomically
 
     path = Path(path)
     text = of(path).dumps(arm)
-    if not path.parent.is_dir():
-        raise ModelError(f"{path}: no such directory {str(path.parent)!r}")
+    check_output_file(path)
     write_atomically(path, text)
 

@@ -275,5 +275,7 @@ def dumps(arm: Arm) -> str:
 
 
 def dump(arm: Arm, path: str | os.PathLike) -> None:
-    """Write the arm to a ZRP TOML file."""
-    Path(path).write_text(dumps(arm))
+    """Write the arm to a ZRP TOML file, whole or not at all (renamed into place)."""
+    from .files import write_atomically
+
+    write_atomically(path, dumps(arm))

@@ -19,9 +19,7 @@ line.
 from __future__ import annotations
 
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -342,27 +340,17 @@ def csv_text(arm: Arm, result: SimulationResult) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def simulate_command(args) -> int:
     """``zrp simulate ARM --t-end T --dt DT [--torque ...] [--q0 ...] [--qd0 ...] --out F``."""
     from .cli import BadInput
+    from .files import check_output_file, write_atomically
 
     out = Path(args.out)
     if out.suffix.lower() != ".csv":
         raise BadInput(f"--out {args.out}: expected a .csv file name")
     if not out.parent.is_dir() and str(out.parent):
         raise BadInput(f"--out {args.out}: directory {out.parent} does not exist")
+    check_output_file(out, [args.arm])
     from .show import load_any
 
     arm, notes = load_any(args.arm, base_link=args.base_link, tip_link=args.tip_link)
@@ -376,7 +364,7 @@ def simulate_command(args) -> int:
                           progress=not args.no_progress)
     except StateError as exc:
         raise BadInput(str(exc)) from None
-    _write_atomically(out, csv_text(arm, result))
+    write_atomically(out, csv_text(arm, result))
     print(f"wrote {out}: {result.t.shape[0]} samples of {arm.n} joints, t = 0 to "
           f"{result.t[-1]:g} s ({args.method}, step {result.t[1] - result.t[0]:g} s; "
           f"{arm.units.length} and {arm.units.force}, rad for revolute joints)")
