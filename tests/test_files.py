@@ -125,12 +125,13 @@ def test_sigint_during_the_renames_leaves_every_example_output(tmp_path, capsys,
 
     def replace_then_interrupt(src, dst):
         real_replace(src, dst)
-        calls["n"] += 1
-        if calls["n"] == 1:
-            os.kill(os.getpid(), signal.SIGINT)
+        if Path(dst).parent == out:  # not numba's cache files
+            calls["n"] += 1
+            if calls["n"] == 1:
+                os.kill(os.getpid(), signal.SIGINT)
 
-    monkeypatch.setattr(module.os, "replace", replace_then_interrupt)
     out = tmp_path / "out"
+    monkeypatch.setattr(module.os, "replace", replace_then_interrupt)
     assert main(["example", "--out", str(out)]) == 130
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted([module.CSV_NAME, *module.FIGURES])
