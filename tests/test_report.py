@@ -306,3 +306,46 @@ def test_disagreeing_report_shows_the_disagreement_at_the_top(
     assert _colour_fraction(top[:500], BAD_BG) > MIN_BANNER_FRACTION
     # the red banner comes before any green (agreeing) cell
     assert _first_row(top, BAD_BG) < _first_row(top, OK_BG)
+
+
+# -- an incomplete run -----------------------------------------------------------------------------
+
+# The verdict banner's background colour of an incomplete run (validation.report CSS: --warn-bg).
+WARN_BG = np.array([0xFF, 0xF4, 0xD6]) / 255
+
+
+def test_incomplete_report_says_incomplete_never_ok(tmp_path):
+    """MuJoCo refuses a massless moving link: zrp and Pinocchio agree, the page says INCOMPLETE
+    (in words and in colour, above any green cell) and names the engine left out and why."""
+    from test_validate_cli import MASSLESS
+
+    from validation.run import validate
+
+    _require_chromium()
+    path = tmp_path / "massless.urdf"
+    path.write_text(MASSLESS)
+    run = validate([path], states=50, progress=False)
+    assert run.verdict == "incomplete" and not run.failures and run.comparisons
+    index = write_report(run, tmp_path / "report")
+    root, dom = _rendered(index)
+    assert "INCOMPLETE" in root.find("title").text()
+    verdict = root.find_all("section")[0]
+    banner = verdict.find("p", class_="banner")
+    assert banner.attrs["class"] == "banner incomplete" and "INCOMPLETE" in banner.text()
+    assert "AGREE" not in banner.text().replace("agree", "")
+    gap = verdict.find("li", class_="gap").text()
+    assert gap.startswith("INCOMPLETE: mujoco[massless.urdf] was not compared on any quantity: "
+                          "MuJoCo refuses massless.urdf: ")
+    table = verdict.find("table", class_="coverage")
+    heads = [th.text() for th in table.find("thead").find_all("th")]
+    assert heads == ["quantity", "zrp[massless.urdf]", "pinocchio[massless.urdf]",
+                     "mujoco[massless.urdf]", "engines"]
+    rows = table.find("tbody").find_all("tr")
+    assert [r.find("code").text() for r in rows] == list(QUANTITIES)
+    for r in rows:
+        assert [td.text() for td in r.find_all("td")] == [
+            "\u2713 compared", "\u2713 compared", "\u2717 not compared", "2"]
+    top = browser.screenshot(index, tmp_path / "top.png", window=(1280, 900))
+    assert _colour_fraction(top[:500], WARN_BG) > MIN_BANNER_FRACTION
+    assert _colour_fraction(top[:500], BAD_BG) == 0
+    assert _first_row(top, WARN_BG) < _first_row(top, OK_BG)

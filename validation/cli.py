@@ -1,9 +1,12 @@
 """``zrp validate``: compare zrp, Pinocchio and MuJoCo on random states, print, write a report.
 
-Exit status: 0 when every engine pair agrees on every quantity within the tolerance (and every
-converter round trip comes back), 1 when any disagrees (each disagreement is printed with its
-quantity, engine pair and worst state), 2 on bad input (raised as :class:`zrp.cli.BadInput`
-or :class:`zrp.ModelError` and printed by :mod:`zrp.cli` as one line; nothing is written).
+Exit status (:attr:`ValidationRun.verdict`): 0 when every engine pair agrees on every quantity
+within the tolerance (and every converter round trip comes back), 1 when any disagrees (each
+disagreement is printed with its quantity, engine pair and worst state), 2 on bad input (raised
+as :class:`zrp.cli.BadInput` or :class:`zrp.ModelError` and printed by :mod:`zrp.cli` as one
+line; nothing is written), 3 when the run is incomplete: an engine was not compared on some
+quantity, or fewer than two engines were (:mod:`validation.coverage`); the last lines say which
+engine was left out and why. ``--allow-missing ENGINE`` accepts a known gap (still printed).
 """
 
 from __future__ import annotations
@@ -26,6 +29,39 @@ def _vector(values) -> str:
     return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
 
 
+def coverage_lines(run: ValidationRun) -> list[str]:
+    """Which engines each quantity was compared between: one line when every quantity had the
+    same engines, else one per quantity."""
+    compared = run.coverage.compared
+    if not compared:
+        return []
+    if len(set(compared.values())) == 1:
+        engines = next(iter(compared.values()))
+        return [f"compared on every quantity: {', '.join(engines) or 'no engine'}"]
+    return [f"compared on {q}: {', '.join(es) or 'no engine'}" for q, es in compared.items()]
+
+
+def verdict_lines(run: ValidationRun) -> list[str]:
+    """The last lines of ``zrp validate``: the gaps (each engine left out and why), then the
+    verdict."""
+    lines = [f"missing: {x}" for x in run.coverage.accepted()]
+    lines += [f"incomplete: {x}" for x in run.incomplete]
+    bad_trips = [t for t in run.round_trips if not t.passed]
+    n = len(run.comparisons)
+    if run.verdict == "disagree":
+        lines.append(f"{len(run.failures)} of {n} comparisons disagree"
+                     + (f", {len(bad_trips)} round trips failed" if bad_trips else "")
+                     + ("; the run is also incomplete (above)" if run.incomplete else ""))
+    elif run.verdict == "incomplete":
+        made = (f"the {n} comparisons made agree within {run.tolerance:g}, but not every "
+                "engine was compared" if n else "nothing was compared")
+        lines.append(f"INCOMPLETE: {made} (above); --allow-missing ENGINE accepts a known gap")
+    else:
+        lines.append(f"all {n} comparisons agree within {run.tolerance:g} "
+                     f"({run.duration_s:.1f} s)")
+    return lines
+
+
 def summary(run: ValidationRun) -> str:
     """The table printed by ``zrp validate``: quantity x engine pair, error, tolerance, verdict."""
     lines = []
@@ -41,6 +77,9 @@ def summary(run: ValidationRun) -> str:
         lines.append("  ".join(x.ljust(w) for x, w in zip(r, widths, strict=True)).rstrip())
         if k == 0:
             lines.append("  ".join("-" * w for w in widths))
+    if not run.comparisons:
+        lines.append("(no comparisons)")
+    lines += coverage_lines(run)
     for t in run.round_trips:
         lines.append(f"round trip {t.name}: {'ok' if t.passed else 'FAILED'}: {t.detail}")
     return "\n".join(lines)
@@ -56,7 +95,7 @@ def describe_failure(c: QuantityComparison) -> str:
 
 def validate_command(args: argparse.Namespace) -> int:
     """Handler of ``zrp validate`` (arguments: see :func:`zrp.cli.build_parser`)."""
-    from .run import ModelFile, validate
+    from .run import ModelFile, check_engine_names, validate
 
     if args.states < 1:
         raise BadInput(f"--states must be at least 1, got {args.states}")
@@ -64,6 +103,11 @@ def validate_command(args: argparse.Namespace) -> int:
         raise BadInput(f"--seed must be a non-negative integer, got {args.seed}")
     if not (args.tolerance >= 0 and math.isfinite(args.tolerance)):
         raise BadInput(f"--tolerance must be a finite number >= 0, got {args.tolerance}")
+    allowed = list(args.allow_missing or [])
+    try:
+        check_engine_names(allowed, "--allow-missing")
+    except ValueError as exc:
+        raise BadInput(str(exc)) from None
     from zrp.files import OutputError, check_output_dir
 
     try:  # before the work: an unwritable report directory is found at once
@@ -96,10 +140,12 @@ def validate_command(args: argparse.Namespace) -> int:
                         "--tolerance", str(args.tolerance)]
                        + (["--base-link", args.base_link] if args.base_link else [])
                        + (["--tip-link", args.tip_link] if args.tip_link else [])
-                       + (["--engines", ",".join(engines)] if engines else []))
+                       + (["--engines", ",".join(engines)] if engines else [])
+                       + [x for name in allowed for x in ("--allow-missing", name)])
     run = validate(models, states=args.states, seed=args.seed, tolerance=args.tolerance,
                    progress=not args.no_progress, base_link=args.base_link,
-                   tip_link=args.tip_link, command=command, engines=engines)
+                   tip_link=args.tip_link, command=command, engines=engines,
+                   allow_missing=allowed)
     print(summary(run))
     for name, why in run.unavailable.items():
         print(f"note: engine {name} not compared: {why}")
@@ -114,16 +160,11 @@ def validate_command(args: argparse.Namespace) -> int:
     print(f"report: {index}")
     for c in run.failures:
         print(describe_failure(c))
-    bad_trips = [t for t in run.round_trips if not t.passed]
-    for t in bad_trips:
-        print(f"round trip failed: {t.name}: {t.detail}")
-    if run.passed:
-        print(f"all {len(run.comparisons)} comparisons agree within {run.tolerance:g} "
-              f"({run.duration_s:.1f} s)")
-        return 0
-    print(f"{len(run.failures)} of {len(run.comparisons)} comparisons disagree"
-          + (f", {len(bad_trips)} round trips failed" if bad_trips else ""))
-    return 1
+    for t in run.round_trips:
+        if not t.passed:
+            print(f"round trip failed: {t.name}: {t.detail}")
+    print("\n".join(verdict_lines(run)))
+    return run.exit_code
 
 
 def engines_command(args: argparse.Namespace) -> int:

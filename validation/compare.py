@@ -55,6 +55,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .coverage import EXIT_CODES, Coverage
 from .quantities import TABLE
 
 #: the compared quantities, in report order, and the state arrays each is computed from (the
@@ -298,6 +299,8 @@ class ValidationRun:
             ``engines`` (each one's ``kind`` and ``quantities``).
         unavailable: registered engines that could not be used here (name -> why, e.g. not
             installed), for a run that asked for every engine.
+        coverage: which engines were compared on which quantity, and the gaps
+            (:mod:`validation.coverage`); empty for a run recorded without it.
     """
 
     command: str
@@ -314,6 +317,7 @@ class ValidationRun:
     duration_s: float
     requested: list[str] = field(default_factory=list)
     unavailable: dict[str, str] = field(default_factory=dict)
+    coverage: Coverage = field(default_factory=Coverage)
 
     def computed_by(self, quantity: str, model: str | None = None) -> list[str]:
         """Names of the engines that computed ``quantity`` (on ``model``, if given)."""
@@ -326,9 +330,30 @@ class ValidationRun:
         return [c for c in self.comparisons if not c.passed]
 
     @property
+    def incomplete(self) -> list[str]:
+        """Why the run is incomplete, one line each (:meth:`Coverage.problems`); empty when every
+        requested engine was compared on every quantity it computes, at least two on each."""
+        return self.coverage.problems(self.comparisons)
+
+    @property
+    def verdict(self) -> str:
+        """``"disagree"`` when a comparison or a round trip failed, else ``"incomplete"`` when
+        the coverage has a gap (:attr:`incomplete`), else ``"agree"``. The one verdict that the
+        terminal, the report and the JSON all state."""
+        if self.failures or not all(r.passed for r in self.round_trips):
+            return "disagree"
+        return "incomplete" if self.incomplete else "agree"
+
+    @property
+    def exit_code(self) -> int:
+        """0 agree, 1 disagree, 3 incomplete."""
+        return EXIT_CODES[self.verdict]
+
+    @property
     def passed(self) -> bool:
-        """Every engine pair agrees on every quantity and every round trip came back."""
-        return not self.failures and all(r.passed for r in self.round_trips)
+        """The verdict is "agree": every requested engine was compared on every quantity, every
+        pair agrees, and every round trip came back."""
+        return self.verdict == "agree"
 
     def to_dict(self) -> dict:
         return {
@@ -338,6 +363,9 @@ class ValidationRun:
             "states": int(self.states),
             "tolerance": float(self.tolerance),
             "passed": self.passed,
+            "verdict": self.verdict,
+            "incomplete": self.incomplete,
+            "coverage": self.coverage.to_dict(),
             "models": [m.to_dict() for m in self.models],
             "engines": [e.to_dict() for e in self.engines],
             "comparisons": [c.to_dict() for c in self.comparisons],
@@ -370,6 +398,7 @@ class ValidationRun:
             duration_s=d["duration_s"],
             requested=list(d.get("requested", [])),
             unavailable=dict(d.get("unavailable", {})),
+            coverage=Coverage.from_dict(d.get("coverage")),
         )
 
     @classmethod

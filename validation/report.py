@@ -9,6 +9,8 @@ The page reads top down in the order an engineer asks the questions:
 
 1. the verdict: do the engines agree, per quantity and engine pair, against which tolerance; a
    disagreement is spelled out right there (quantity, pair, error against tolerance, worst state);
+   which engines each quantity was compared between, and each engine left out with the reason
+   (a run that left one out is INCOMPLETE, never "agree": :mod:`validation.coverage`);
 2. what was compared: models, engines and versions, the exact command and seed to rerun;
 3. the distribution of the per-state relative errors of each quantity and engine pair;
 4. the worst state of every comparison;
@@ -132,12 +134,18 @@ def concerns(run: ValidationRun, c: QuantityComparison, model: str) -> bool:
 def model_view(run: ValidationRun, model: str) -> ValidationRun:
     """The part of a run that concerns one model: its engines and timings, and every
     comparison one of its engines takes part in (so also those against the other models)."""
+    engines = [e for e in run.engines if e.model == model]
+    comparisons = [c for c in run.comparisons if concerns(run, c, model)]
+    involved = {e.name for e in engines} | {x for c in comparisons
+                                            for x in (c.engine_a, c.engine_b)}
+    own = {r for r in run.coverage.requested if r.endswith(f"[{model}]")}
     return replace(
         run,
         models=[m for m in run.models if m.name == model],
-        engines=[e for e in run.engines if e.model == model],
-        comparisons=[c for c in run.comparisons if concerns(run, c, model)],
+        engines=engines,
+        comparisons=comparisons,
         throughput=[t for t in run.throughput if t.model == model],
+        coverage=run.coverage.restrict(involved | own),
     )
 
 
@@ -195,6 +203,10 @@ def section_verdict(run: ValidationRun, pages: dict[str, str] | None = None) -> 
     detailed = list(worst.values())[:MAX_DETAILED_FAILURES]
     return {
         "passed": run.passed,
+        "verdict": run.verdict,
+        "incomplete": run.incomplete,
+        "accepted": run.coverage.accepted(),
+        "coverage": section_coverage(run),
         "comparisons": len(run.comparisons),
         "failed": len(failures),
         "tolerance": run.tolerance,
@@ -208,6 +220,26 @@ def section_verdict(run: ValidationRun, pages: dict[str, str] | None = None) -> 
         "failures": [_failure(c) for c in detailed],
         "more_failures": len(failures) - len(detailed),
     }
+
+
+def section_coverage(run: ValidationRun) -> dict | None:
+    """Which engines each quantity was compared between: rows quantities, columns the requested
+    engines, and each gap's reason (None for a run recorded without coverage)."""
+    cov = run.coverage
+    if not cov.requested:
+        return None
+    reason = {(g.engine, q): g for g in cov.gaps for q in g.quantities}
+    rows = []
+    for q, engines in cov.compared.items():
+        cells = []
+        for e in cov.requested:
+            g = reason.get((e, q))
+            cells.append({"compared": e in engines, "reason": g.reason if g else "",
+                          "allowed": bool(g and g.allowed)})
+        rows.append({"quantity": q, "cells": cells, "count": len(engines)})
+    return {"engines": list(cov.requested), "rows": rows,
+            "gaps": [{"engine": g.engine, "reason": g.reason, "allowed": g.allowed,
+                      "quantities": list(g.quantities)} for g in cov.gaps]}
 
 
 def _failure(c: QuantityComparison) -> dict:
@@ -241,6 +273,7 @@ def section_models(run: ValidationRun, pages: dict[str, str]) -> dict:
     for m in run.models:
         comps = [c for c in run.comparisons if concerns(run, c, m.name)]
         rows.append({"name": m.name, "page": pages.get(m.name), "kind": m.kind,
+                     "verdict": model_view(run, m.name).verdict,
                      "source": m.source, "n": m.n, "joint_types": m.joint_types,
                      "comparisons": len(comps), "failed": sum(not c.passed for c in comps),
                      "warnings": len(m.warnings)})
@@ -410,12 +443,25 @@ def _badge(passed: bool, yes: str = "agree", no: str = "DISAGREE") -> str:
     return f'<span class="badge {cls}">{mark} {esc(word)}</span>'
 
 
+def verdict_badge(verdict: str) -> str:
+    """A run's verdict (:attr:`ValidationRun.verdict`) as a badge: agree, DISAGREE, INCOMPLETE;
+    any other word (``refused``) in the colours of a failure."""
+    if verdict == "incomplete":
+        return '<span class="badge incomplete">? INCOMPLETE</span>'
+    return _badge(verdict == "agree", no=verdict.upper())
+
+
 def render_verdict(ctx: dict) -> str:
     n, failed = ctx["comparisons"], ctx["failed"]
     tol = fmt_tolerance(ctx["tolerance"])
-    if ctx["passed"]:
+    if ctx["verdict"] == "agree":
         cls, mark, word = "ok", "&#10003;", "AGREE"
         summary = f"all {n} comparisons agree within the relative tolerance {tol}"
+    elif ctx["verdict"] == "incomplete":
+        cls, mark, word = "incomplete", "?", "INCOMPLETE"
+        summary = ("not every engine was compared on every quantity, so agreement is not shown"
+                   + (f" (the {n} comparisons made agree within {tol})" if n else
+                      " (nothing was compared)"))
     elif failed:
         cls, mark, word = "bad", "&#10007;", "DISAGREE"
         summary = (f"{failed} of {n} comparisons disagree: their largest relative error "
@@ -436,6 +482,14 @@ def render_verdict(ctx: dict) -> str:
                     '<a href="#setup">What was compared</a>; engines agreeing does not make a '
                     'model physical.</span>')
     out[-1] += "</p>"
+    if ctx["incomplete"] or ctx["accepted"]:
+        out.append('<ul class="gaps">'
+                   + "".join(f'<li class="gap">INCOMPLETE: {esc(x)}</li>'
+                             for x in ctx["incomplete"])
+                   + "".join(f'<li class="accepted">Missing: {esc(x)}</li>'
+                             for x in ctx["accepted"]) + "</ul>")
+    if ctx["coverage"]:
+        out.append(_render_coverage(ctx["coverage"]))
     if ctx["round_trip_failures"]:
         out.append('<p class="bad-text">Failed converter round trips: '
                    + esc(", ".join(ctx["round_trip_failures"]))
@@ -498,6 +552,26 @@ def _render_failure(f: dict) -> str:
     return "\n".join(parts)
 
 
+def _render_coverage(cov: dict) -> str:
+    """Quantities x requested engines: compared, or not and why."""
+    head = "".join(f"<th>{esc(e)}</th>" for e in cov["engines"])
+    body = []
+    for r in cov["rows"]:
+        cells = []
+        for c in r["cells"]:
+            if c["compared"]:
+                cells.append('<td class="cell ok">\u2713 compared</td>')
+            else:
+                cls = "na" if c["allowed"] else "cell incomplete"
+                word = "missing (allowed)" if c["allowed"] else "\u2717 not compared"
+                cells.append(f'<td class="{cls}" title="{esc(c["reason"])}">{word}</td>')
+        body.append(f'<tr><th><code>{esc(r["quantity"])}</code></th>{"".join(cells)}'
+                    f'<td class="num">{r["count"]}</td></tr>')
+    return ('<table class="grid coverage"><caption>Coverage: the engines each quantity was '
+            f'compared between</caption><thead><tr><th>quantity</th>{head}<th>engines</th>'
+            f'</tr></thead><tbody>{"".join(body)}</tbody></table>')
+
+
 def _render_verdict_table(t: dict, show_model: bool, tolerance: float) -> str:
     """Rows: engine pairs; columns: quantities; a cell: agree or DISAGREE, in words and colour,
     and the largest relative error (its tolerance too when it is not the run's)."""
@@ -531,7 +605,7 @@ def render_models(ctx: dict) -> str:
     for r in ctx["rows"]:
         name = esc(r["name"])
         link = f'<a href="{esc(r["page"])}">{name}</a>' if r["page"] else name
-        verdict = _badge(r["failed"] == 0) if r["comparisons"] else "no comparisons"
+        verdict = verdict_badge(r["verdict"])
         rows.append(f'<tr><td>{link}</td><td>{verdict}</td>'
                     f'<td class="num">{r["failed"]} / {r["comparisons"]}</td>'
                     f'<td>{esc(r["kind"])}</td><td>{r["n"]} ({esc(r["joint_types"])})</td>'
@@ -722,7 +796,7 @@ def render_throughput(ctx: dict) -> str:
 
 CSS = """
 :root { --ok: #116329; --ok-bg: #dcf5e3; --bad: #a40e26; --bad-bg: #ffe3e3; --line: #d0d7de;
-        --muted: #57606a; --warn-bg: #fff4d6; }
+        --muted: #57606a; --warn-bg: #fff4d6; --warn: #7a4d00; }
 * { box-sizing: border-box; }
 body { margin: 0 auto; max-width: 1060px; padding: 16px 24px 48px; color: #1f2328;
        font: 15px/1.45 system-ui, "DejaVu Sans", "Liberation Sans", Arial, sans-serif; }
@@ -739,10 +813,17 @@ section.verdict { border: 2px solid; border-radius: 8px; padding: 4px 18px 14px;
                   margin-top: 12px; }
 section.verdict.ok { border-color: var(--ok); }
 section.verdict.bad { border-color: var(--bad); }
+section.verdict.incomplete { border-color: var(--warn); }
 section.verdict h2 { border: none; margin-top: 0.6em; }
 .banner { font-size: 1.15em; padding: 10px 14px; border-radius: 6px; margin: 0.4em 0; }
 .banner.ok { background: var(--ok-bg); color: var(--ok); }
 .banner.bad { background: var(--bad-bg); color: var(--bad); }
+.banner.incomplete { background: var(--warn-bg); color: var(--warn); }
+ul.gaps { margin: 0.4em 0; padding-left: 20px; }
+li.gap { color: var(--warn); font-weight: bold; }
+li.accepted { color: var(--muted); }
+td.cell.incomplete { background: var(--warn-bg); color: var(--warn); font-weight: bold; }
+.badge.incomplete { background: var(--warn); color: #fff; }
 .banner strong { font-size: 1.2em; margin-right: 6px; }
 .scope { color: var(--muted); margin: 0.3em 0 0.8em; }
 .bad-text { color: var(--bad); }
@@ -830,12 +911,12 @@ def _page(run: ValidationRun, title: str, sections: Sequence[str], back: str | N
     links = [f'<a href="#{key}">{label}</a>' for key, label in _NAV if f'id="{key}"' in body]
     if back:
         links.insert(0, f'<a href="{esc(back)}">&larr; all models</a>')
-    verdict = "agree" if run.passed else "DISAGREE"
+    verdict = {"agree": "agree"}.get(run.verdict, run.verdict.upper())
     meta = (f"{verdict} &middot; {run.states} states &middot; seed {run.seed} &middot; "
             f"tolerance {esc(fmt_tolerance(run.tolerance))} &middot; started {esc(run.started)} "
             f"&middot; {run.duration_s:.1f} s")
     return PAGE.substitute(
-        title=esc(f"{title}: {'agree' if run.passed else 'DISAGREE'}"),
+        title=esc(f"{title}: {verdict}"),
         css=CSS, heading=esc(title), meta=meta, nav=" ".join(links), body=body,
         started=esc(run.started))
 

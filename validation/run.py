@@ -46,6 +46,7 @@ from .compare import (
     compare_values,
     unit_acceleration_effort,
 )
+from .coverage import coverage_of, engine_kind
 from .engine import Engine
 from .quantities import TABLE
 from .registry import EngineSpec
@@ -67,6 +68,7 @@ class _Model:
     path: Path | None = None
     chain: object | None = None  # converters' Chain (base, tip, joints) for URDF/MJCF files
     notes: list[str] = field(default_factory=list)
+    refused: dict[str, str] = field(default_factory=dict)  # engine name -> why it has none
 
     def info(self) -> ModelInfo:
         return ModelInfo(
@@ -208,8 +210,8 @@ def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[
                     reader = f"converters.from_{model.kind} import, then {reader}"
         except (ValueError, RuntimeError) as exc:  # ModelError is a ValueError
             what = model.path.name if direct else "the arm"
-            model.notes.append(f"{name}: NOT COMPARED: {spec.library} refuses {what}: "
-                               f"{one_line(exc)}")
+            model.refused[name] = f"{spec.library} refuses {what}: {one_line(exc)}"
+            model.notes.append(f"{name}: NOT COMPARED: {model.refused[name]}")
             continue
         built.append(_Built(engine, spec, reader))
     if model.kind == "urdf" and any(b.reader.endswith(model.path.name) for b in built):
@@ -294,9 +296,11 @@ def round_trips(model: _Model) -> list[RoundTrip]:
 
 
 def evaluate(engine: Engine, states: StateSet, notes: list[str] | None = None, bar=None,
-             quantities=None) -> tuple[dict[str, np.ndarray | None], list[Throughput]]:
+             quantities=None, errors: dict | None = None
+             ) -> tuple[dict[str, np.ndarray | None], list[Throughput]]:
     """Quantities (default: every one of the table) from one engine on the states, each timed
-    (one batch call).
+    (one batch call). ``errors``, if given, receives ``(engine name, quantity) -> message``
+    for each quantity the engine raised on.
 
     Returns:
         (values, throughput): quantity -> values (N, m), flattened by the quantity table
@@ -319,6 +323,8 @@ def evaluate(engine: Engine, states: StateSet, notes: list[str] | None = None, b
             values[q.name] = None
             if notes is not None:
                 notes.append(f"{engine.name}: {q.name} failed: {exc}")
+            if errors is not None:
+                errors[(engine.name, q.name)] = f"{q.name} failed: {one_line(exc)}"
         elapsed = time.perf_counter() - start
         if values[q.name] is not None:
             speed.append(Throughput(engine.name, q.name, engine.model,
@@ -392,6 +398,7 @@ def validate(
     worked: bool = True,
     command: str | None = None,
     engines=None,
+    allow_missing: tuple[str, ...] | list[str] = (),
 ) -> ValidationRun:
     """Run the engines on the same random states and compare them, every pair, every quantity.
 
@@ -411,11 +418,15 @@ def validate(
             :class:`~validation.registry.EngineSpec` objects, in order; default: every
             registered engine usable here (those that are not are listed in the run's
             ``unavailable``).
+        allow_missing: engines (registry names such as ``"mujoco"``, or names in the run such
+            as ``"mujoco[a.urdf]"``) whose absence is accepted: still recorded and stated, but
+            the run is not incomplete for it (:mod:`validation.coverage`).
 
     Raises:
         ModelError: a model that cannot be read, or models with different joint counts.
         ValueError: ``states`` < 1, a negative ``seed`` or a negative ``tolerance``; an
-            engine that is unknown or not installed (naming it).
+            engine that is unknown or not installed (naming it); an ``allow_missing`` entry
+            that names no registered engine.
     """
     from tqdm import tqdm
 
@@ -425,6 +436,7 @@ def validate(
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
     if not tolerance >= 0:
         raise ValueError(f"tolerance must be >= 0, got {tolerance}")
+    check_engine_names(allow_missing, "allow_missing")
     if engines is None:
         specs, unavailable = registry.engines()
     else:
@@ -445,18 +457,34 @@ def validate(
     bar = tqdm(total=sum(len(b.spec.quantities) for b in built) + len(pairs),
                desc="zrp validate", unit="step", file=sys.stderr, disable=not progress,
                leave=False, delay=0.5)
-    values, throughput = {}, []
+    values, throughput, reasons = {}, [], {}
     notes_of = {m.name: m.notes for m in loaded}
     for b in built:
         e = b.engine
-        values[e.name], speed = evaluate(e, s, notes_of[e.model], bar, b.spec.quantities)
+        values[e.name], speed = evaluate(e, s, notes_of[e.model], bar, b.spec.quantities,
+                                         reasons)
         throughput.extend(speed)
+    # an engine without values of a quantity (or of the matrix it is weighted by) is not
+    # compared on it: a gap in the coverage, not a disagreement
+    computed = {}
+    for q in TABLE:
+        weight = TABLE[q].weight
+        computed[q] = []
+        for b in built:
+            v, name = values[b.engine.name], b.engine.name
+            if v.get(q) is None or (weight and v.get(weight) is None):
+                if (name, q) not in reasons and weight and (name, weight) in reasons:
+                    reasons[(name, q)] = reasons[(name, weight)]
+                continue
+            computed[q].append(name)
+    for m in loaded:
+        reasons.update({(name, None): why for name, why in m.refused.items()})
     comparisons = []
     scale_of = {m.name: arm_effort_scale(m.arm) for m in loaded}
     for q in TABLE:
         for x, y in pairs:
             a, b = x.engine, y.engine
-            if q not in x.spec.quantities or q not in y.spec.quantities:
+            if a.name not in computed[q] or b.name not in computed[q]:
                 continue
             model = a.model if a.model == b.model else f"{a.model} vs {b.model}"
             tol = max(x.spec.tolerance(q, tolerance), y.spec.tolerance(q, tolerance))
@@ -467,6 +495,8 @@ def validate(
     bar.update(len(pairs))
     bar.close()
 
+    expected = {f"{sp.name}[{m.name}]": sp.quantities for m in loaded for sp in specs}
+    coverage = coverage_of(expected, TABLE, computed, reasons, allow_missing)
     trips = [t for m in loaded for t in round_trips(m)]
     example = None
     if worked and any(m.kind == "builtin" for m in loaded):
@@ -482,8 +512,23 @@ def validate(
                          is not None]) for b in built],
         comparisons=comparisons, throughput=throughput, round_trips=trips,
         worked_example=example, started=started, duration_s=time.perf_counter() - t0,
-        requested=names, unavailable=unavailable,
+        requested=names, unavailable=unavailable, coverage=coverage,
     )
+
+
+def check_engine_names(names, what: str = "allow_missing") -> None:
+    """Every name is a registered engine (``"mujoco"``) or one in a run (``"mujoco[a.urdf]"``).
+
+    Raises:
+        ValueError: naming the unknown one and the registered engines.
+    """
+    if not names:
+        return
+    usable, broken = registry.engines()
+    known = [s.name for s in usable] + list(broken)
+    for name in names:
+        if engine_kind(name) not in known:
+            raise ValueError(f"{what}: unknown engine {name!r}; registered: {', '.join(known)}")
 
 
 def _unique_names(models: list[_Model]) -> None:

@@ -66,6 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="relative tolerance (default 1e-9)")
     p.add_argument("--report", default="reports", metavar="DIR",
                    help="directory for the HTML report (default reports/)")
+    p.add_argument("--allow-missing", action="append", metavar="ENGINE",
+                   help="accept that ENGINE (e.g. mujoco) is not compared (still stated); "
+                   "repeatable. Without it a run that leaves an engine out exits 3")
     _chain_arguments(p)
     p.add_argument("--engines", metavar="NAMES",
                    help="comma-separated engines to compare (default: every installed one; "
