@@ -448,7 +448,7 @@ def verdict_badge(verdict: str) -> str:
     any other word (``refused``) in the colours of a failure."""
     if verdict == "incomplete":
         return '<span class="badge incomplete">? INCOMPLETE</span>'
-    return _badge(verdict == "agree", no=verdict.upper())
+    return _badge(verdict == "agree", no="DISAGREE" if verdict == "disagree" else verdict)
 
 
 def render_verdict(ctx: dict) -> str:
@@ -553,16 +553,20 @@ def _render_failure(f: dict) -> str:
 
 
 def _render_coverage(cov: dict) -> str:
-    """Quantities x requested engines: compared, or not and why."""
+    """Quantities x requested engines: compared, or not and why (one line when every engine
+    was compared on every quantity)."""
+    if not cov["gaps"]:
+        return (f'<p class="coverage">Compared on every quantity: '
+                f'{esc(", ".join(cov["engines"]))}.</p>')
     head = "".join(f"<th>{esc(e)}</th>" for e in cov["engines"])
     body = []
     for r in cov["rows"]:
         cells = []
         for c in r["cells"]:
             if c["compared"]:
-                cells.append('<td class="cell ok">\u2713 compared</td>')
+                cells.append('<td class="cov ok">\u2713 compared</td>')
             else:
-                cls = "na" if c["allowed"] else "cell incomplete"
+                cls = "na" if c["allowed"] else "cov incomplete"
                 word = "missing (allowed)" if c["allowed"] else "\u2717 not compared"
                 cells.append(f'<td class="{cls}" title="{esc(c["reason"])}">{word}</td>')
         body.append(f'<tr><th><code>{esc(r["quantity"])}</code></th>{"".join(cells)}'
@@ -822,7 +826,8 @@ section.verdict h2 { border: none; margin-top: 0.6em; }
 ul.gaps { margin: 0.4em 0; padding-left: 20px; }
 li.gap { color: var(--warn); font-weight: bold; }
 li.accepted { color: var(--muted); }
-td.cell.incomplete { background: var(--warn-bg); color: var(--warn); font-weight: bold; }
+td.cov.ok { background: var(--ok-bg); color: var(--ok); }
+td.cov.incomplete { background: var(--warn-bg); color: var(--warn); font-weight: bold; }
 .badge.incomplete { background: var(--warn); color: #fff; }
 .banner strong { font-size: 1.2em; margin-right: 6px; }
 .scope { color: var(--muted); margin: 0.3em 0 0.8em; }
@@ -922,7 +927,7 @@ def _page(run: ValidationRun, title: str, sections: Sequence[str], back: str | N
 
 
 def render_full(run: ValidationRun, title: str, back: str | None = None,
-                round_trips: bool = True) -> str:
+                round_trips: bool = True, figures: bool = True) -> str:
     """A complete page for a run (or one model's view of it): every section.
 
     Args:
@@ -931,9 +936,13 @@ def render_full(run: ValidationRun, title: str, back: str | None = None,
         back: link to the index page, for a model's page.
         round_trips: include the round-trip section (the index page of a run of several
             models carries it instead of each model's page).
+        figures: include the error distributions (their drawing is most of a small run's
+            time: ``zrp survey`` leaves them out of its many pages).
     """
-    sections = [render_verdict(section_verdict(run)), render_setup(section_setup(run)),
-                render_errors(section_errors(run)), render_worst_states(section_worst_states(run))]
+    sections = [render_verdict(section_verdict(run)), render_setup(section_setup(run))]
+    if figures:
+        sections.append(render_errors(section_errors(run)))
+    sections.append(render_worst_states(section_worst_states(run)))
     worked = section_worked_example(run)
     if worked is not None:
         sections.append(render_worked_example(worked))

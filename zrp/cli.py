@@ -17,6 +17,7 @@ _HANDLERS = {
     "show": "zrp.show:show_command",
     "convert": "converters.cli:convert_command",
     "validate": "validation.cli:validate_command",
+    "survey": "validation.survey:survey_command",
     "example": "zrp.example:example_command",
     "simulate": "zrp.simulate:simulate_command",
     "opcount": "zrp.opcount:opcount_command",
@@ -73,6 +74,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engines", metavar="NAMES",
                    help="comma-separated engines to compare (default: every installed one; "
                         "see zrp engines)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = sub.add_parser(
+        "survey", help="validate every serial chain of robot files or folders, write an index")
+    p.add_argument("paths", nargs="*", metavar="PATH",
+                   help="URDF, MJCF or ZRP files, or folders searched for them")
+    p.add_argument("--robots", choices=["example-robot-data"],
+                   help="survey a robot collection: every URDF of example-robot-data")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory: index.html and one report per chain")
+    p.add_argument("--states", type=int, default=1000,
+                   help="random states per chain (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--tolerance", type=float, default=1e-9,
+                   help="relative tolerance (default 1e-9)")
+    p.add_argument("--allow-missing", action="append", metavar="ENGINE",
+                   help="accept that ENGINE is not compared (as zrp validate); repeatable")
+    p.add_argument("--engines", metavar="NAMES",
+                   help="comma-separated engines to compare (default: every installed one)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler (default: an embedded LocalCluster)")
+    p.add_argument("--workers", type=int,
+                   help="worker processes of the embedded cluster (default: one per core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser("engines", help="list the engines the harness can compare")
