@@ -7,7 +7,6 @@ from pathlib import Path
 
 import browser
 import pytest
-from test_validate_cli import MASSLESS
 
 from converters.robots import robot_path, robots_dir
 from validation.compare import ValidationRun
@@ -18,6 +17,8 @@ from zrp.cli import main
 STATES = 30
 # Workers of the test's LocalCluster (the machine has two cores).
 WORKERS = 2
+# MuJoCo refuses a moving body of this chain (its inertia is not positive definite)
+FINGER = robots_dir() / "finger_edu_description/robots/finger_edu.urdf"
 
 
 def _inertial(mass: float = 1.0) -> str:
@@ -103,32 +104,33 @@ def test_survey_verdict_precedence():
 
 @pytest.fixture(scope="module")
 def surveyed(tmp_path_factory):
-    """A survey of a folder (the hand, a massless link MuJoCo refuses, a malformed file) and
-    the UR5 of example-robot-data, on a LocalCluster of two worker processes."""
+    """A survey of a folder (the hand and a malformed file), the UR5 and finger_edu of
+    example-robot-data (MuJoCo refuses a body of its chain), on a LocalCluster of two worker
+    processes."""
     import contextlib
     import io
 
     folder = tmp_path_factory.mktemp("robots")
     (folder / "hand.urdf").write_text(HAND)
-    (folder / "massless.urdf").write_text(MASSLESS)
     (folder / "broken.urdf").write_text("<robot name='x'><link name='a'>")
     (folder / "notes.txt").write_text("not a model")
     out = tmp_path_factory.mktemp("survey")
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
-        code = main(["survey", str(folder), str(robot_path("ur5")), "--out", str(out),
+        code = main(["survey", str(folder), str(robot_path("ur5")), str(FINGER), "--out", str(out),
                      "--states", str(STATES), "--workers", str(WORKERS), "--no-progress"])
     return code, stdout.getvalue(), out, folder
 
 
 def test_survey_rows_verdicts_links_and_exit_code(surveyed):
     code, text, out, folder = surveyed
-    # incomplete (MuJoCo refuses the massless link) and refused (the broken file): exit 3
+    # incomplete (MuJoCo refuses finger_edu) and refused (the broken file): exit 3
     assert code == 3, text
     lines = text.strip().splitlines()
     assert lines[-2].startswith("survey: 6 chains in 4 files: 4 agree, 1 INCOMPLETE, "
                                 "1 refused (")
-    gap = "INCOMPLETE: massless.urdf: base -> tip: mujoco[massless.urdf] was not compared"
+    gap = ("INCOMPLETE: finger_edu.urdf: base_link -> finger_tip_link: mujoco[finger_edu.urdf] "
+           "was not compared")
     assert any(x.startswith(gap) for x in lines), text
     assert any(x.startswith("refused: broken.urdf: ") for x in lines), text
 
@@ -146,7 +148,7 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
         ("hand.urdf", "base \u2192 palm 3 joints"): "\u2713 agree",
         ("hand.urdf", "palm \u2192 f1_tip 2 joints"): "\u2713 agree",
         ("hand.urdf", "palm \u2192 f2_tip 2 joints"): "\u2713 agree",
-        ("massless.urdf", "base \u2192 tip 2 joints"): "? INCOMPLETE",
+        ("finger_edu.urdf", "base_link \u2192 finger_tip_link 3 joints"): "? INCOMPLETE",
         ("ur5_robot.urdf", "world \u2192 tool0 6 joints"): "\u2713 agree",
     }
     for key, r in got.items():
@@ -157,7 +159,7 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
             assert engines == "none" and links == []
             assert "broken.urdf" in cells[6].text()
             continue
-        assert engines == ("zrp, pinocchio" if key[0] == "massless.urdf"
+        assert engines == ("zrp, pinocchio" if key[0] == "finger_edu.urdf"
                            else "zrp, pinocchio, mujoco"), key
         # the worst error is a number, the link leads to the chain's own report and run.json
         assert cells[3].text() != "\u2014"
@@ -165,11 +167,12 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
         page = out / link
         assert page.is_file(), link
         run = ValidationRun.from_json((page.parent / "run.json").read_text())
-        assert run.verdict == ("incomplete" if key[0] == "massless.urdf" else "agree")
+        assert run.verdict == ("incomplete" if key[0] == "finger_edu.urdf" else "agree")
         assert run.states == STATES
-        if key[0] == "massless.urdf":
-            assert "mujoco[massless.urdf] was not compared" in cells[6].text()
-            assert "moving link with mass 0 kg" in cells[5].text()
+        for w in run.models[0].warnings:
+            assert w in cells[5].text()
+        if key[0] == "finger_edu.urdf":
+            assert "mujoco[finger_edu.urdf] was not compared" in cells[6].text()
     # a chain's page renders too, with the verdict the index gave it
     ur5 = next(r for k, r in got.items() if k[0] == "ur5_robot.urdf")
     page = browser.parse(browser.dump_dom(out / ur5.find("a").attrs["href"]))

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from converters.robots import robot_path
+from converters.robots import robot_path, robots_dir
 from validation.compare import QUANTITIES, ValidationRun
 from zrp.cli import main
 
@@ -170,3 +170,91 @@ def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path,
     assert {e.name for e in run.engines} == {"zrp[massless.urdf]", "pinocchio[massless.urdf]",
                                              "mujoco[massless.urdf]"}
     assert len(run.comparisons) == 3 * len(QUANTITIES)
+
+
+def test_engine_left_out_makes_the_run_incomplete(tmp_path, capsys):
+    # finger_edu: MuJoCo refuses a moving body of the chain (its inertia is not positive
+    # definite; zrp's import lumps it with its fixed neighbours): zrp and Pinocchio agree, but a
+    # requested engine was not compared, so the run is incomplete, never "agree"
+    finger = robots_dir() / "finger_edu_description/robots/finger_edu.urdf"
+    report = tmp_path / "report"
+    code = main(["validate", str(finger), "--states", "100", "--report", str(report),
+                 "--no-progress"])
+    out = capsys.readouterr().out
+    refusal = ("MuJoCo refuses finger_edu.urdf: Error: error 'inertia must have positive "
+               "eigenvalues' in fullinertia; Element name 'finger_lower_link'")
+    assert code == 3, out
+    last = out.strip().splitlines()[-2:]
+    assert last[0].startswith("incomplete: mujoco[finger_edu.urdf] was not compared on any "
+                              f"quantity: {refusal}"), last
+    assert last[1].startswith(f"INCOMPLETE: the {len(QUANTITIES)} comparisons made agree")
+    assert "compared on every quantity: zrp[finger_edu.urdf], pinocchio[finger_edu.urdf]" in out
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert len(run.comparisons) == len(QUANTITIES) and not run.failures
+    assert run.verdict == "incomplete" and not run.passed and run.exit_code == 3
+    d = json.loads((report / "run.json").read_text())
+    assert d["verdict"] == "incomplete" and d["passed"] is False
+    assert d["coverage"]["compared"] == {
+        q: ["zrp[finger_edu.urdf]", "pinocchio[finger_edu.urdf]"] for q in QUANTITIES}
+    assert [(g["engine"], g["allowed"]) for g in d["coverage"]["gaps"]] == [
+        ("mujoco[finger_edu.urdf]", False)]
+
+    # the gap accepted explicitly: exit 0, and still stated in the last lines and run.json
+    code = main(["validate", str(finger), "--states", "100", "--report", str(report),
+                 "--no-progress", "--allow-missing", "mujoco"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    last = out.strip().splitlines()[-2:]
+    assert last[0].startswith("missing: mujoco[finger_edu.urdf] was not compared on any "
+                              f"quantity: {refusal}")
+    assert last[0].endswith(" (accepted: --allow-missing)")
+    assert last[1].startswith(f"all {len(QUANTITIES)} comparisons agree")
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert run.verdict == "agree" and run.coverage.allowed == ("mujoco",)
+    assert run.command.endswith("--allow-missing mujoco")
+
+
+def test_anymal_leg_is_compared_by_every_engine(tmp_path, capsys):
+    # anymal_c (base -> RH_FOOT) once printed "all 0 comparisons agree" with both libraries
+    # refusing the file; now each loads what the chain needs, and coverage names all three
+    anymal = robots_dir() / "anymal_c_simple_description/urdf/anymal.urdf"
+    report = tmp_path / "report"
+    code = main(["validate", str(anymal), "--base-link", "base", "--tip-link", "RH_FOOT",
+                 "--states", "100", "--report", str(report), "--no-progress"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    engines = ["zrp[anymal.urdf]", "pinocchio[anymal.urdf]", "mujoco[anymal.urdf]"]
+    assert f"compared on every quantity: {', '.join(engines)}" in out
+    assert out.strip().splitlines()[-1].startswith(
+        f"all {3 * len(QUANTITIES)} comparisons agree")
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert run.verdict == "agree" and run.coverage.gaps == ()
+    assert run.coverage.compared == {q: tuple(engines) for q in QUANTITIES}
+
+
+def test_one_engine_is_never_agreement(tmp_path, capsys):
+    # zrp alone compares nothing: exit 3, even with the other engines' absence accepted
+    report = tmp_path / "report"
+    for allow in ([], ["--allow-missing", "pinocchio", "--allow-missing", "mujoco"]):
+        code = main(["validate", "--engines", "zrp", "--states", "20", "--report", str(report),
+                     "--no-progress", *allow])
+        out = capsys.readouterr().out
+        assert code == 3, out
+        assert "comparisons agree" not in out
+        last = out.strip().splitlines()[-2:]
+        assert last[0] == ("incomplete: only 1 engine compared on " + ", ".join(QUANTITIES)
+                           + " (zrp[puma-type]): at least two are needed")
+        assert last[1].startswith("INCOMPLETE: nothing was compared (above)")
+        d = json.loads((report / "run.json").read_text())
+        assert d["verdict"] == "incomplete" and d["passed"] is False and d["comparisons"] == []
+
+
+def test_allow_missing_needs_a_known_engine(tmp_path, capsys):
+    report = tmp_path / "report"
+    code = main(["validate", "--allow-missing", "bullet", "--report", str(report),
+                 "--no-progress"])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == "" and not report.exists()
+    assert captured.err.strip().startswith(
+        "zrp validate: error: --allow-missing: unknown engine 'bullet'; registered: zrp, "
+        "pinocchio, mujoco")

@@ -150,12 +150,16 @@ class QuantityComparison:
         d["tolerance"] = float(self.tolerance)
         d["floor"] = float(self.floor)
         d["worst_state"] = {k: _floats(v) for k, v in self.worst_state.items()}
-        d["worst_values"] = {k: _floats(v) for k, v in self.worst_values.items()}
+        # an engine's NaN at the worst state is kept as null (JSON has no NaN)
+        d["worst_values"] = {k: [_finite_or_none(x) for x in _floats(v)]
+                             for k, v in self.worst_values.items()}
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> QuantityComparison:
         d = dict(d)
+        d["worst_values"] = {k: [math.nan if x is None else x for x in v]
+                             for k, v in d.get("worst_values", {}).items()}
         d["rel_errors"] = np.array(
             [np.inf if x is None else x for x in d["rel_errors"]], dtype=float
         )

@@ -374,8 +374,8 @@ def section_worked_example(run: ValidationRun) -> dict | None:
     tau = np.asarray(w["tau"], float)
     others = []
     # run.json written before the engine registry kept tau_pinocchio, tau_mujoco
-    tau_of = w.get("tau_of") or {k[4:]: v for k, v in w.items()
-                                 if k.startswith("tau_") and v is not None}
+    tau_of = w["tau_of"] if "tau_of" in w else {k[4:]: v for k, v in w.items()
+                                                 if k.startswith("tau_") and v is not None}
     labels = w.get("labels") or {}
     for kind, values in tau_of.items():
         other = np.asarray(values, float)
