@@ -40,7 +40,11 @@ def test_third_party_engine_example_is_a_working_engine():
     assert [e.kind for e in run.engines] == ["zrp", "rnea"]
     assert sorted(c.quantity for c in run.comparisons) == [
         "bias_forces", "inverse_dynamics", "mass_matrix"]
-    assert run.passed
+    assert not run.failures
+    # the quantities only zrp computed were checked against nothing: incomplete, not agree
+    assert run.verdict == "incomplete" and run.incomplete == [
+        "only 1 engine compared on forward_dynamics, hand_pose, hand_jacobian "
+        "(zrp[puma-type]): at least two are needed"]
 
 
 def test_file_format_block_is_the_shipped_arm():
