@@ -3,6 +3,7 @@ cluster, its index page in headless Chromium."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import browser
@@ -133,6 +134,10 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
            "was not compared")
     assert any(x.startswith(gap) for x in lines), text
     assert any(x.startswith("refused: broken.urdf: ") for x in lines), text
+
+    data = json.loads((out / "survey.json").read_text())
+    assert data["verdict"] == "incomplete" and len(data["chains"]) == 6
+    assert data["counts"] == {"agree": 4, "disagree": 0, "incomplete": 1, "refused": 1}
 
     _require_chromium()
     root = browser.parse(browser.dump_dom(out / "index.html"))

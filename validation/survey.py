@@ -40,6 +40,8 @@ from __future__ import annotations
 
 import argparse
 import html
+import json
+import logging
 import os
 import re
 import time
@@ -58,7 +60,7 @@ _EE_WORDS = 6
 #: robot collections ``--robots`` knows: name -> the folder of their files
 COLLECTIONS = ("example-robot-data",)
 #: states per chain by default: enough to reach every joint range, few enough that the
-#: example-robot-data survey (276 chains) takes minutes on two cores
+#: example-robot-data survey (277 chains) takes minutes on two cores
 DEFAULT_STATES = 1000
 
 
@@ -265,12 +267,12 @@ def validate_chain(spec: ChainSpec, out: str, report: str, *, states: int, seed:
                    engines: Sequence[str] | None = None) -> ChainResult:
     """Validate one chain and write its report (``report``, a folder relative to ``out``).
 
-    Runs on a Dask worker: everything it needs is in its arguments, and it returns plain data.
+    Runs on a Dask worker: everything it needs is in its arguments, and it returns plain data;
+    a chain zrp cannot import is "refused" with the importer's message, and so (its message
+    saying so) is one on which zrp itself failed, so that one chain never stops the survey.
     """
     from zrp.errors import ModelError
-    from zrp.files import replace_directory
 
-    from .report import render_full
     from .run import ModelFile, validate
 
     t0 = time.perf_counter()
@@ -280,9 +282,21 @@ def validate_chain(spec: ChainSpec, out: str, report: str, *, states: int, seed:
     try:
         run = validate([model], states=states, seed=seed, tolerance=tolerance, progress=False,
                        worked=False, allow_missing=allow_missing, engines=engines)
+        return _result(spec, run, out, report, time.perf_counter() - t0)
     except (ModelError, ValueError, RuntimeError) as exc:
-        return ChainResult(spec, "refused", missing=(f"{type(exc).__name__}: {exc}",),
-                           seconds=time.perf_counter() - t0)
+        why = f"{type(exc).__name__}: {exc}"
+    except Exception as exc:  # a defect of zrp: said in the row, the other chains go on
+        why = f"zrp failed: {type(exc).__name__}: {exc}"
+    return ChainResult(spec, "refused", missing=(why,), seconds=time.perf_counter() - t0)
+
+
+def _result(spec: ChainSpec, run, out: str, report: str, seconds: float) -> ChainResult:
+    """A chain's row from its run, after writing the chain's report."""
+    from zrp.files import replace_directory
+
+    from .coverage import engine_kind
+    from .report import render_full
+
     directory = Path(out) / report
     back = "../" * len(Path(report).parts) + "index.html"
     # the page zrp validate writes, without the error distributions (drawing them would take
@@ -291,11 +305,9 @@ def validate_chain(spec: ChainSpec, out: str, report: str, *, states: int, seed:
     replace_directory(directory, {"index.html": page, "run.json": run.to_json()})
     index = directory / "index.html"
     finite = [c.max_rel for c in run.comparisons if c.max_rel < float("inf")]
-    every = set.intersection(*(set(es) for es in run.coverage.compared.values())) \
-        if run.coverage.compared else set()
-    from .coverage import engine_kind
-
-    engines = tuple(dict.fromkeys(engine_kind(e) for e in run.coverage.requested if e in every))
+    compared = run.coverage.compared.values()
+    engines = tuple(dict.fromkeys(engine_kind(e) for e in run.coverage.requested
+                                  if compared and all(e in es for es in compared)))
     return ChainResult(
         spec, run.verdict,
         worst=max(finite) if finite else None,
@@ -305,7 +317,7 @@ def validate_chain(spec: ChainSpec, out: str, report: str, *, states: int, seed:
         disagreements=_disagreements(run),
         causes=tuple(getattr(run, "causes", None) or ()),
         report=str(index.relative_to(Path(out))),
-        seconds=time.perf_counter() - t0,
+        seconds=seconds,
     )
 
 
@@ -336,6 +348,7 @@ class Survey:
     tolerance: float
     command: str = ""
     files: int = 0
+    root: str | None = None  # the folder surveyed, that the index names files relative to
     counts: dict[str, int] = field(default_factory=dict)
 
     @property
@@ -355,13 +368,21 @@ class Survey:
 
         return EXIT_CODES[self.verdict]
 
+    def to_dict(self) -> dict:
+        """``survey.json``: the verdict, the counts and every row (plain JSON types)."""
+        return {"verdict": self.verdict, "counts": dict(self.counts), "command": self.command,
+                "states": self.states, "seed": self.seed, "tolerance": self.tolerance,
+                "workers": self.workers, "seconds": self.seconds, "files": self.files,
+                "chains": [r.to_dict() for r in self.results]}
+
 
 def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT_STATES,
            seed: int = 0, tolerance: float = 1e-9, allow_missing: Sequence[str] = (),
            scheduler: str | None = None, workers: int | None = None, progress: bool = True,
            root: Path | None = None, command: str = "",
            engines: Sequence[str] | None = None) -> Survey:
-    """Validate every chain on a Dask cluster and write ``out/index.html``.
+    """Validate every chain on a Dask cluster and write ``out/index.html`` (and
+    ``out/survey.json``, the same rows as data).
 
     Args:
         specs: the chains (:func:`file_chains`).
@@ -387,7 +408,8 @@ def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=None)
+                               processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
         client = Client(scheduler)
@@ -416,8 +438,9 @@ def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT
             cluster.close()
     done = Survey([r for r in results if r is not None], time.perf_counter() - t0, n_workers,
                   states, seed, tolerance, command,
-                  files=len({s.path for s in specs}))
+                  files=len({s.path for s in specs}), root=None if root is None else str(root))
     done.counts = {v: sum(r.verdict == v for r in done.results) for v in VERDICT_WORDS}
+    write_atomically(out / "survey.json", json.dumps(done.to_dict(), indent=1))
     write_atomically(out / "index.html", render_index(done))
     return done
 
@@ -427,6 +450,16 @@ def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT
 
 def _esc(x: object) -> str:
     return html.escape(str(x), quote=True)
+
+
+def _shown(path: str, root: str | None) -> str:
+    """A file as the index names it: relative to the folder surveyed, else as given."""
+    if root:
+        try:
+            return str(Path(path).resolve().relative_to(Path(root).resolve()))
+        except ValueError:
+            pass
+    return path
 
 
 def render_index(s: Survey) -> str:
@@ -442,14 +475,19 @@ def render_index(s: Survey) -> str:
         notes = "".join(f"<li>{_esc(x)}</li>" for x in (*r.disagreements, *r.missing))
         causes = "".join(f"<li>{_esc(x)}</li>" for x in r.causes)
         warns = "".join(f"<li>{_esc(x)}</li>" for x in r.warnings)
+        if warns:  # often long (a link's inertia against its size): folded, no script needed
+            k = len(r.warnings)
+            warns = (f"<details><summary>{k} warning{'s' if k > 1 else ''}</summary>"
+                     f"<ul class=notes>{warns}</ul></details>")
         rows.append(
-            f'<tr class="chain {r.verdict}"><td class="src">{_esc(spec.path)}</td>'
+            f'<tr class="chain {r.verdict}"><td class="src" title="{_esc(spec.path)}">'
+            f'{_esc(_shown(spec.path, s.root))}</td>'
             f'<td>{chain}<br><span class="joints">{len(spec.joints) or ""}'
             f'{" joints" if spec.joints else ""}</span></td>'
             f'<td class="verdict">{verdict_badge(r.verdict)}</td>'
             f'<td class="num">{_esc(fmt_error(r.worst)) if r.worst is not None else "&mdash;"}'
             f'</td><td>{_esc(", ".join(r.engines)) or "none"}</td>'
-            f'<td>{f"<ul class=notes>{warns}</ul>" if warns else ""}</td>'
+            f'<td>{warns}</td>'
             f'<td>{f"<ul class=notes>{notes}</ul>" if notes else ""}'
             f'{f"<ul class=causes>{causes}</ul>" if causes else ""}</td>'
             f'<td>{link}</td></tr>')
@@ -461,7 +499,13 @@ def render_index(s: Survey) -> str:
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <title>zrp survey: {_esc(s.verdict)}: {len(s.results)} chains</title>
 <style>{CSS}
-body {{ max-width: 1400px; }}
+body {{ max-width: 1500px; }}
+table.chains {{ table-layout: fixed; width: 100%; font-size: 0.9em; }}
+table.chains td {{ overflow-wrap: anywhere; }}
+table.chains col.file {{ width: 17%; }} table.chains col.chain {{ width: 15%; }}
+table.chains col.verdict {{ width: 8%; }} table.chains col.worst {{ width: 7%; }}
+table.chains col.engines {{ width: 9%; }} table.chains col.warnings {{ width: 14%; }}
+table.chains col.report {{ width: 5%; }}
 td.verdict {{ white-space: nowrap; }}
 span.joints {{ color: var(--muted); font-size: 0.85em; }}
 ul.causes {{ margin: 0; padding-left: 18px; color: var(--bad); font-size: 0.9em; }}
@@ -477,7 +521,9 @@ same random states). A chain is INCOMPLETE when an engine was left out, refused 
 not import it; either makes the survey incomplete (exit 3).</p>
 <pre class="command">{_esc(s.command)}</pre></section>
 <section id="chains"><h2>Chains</h2>
-<table class="grid chains"><thead><tr><th>file</th><th>chain</th><th>verdict</th>
+<table class="grid chains"><colgroup><col class="file"><col class="chain"><col class="verdict">
+<col class="worst"><col class="engines"><col class="warnings"><col class="notes">
+<col class="report"></colgroup><thead><tr><th>file</th><th>chain</th><th>verdict</th>
 <th>worst rel. error</th><th>engines compared</th><th>model-check warnings</th>
 <th>disagreements, gaps, refusals, causes</th><th>report</th></tr></thead>
 <tbody>{"".join(rows)}</tbody></table></section></main>
