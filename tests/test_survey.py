@@ -206,3 +206,28 @@ def _require_chromium() -> None:
         browser.find_chromium()
     except browser.BrowserMissing as exc:
         pytest.fail(str(exc), pytrace=False)
+
+
+def test_survey_on_an_existing_scheduler(tmp_path, capsys):
+    """--scheduler sends the chains to a running Dask cluster (here one in this process); a ZRP
+    file is one chain, the arm itself."""
+    from distributed import LocalCluster
+
+    import zrp
+
+    arm = tmp_path / "puma.toml"
+    zrp.dump(zrp.examples.puma_type(), arm)
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster:
+        code = main(["survey", str(arm), "--out", str(out), "--states", str(STATES),
+                     "--scheduler", cluster.scheduler_address, "--no-progress"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert text.splitlines()[-2].startswith("survey: 1 chain in 1 file: 1 agree (")
+    data = json.loads((out / "survey.json").read_text())
+    (row,) = data["chains"]
+    assert row["verdict"] == "agree" and row["spec"]["base"] is None
+    assert row["engines"] == ["zrp", "pinocchio", "mujoco"]
+    run = ValidationRun.from_json((out / row["report"]).with_name("run.json").read_text())
+    assert run.models[0].name == "puma.toml" and run.verdict == "agree"

@@ -352,6 +352,12 @@ class Survey:
     counts: dict[str, int] = field(default_factory=dict)
 
     @property
+    def scope(self) -> str:
+        """``"277 chains in 69 files"``."""
+        k, f = len(self.results), self.files
+        return f"{k} chain{'' if k == 1 else 's'} in {f} file{'' if f == 1 else 's'}"
+
+    @property
     def verdict(self) -> str:
         """disagree if any chain disagrees, else incomplete if any is incomplete or refused, else
         agree (module docstring)."""
@@ -511,7 +517,7 @@ span.joints {{ color: var(--muted); font-size: 0.85em; }}
 ul.causes {{ margin: 0; padding-left: 18px; color: var(--bad); font-size: 0.9em; }}
 </style></head>
 <body><header><h1>zrp survey</h1>
-<p class="meta">{len(s.results)} chains in {s.files} files &middot; {s.states} states per chain
+<p class="meta">{_esc(s.scope)} &middot; {s.states} states per chain
 &middot; seed {s.seed} &middot; tolerance {_esc(s.tolerance)} &middot; {s.workers} Dask workers
 &middot; {s.seconds:.0f} s</p></header>
 <main><section id="verdict" class="verdict {word[0]}"><h2>Verdict</h2>
@@ -595,7 +601,7 @@ def survey_command(args: argparse.Namespace) -> int:
             why = "; ".join(r.disagreements[:1] + r.missing + r.causes)
             print(f"{VERDICT_WORDS[r.verdict]}: {r.spec.label}" + (f": {why}" if why else ""))
     counts = ", ".join(f"{k} {VERDICT_WORDS[v]}" for v, k in done.counts.items() if k)
-    print(f"survey: {len(done.results)} chains in {done.files} files: {counts} "
+    print(f"survey: {done.scope}: {counts} "
           f"({done.seconds:.0f} s, {done.workers} workers)")
     print(f"index: {out / 'index.html'}")
     return done.exit_code
