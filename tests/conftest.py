@@ -32,3 +32,16 @@ def puma():
     from zrp.examples import puma_type
 
     return puma_type()
+
+
+@pytest.fixture(scope="session")
+def massless_hand(puma):
+    """The paper's arm with a massless hand link: H is singular, eq 39 has no solution."""
+    import zrp
+
+    mass = puma.mass.copy()
+    inertia = puma.inertia.copy()
+    mass[-1] = 0.0
+    inertia[-1] = 0.0
+    return zrp.Arm(axes=puma.axes, c=puma.c, d=puma.d, mass=mass, inertia=inertia,
+                   prismatic=puma.prismatic, source="massless.toml")

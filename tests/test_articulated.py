@@ -126,15 +126,12 @@ def test_unknown_method_is_named(puma):
         zrp.forward_dynamics(puma, np.zeros(6), np.zeros(6), np.zeros(6), method="aba")
 
 
-def test_massless_chain_is_refused(puma):
-    mass = puma.mass.copy()
-    inertia = puma.inertia.copy()
-    mass[-1] = 0.0
-    inertia[-1] = 0.0
-    arm = zrp.Arm(axes=puma.axes, c=puma.c, d=puma.d, mass=mass, inertia=inertia,
-                  prismatic=puma.prismatic, source="massless.toml")
+@pytest.mark.parametrize("method", ["crb", "articulated"])
+@pytest.mark.parametrize("batch", [(), (2,)])
+def test_massless_chain_is_refused(massless_hand, method, batch):
+    zeros = np.zeros(batch + (6,))
     with pytest.raises(zrp.StateError, match="massless.toml.*not positive definite"):
-        zrp.forward_dynamics(arm, np.zeros(6), np.zeros(6), np.zeros(6), method="articulated")
+        zrp.forward_dynamics(massless_hand, zeros, zeros, zeros, method=method)
 
 
 def test_operation_count_grows_linearly():

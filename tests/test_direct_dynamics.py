@@ -243,14 +243,9 @@ def test_bad_arguments_are_named(puma, call, name):
         call(puma)
 
 
-def test_massless_chain_is_refused(puma):
+def test_massless_chain_is_refused(massless_hand):
     """A massless hand link cannot be accelerated: H is singular, eq 39 has no solution."""
-    mass = puma.mass.copy()
-    inertia = puma.inertia.copy()
-    mass[-1] = 0.0
-    inertia[-1] = 0.0
-    arm = zrp.Arm(axes=puma.axes, c=puma.c, d=puma.d, mass=mass, inertia=inertia,
-                  prismatic=puma.prismatic, source="massless.toml")
+    arm = massless_hand
     with pytest.raises(zrp.StateError, match="massless.toml.*not positive definite"):
         zrp.forward_dynamics(arm, np.zeros(6), np.zeros(6), np.zeros(6))
     # H itself is still available (and singular)

@@ -16,6 +16,7 @@ its multiplications, additions and trigonometric evaluations on the real code pa
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 import weakref
@@ -115,6 +116,81 @@ def model_arrays(arm: Arm) -> ModelArrays:
             a.setflags(write=False)
         _MODEL_CACHE[arm] = cached
     return cached
+
+
+# -- single states ----------------------------------------------------------------------------
+
+_PACKED: dict[int, tuple] = {}
+_F64 = np.dtype(np.float64)
+_STRIDE = (8,)
+
+
+def packed_model(arm: Arm) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`model_arrays` in two flat arrays, for single-state calls (cached per arm).
+
+    A compiled call costs about 80 ns per argument to dispatch, which is most of a
+    single-state call if the kernel takes the model arrays one by one; :func:`unpack` makes
+    them again, inside compiled code, from these two. (Keyed by ``id(arm)``, the entry removed
+    when the arm is collected: a plain dict look-up is a few times cheaper than a weak one.)
+
+    Returns:
+        ``(floats, flags, n)``: floats u, c, d, b (3n each), mass (n), inertia (6n), gravity
+        (3); flags prismatic, distal, proximal (n each); the number of joints.
+    """
+    cached = _PACKED.get(id(arm))
+    if cached is None:
+        m = model_arrays(arm)
+        floats = np.concatenate([m.u.ravel(), m.c.ravel(), m.d.ravel(), m.b.ravel(), m.mass,
+                                 m.inertia.ravel(), np.asarray(arm.gravity, dtype=float)])
+        flags = np.concatenate([m.prismatic, m.distal, m.proximal])
+        floats.setflags(write=False)
+        flags.setflags(write=False)
+        cached = _PACKED[id(arm)] = (floats, flags, arm.n)
+        weakref.finalize(arm, _PACKED.pop, id(arm), None)
+    return cached
+
+
+@kernel
+def unpack(floats, flags, n):
+    """The :class:`ModelArrays` fields (u, c, d, b, mass, inertia, prismatic, distal,
+    proximal) and the gravity as views of :func:`packed_model`'s arrays."""
+    return (floats[0:3 * n].reshape((n, 3)), floats[3 * n:6 * n].reshape((n, 3)),
+            floats[6 * n:9 * n].reshape((n, 3)), floats[9 * n:12 * n].reshape((n, 3)),
+            floats[12 * n:13 * n], floats[13 * n:19 * n].reshape((n, 6)),
+            flags[0:n], flags[n:2 * n], flags[2 * n:3 * n], floats[19 * n:19 * n + 3])
+
+
+@kernel
+def all_finite(a):
+    """Whether every entry of the 1-D array ``a`` is finite."""
+    for x in a:
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@kernel
+def all_finite3(a, b, c):
+    """Whether every entry of the 1-D arrays a, b and c is finite (a single state's inputs)."""
+    return all_finite(a) and all_finite(b) and all_finite(c)
+
+
+@kernel
+def gravity_row(gravity, sign):
+    """``sign * gravity`` as the one row ``(1, 3)`` the batch kernels take for all states."""
+    g = np.empty((1, 3))
+    for r in range(3):
+        g[0, r] = sign * gravity[r]
+    return g
+
+
+def are_states(n: int, a, b, c) -> bool:
+    """Whether a, b and c are each a C-contiguous float64 array of shape (n,): the
+    single-state fast paths take them as they are (their values are checked in compiled
+    code)."""
+    return (type(a) is type(b) is type(c) is np.ndarray and a.dtype is b.dtype is c.dtype is _F64
+            and a.shape == b.shape == c.shape == (n,)
+            and a.strides == b.strides == c.strides == _STRIDE)
 
 
 # -- the batch driver --------------------------------------------------------------------------

@@ -31,7 +31,18 @@ import math
 
 import numpy as np
 
-from ._jit import kernel, model_arrays, row, run_batch
+from ._jit import (
+    all_finite,
+    all_finite3,
+    are_states,
+    gravity_row,
+    kernel,
+    model_arrays,
+    packed_model,
+    row,
+    run_batch,
+    unpack,
+)
 from .arguments import dynamics_arguments, joint_array
 from .arm import Arm
 from .articulated import _articulated_batch, _composite_rigid_body_batch
@@ -558,6 +569,32 @@ def _forward_dynamics_batch(axes, c0, d0, mass, inertia, prismatic, distal,
     return -1
 
 
+@kernel
+def _forward_dynamics_one(floats, flags, q, qd, tau, qdd, articulated):
+    """:func:`forward_dynamics` of one state ``(n,)`` with the arm's gravity and no hand load,
+    by the articulated-body recursion or the paper's method.
+
+    Returns False, with nothing promised about ``qdd``, when an input or the result is not
+    finite or H is not positive definite: the caller then takes the checked path, which says
+    what is wrong.
+    """
+    n = q.shape[0]
+    if not all_finite3(q, qd, tau):
+        return False
+    u, c, d, b, mass, inertia, prismatic, distal, proximal, gravity = unpack(floats, flags, n)
+    Q = q.reshape((1, n))
+    QD = qd.reshape((1, n))
+    TAU = tau.reshape((1, n))
+    QDD = qdd.reshape((1, n))
+    if articulated:
+        failed = _articulated_batch(u, c, b, mass, inertia, prismatic, gravity_row(gravity, -1.0),
+                                    Q, QD, TAU, np.empty((0, 6)), QDD, 0, 1)
+    else:
+        failed = _forward_dynamics_batch(u, c, d, mass, inertia, prismatic, distal, Q, QD, TAU,
+                                         gravity_row(gravity, 1.0), np.empty((0, 6)), QDD, 0, 1)
+    return failed < 0 and all_finite(qdd)
+
+
 # -- calls ----------------------------------------------------------------------------------------
 
 
@@ -745,6 +782,11 @@ def forward_dynamics(
         StateError: wrong shapes, NaN or inf (naming the argument), an unknown method, or H
             not positive definite (e.g. a chain that ends in massless links).
 
+    Single states: when q, qd and tau are each a C-contiguous float64 array of shape ``(n,)``
+    and gravity and hand_wrench are left out, one compiled call checks and computes them
+    (a few microseconds for 6 joints); any other input takes the general path, and bad values
+    give the same errors either way.
+
     >>> import numpy as np, zrp
     >>> arm = zrp.examples.puma_type()
     >>> q = np.zeros(6)
@@ -753,6 +795,11 @@ def forward_dynamics(
     True
     """
     method = _forward_method(arm, method)
+    floats, flags, n = packed_model(arm)
+    if gravity is None and hand_wrench is None and are_states(n, q, qd, tau):
+        qdd = np.empty(n)
+        if _forward_dynamics_one(floats, flags, q, qd, tau, qdd, method == "articulated"):
+            return qdd
     q = joint_array(arm, q, "q")
     qd = joint_array(arm, qd, "qd")
     tau = joint_array(arm, tau, "tau")
