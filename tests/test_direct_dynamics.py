@@ -216,6 +216,22 @@ def test_run_batch_covers_every_state_and_reports_the_first_failure(monkeypatch)
     assert _jit.run_batch(_first_negative, (values, out), count) == 2 * _jit.PARALLEL_MIN + 1
 
 
+def test_run_batch_does_not_wait_for_helpers_that_never_run(monkeypatch):
+    """On a loaded machine a helper thread may start late: the caller takes every chunk."""
+
+    class Idle:
+        def submit(self, fn):
+            pass
+
+    monkeypatch.setattr(_jit, "_pool", lambda size: Idle())
+    count = 3 * _jit.PARALLEL_MIN
+    values = np.arange(count, dtype=float)
+    out = np.full(count, np.nan)
+    values[count - 5] = -1.0
+    assert _jit.run_batch(_first_negative, (values, out), count) == count - 5
+    assert np.array_equal(out[:count - 5], values[:count - 5])
+
+
 def test_empty_batch(puma):
     assert zrp.forward_dynamics(puma, np.zeros((0, 6)), np.zeros((0, 6)),
                                 np.zeros((0, 6))).shape == (0, 6)

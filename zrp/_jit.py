@@ -10,8 +10,9 @@ its multiplications, additions and trigonometric evaluations on the real code pa
 * :func:`model_arrays` is an arm's zero-position data as every kernel reads it (made once per
   arm);
 * :func:`run_batch` runs a batch kernel ``kernel(*args, start, stop)`` over the states,
-  split into chunks that a pool of threads (one per core) takes in turn, so that a core
-  slowed by other work takes fewer chunks instead of holding up the call.
+  split into chunks that the calling thread and a pool of helpers (one per further core)
+  take in turn, so that a core slowed by other work takes fewer chunks instead of holding
+  up the call.
 """
 
 from __future__ import annotations
@@ -231,7 +232,9 @@ def run_batch(batch_kernel, args: tuple, count: int) -> int:
     """Run ``batch_kernel(*args, start, stop)`` over states 0..count-1, split over the cores.
 
     The kernels release the GIL (``nogil``), so the threads run in parallel; each writes its
-    own rows of the output arrays.
+    own rows of the output arrays. The calling thread takes chunks too, and returns as soon
+    as every chunk is done: on a loaded machine a helper thread may not be scheduled for
+    milliseconds, and then the caller simply does its share.
 
     Returns:
         The smallest non-negative kernel result (the first failing state), or -1.
@@ -242,7 +245,35 @@ def run_batch(batch_kernel, args: tuple, count: int) -> int:
         return -1 if result is None else int(result)
     chunks = min(CHUNKS_PER_WORKER * cores, max(cores, count // (PARALLEL_MIN // 2)))
     bounds = np.linspace(0, count, chunks + 1).astype(int).tolist()
-    results = _pool(cores).map(lambda ab: batch_kernel(*args, ab[0], ab[1]),
-                               zip(bounds[:-1], bounds[1:], strict=True))
+    lock = threading.Lock()
+    done = threading.Event()
+    taken = [0]
+    finished = [0]
+    results: list = [None] * chunks
+    errors: list[BaseException] = []
+
+    def work() -> None:
+        while True:
+            with lock:
+                k = taken[0]
+                if k >= chunks:
+                    return
+                taken[0] = k + 1
+            try:
+                results[k] = batch_kernel(*args, bounds[k], bounds[k + 1])
+            except BaseException as exc:  # noqa: BLE001 - passed to the caller below
+                errors.append(exc)
+            with lock:
+                finished[0] += 1
+                if finished[0] == chunks:
+                    done.set()
+
+    pool = _pool(cores - 1)
+    for _ in range(cores - 1):
+        pool.submit(work)
+    work()
+    done.wait()
+    if errors:
+        raise errors[0]
     failed = [int(r) for r in results if r is not None and r >= 0]
     return min(failed) if failed else -1

@@ -40,7 +40,9 @@ def random_chain(n: int, seed: int = 0, joint_types: str = "R") -> Arm:
     random directions (the chain is at most 1 m long whatever n); link masses 1/n to 2/n kg
     (about 1.5 kg in all) with inertias of a body of that mass and size (triangle inequality
     satisfied); standard gravity along -z. Joint types are drawn from ``joint_types``
-    ("R", "P" or "RP"), prismatic collars at random.
+    ("R", "P" or "RP"), prismatic collars at random. Joint ranges: revolute [-pi, pi],
+    prismatic [-0.5/n, 0.5/n] m (limited joints are plain revolute and prismatic joints in
+    URDF, as most real arms have).
 
     >>> arm = random_chain(48, seed=1)
     >>> arm.n, bool(arm.mass.sum() < 2.0)
@@ -67,6 +69,8 @@ def random_chain(n: int, seed: int = 0, joint_types: str = "R") -> Arm:
         inertia[j] = Q @ np.diag(moments) @ Q.T
     inertia = 0.5 * (inertia + np.swapaxes(inertia, 1, 2))
     prismatic = np.array([t == "P" for t in rng.choice(list(joint_types), n)])
+    reach = np.where(prismatic, 0.5 * size, np.pi)
     return Arm(axes=directions(n), c=c, d=d, mass=mass, inertia=inertia, prismatic=prismatic,
-               distal=prismatic & (rng.random(n) < 0.5), gravity=[0.0, 0.0, -9.80665],
+               distal=prismatic & (rng.random(n) < 0.5), limits=np.stack([-reach, reach], 1),
+               gravity=[0.0, 0.0, -9.80665],
                name=f"random-chain-{n}", source=f"random_chain({n}, seed={seed})")
