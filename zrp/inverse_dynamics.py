@@ -415,7 +415,7 @@ def inverse_dynamics(arm: Arm, q, qd, qdd, *, gravity=None, hand_wrench=None) ->
 
     Single states: when q, qd and qdd are each a C-contiguous float64 array of shape ``(n,)``
     and gravity and hand_wrench are left out, one compiled call checks and computes them
-    (about 2 us for 6 joints, against ~15 us through the general argument handling); any
+    (about 3 us for 6 joints, against ~15 us through the general argument handling); any
     other input takes the general path, and bad values give the same errors either way.
     """
     floats, flags, n = packed_model(arm)
