@@ -179,3 +179,25 @@ def test_mass_matrix_of_long_chains(n, joint_types):
     assert np.all(np.abs(H - ref).max(axis=(1, 2)) <= RTOL * scale)
     assert np.all(np.abs(H - paper).max(axis=(1, 2)) <= RTOL * scale)
     assert np.array_equal(H, np.swapaxes(H, 1, 2))
+
+
+def test_simulate_uses_the_auto_method(puma, monkeypatch):
+    """simulate integrates with forward_dynamics' "auto" choice (here the articulated one)."""
+    from zrp import direct_dynamics
+
+    calls = []
+    kernel = direct_dynamics._articulated_batch
+
+    def counted(*args):
+        calls.append(args[-1] - args[-2])
+        return kernel(*args)
+
+    monkeypatch.setattr(direct_dynamics, "_articulated_batch", counted)
+    res = zrp.simulate(puma, np.zeros(6), np.zeros(6), None, t_end=0.01, dt=0.005, method="rk4")
+    assert len(calls) == 1 + 2 * 4  # the first sample, then four stages per RK4 step
+    monkeypatch.setattr(direct_dynamics, "ARTICULATED_FROM", puma.n + 1)
+    calls.clear()
+    again = zrp.simulate(puma, np.zeros(6), np.zeros(6), None, t_end=0.01, dt=0.005,
+                         method="rk4")
+    assert not calls  # "auto" now takes the paper's method: the same motion to round-off
+    assert np.abs(again.q - res.q).max() <= 1e-12 * max(1.0, np.abs(res.q).max())
