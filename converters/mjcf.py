@@ -50,6 +50,7 @@ import numpy as np
 
 from zrp.arm import Arm
 from zrp.errors import ModelError
+from zrp.io import utf8
 
 from .tree import (
     Chain,
@@ -403,6 +404,7 @@ def _compile(source):
             only a warning); the message names the attribute where it can.
     """
     data, src, directory = read_source(source)
+    utf8(data, src)  # MuJoCo's parser reads UTF-8 only, and its names would not decode
     refused = None
     with mujoco_warnings() as said:
         try:

@@ -120,11 +120,11 @@ BAD_INPUTS = [
      r"joint 1 \(waist\): inertia: not symmetric"),
     ("non-positive-definite inertia", "inertia = [0.230, 0.005, 0.230, 0.0, 0.0, 0.0]",
      "inertia = [0.230, -0.005, 0.230, 0.0, 0.0, 0.0]",
-     r"joint 1 \(waist\): inertia: not positive definite"),
-    ("non-positive mass", "mass = 0.02", "mass = 0.0",
-     r"joint 2 \(slide\): mass: must be positive, got 0.0"),
+     r"joint 1 \(waist\): inertia: not positive semi-definite"),
+    ("negative mass", "mass = 0.02", "mass = -0.02",
+     r"joint 2 \(slide\): mass: must be >= 0, got -0.02"),
     ("negative weight", "weight = 10.0", "weight = -1.0",
-     r"joint 1 \(waist\): weight: must be positive, got -1.0"),
+     r"joint 1 \(waist\): weight: must be >= 0, got -1.0"),
     ("wrong vector length", "c = [0.0, 5.0, 0.0]", "c = [0.0, 5.0]",
      r"joint 1 \(waist\): c: expected a list of 3 numbers"),
     ("NaN", "d = [0.0, 5.0, 0.0]", "d = [0.0, nan, 0.0]",
@@ -159,6 +159,32 @@ BAD_INPUTS = [
      r"joint 1 \(waist\): weight: expected a number, got 'ten'"),
     ("malformed TOML", "[[joint]]", "[[joint]",
      r"not valid TOML"),
+    # found by an adversarial run: each was a traceback
+    ("type a list", 'type = "R"', 'type = ["R"]',
+     r"joint 1 \(waist\): type: unknown joint type \['R'\]; valid: \['R', 'P'\]"),
+    ("collar a list", 'collar = "distal"', 'collar = ["distal"]',
+     r"joint 2 \(slide\): collar: unknown collar \['distal'\]"),
+    ("unit a table", 'length = "in"', 'length = { a = 1 }',
+     r"units.length: unknown unit \{'a': 1\}; valid"),
+    ("integer beyond a float", "weight = 10.0", "weight = " + "9" * 400,
+     r"joint 1 \(waist\): weight: 9999.*\.\.\. is too large for a float"),
+    ("weight 1e308", "weight = 10.0", "weight = 1e308",
+     r"joint 1 \(waist\): mass: 2.59008e\+305 is beyond 1e\+50 in magnitude"),
+    ("inertia 1e308", "inertia = [0.230, 0.005, 0.230, 0.0, 0.0, 0.0]",
+     "inertia = [1e308, 1e308, 1e308, 0.0, 0.0, 0.0]",
+     r"joint 1 \(waist\): inertia: 1e\+308 is beyond 1e\+50 in magnitude"),
+    ("c + d overflows", "d = [0.0, 5.0, 0.0]", "d = [0.0, 1.7e308, 0.0]",
+     r"joint 1 \(waist\): b: must equal c \+ d|joint 1 \(waist\): d: 1.7e\+308 is beyond"),
+    ("c 1e60", "c = [4.0, 0.0, 0.0]", "c = [4e60, 0.0, 0.0]",
+     r"joint 2 \(slide\): c: 4e\+60 is beyond 1e\+50 in magnitude"),
+    ("NUL in a joint name", 'name = "waist"', 'name = "wa\\u0000ist"',
+     r"joint 1: name: control characters in 'wa\\x00ist'"),
+    ("escape sequence in a name", 'name = "two-link"', 'name = "two\\u001b[2J\\nlink"',
+     r"name: control characters in 'two\\x1b\[2J\\nlink'"),
+    ("duplicate joint names", 'name = "slide"', 'name = "waist"',
+     r"joint name 'waist' is used twice"),
+    ("limits a string", "limits = [-2.0, 6.0]", 'limits = ["a", 6.0]',
+     r"joint 2 \(slide\): limits: expected numbers, got \['a', 6.0\]"),
 ]
 
 
@@ -170,6 +196,33 @@ def test_bad_input_names_file_joint_and_field(tmp_path, what, old, new, message)
         zrp.load(path)
     assert str(info.value).startswith(str(path)), "the message must name the file"
     assert isinstance(info.value, ValueError)
+
+
+@pytest.mark.parametrize("data, message", [
+    ('name = "pum\xe9"\n'.encode("latin-1"), r"line 1: not UTF-8 text \(byte 0xe9"),
+    (bytes(range(256)), r"line 2: not UTF-8 text \(byte 0x80"),
+    (b"x = " + b"[" * 100_000 + b"]" * 100_000, "not valid TOML: arrays or tables nested too "
+                                                 "deeply"),
+])
+def test_undecodable_or_deeply_nested_files_are_one_error(tmp_path, data, message):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(data)
+    with pytest.raises(zrp.ModelError, match=message) as info:
+        zrp.load(path)
+    assert str(info.value).startswith(f"{path}: ") and "\n" not in str(info.value)
+
+
+def test_massless_links_and_one_sided_limits_round_trip(tmp_path):
+    """What Arm accepts, the format writes and reads back: a zero mass, [-inf, 0.25]."""
+    arm = zrp.loads(GOOD)
+    arm = arm.replace(mass=np.array([1.0, 0.0]),
+                      inertia=np.array([arm.inertia[0], np.zeros((3, 3))]),
+                      limits=np.array([[-np.inf, 0.25], [-2.0, np.inf]]))
+    zrp.dump(arm, tmp_path / "arm.toml")
+    back = zrp.load(tmp_path / "arm.toml")
+    assert back.isclose(arm, rtol=0.0)
+    np.testing.assert_array_equal(back.limits, [[-np.inf, 0.25], [-2.0, np.inf]])
+    assert back.mass[1] == 0.0
 
 
 def test_no_joints_and_missing_file(tmp_path):
@@ -198,6 +251,35 @@ def test_arm_constructor_validates_shapes_and_values():
     assert massless.mass[1] == 0.0
     with pytest.raises(zrp.ModelError, match=r"not positive semi-definite"):
         arm.replace(inertia=-arm.inertia)
+
+
+ARM_RULES = [
+    # (field changes, message): Arm refuses what the file format refuses, whatever the source
+    (dict(axes=np.zeros((0, 3)), c=np.zeros((0, 3)), d=np.zeros((0, 3)), mass=np.zeros(0),
+          inertia=np.zeros((0, 3, 3)), prismatic=np.zeros(0, bool), distal=None, limits=None,
+          joint_names=None), "an arm has at least one joint, got 0"),
+    (dict(joint_names=("a", "a")), "joint name 'a' is used twice"),
+    (dict(joint_names=("a", "b\x1b[2J")), r"joint 2: name: control characters in 'b\\x1b\[2J'"),
+    (dict(joint_names=("a", "")), "joint 2: name: empty"),
+    (dict(joint_names=("a", 3)), "joint 2: name: expected a string, got int 3"),
+    (dict(name="x\ny"), r"name: control characters in 'x\\ny'"),
+    (dict(limits=np.array([[1.0, -1.0], [0.0, 1.0]])), r"joint 1 \(waist\): limits: lower > upper"),
+    (dict(prismatic=np.array(["no", "no"])), r"type: expected booleans, got \['no' 'no'\]"),
+    (dict(prismatic=np.array([0.5, 1.0])), "type: expected booleans"),
+    (dict(distal=np.array([True, True])),
+     r"joint 1 \(waist\): collar: only prismatic joints have a collar"),
+    (dict(mass=np.array([1e308, 1.0])), r"joint 1 \(waist\): mass: 1e\+308 is beyond 1e\+50"),
+    (dict(inertia=np.full((2, 3, 3), 1e308)), r"joint 1 \(waist\): inertia: 1e\+308 is beyond"),
+    (dict(gravity=np.array([0.0, 0.0, -1e60])), r"gravity: -1e\+60 is beyond 1e\+50"),
+    (dict(limits=np.array([[-np.inf, 1e60], [0.0, 1.0]])), r"limits: 1e\+60 is beyond"),
+]
+
+
+@pytest.mark.parametrize("changes, message", ARM_RULES, ids=[m for _, m in ARM_RULES])
+def test_arm_refuses_what_the_format_refuses(changes, message):
+    arm = zrp.loads(GOOD)
+    with pytest.raises(zrp.ModelError, match=message):
+        arm.replace(**changes)
 
 
 def test_arm_is_immutable():

@@ -12,6 +12,19 @@ extended zero reference position description", following the paper equation by e
 
 from __future__ import annotations
 
+import os as _os
+import sys as _sys
+
+if _os.path.basename(_sys.argv[0]) == "zrp" or getattr(_sys, "orig_argv", [])[1:3] == [
+        "-m", "zrp.cli"]:  # the command: a Ctrl-C while numpy and numba load is one line too
+    import signal as _signal
+
+    def _interrupted(signum, frame):  # until zrp.cli.main installs its own handler
+        _sys.stderr.write("interrupted\n")
+        _os._exit(130)
+
+    _signal.signal(_signal.SIGINT, _interrupted)
+
 from . import examples
 from .arm import Arm
 from .errors import IKError, ModelError, NonPhysicalInertiaWarning, StateError

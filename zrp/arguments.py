@@ -8,8 +8,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from .arm import Arm
+from .arm import MAX_MAGNITUDE, Arm
 from .errors import StateError
+
+
+def _check_range(a: np.ndarray, name: str) -> None:
+    """NaN, inf and magnitudes beyond MAX_MAGNITUDE (where the dynamics' products of a few
+    such numbers would overflow to inf or NaN) are refused, naming the first index."""
+    ok = np.abs(a) <= MAX_MAGNITUDE  # False for NaN too: one pass for all three
+    if not ok.all():
+        idx = tuple(int(i) for i in np.argwhere(~ok)[0])
+        x = float(a[idx])
+        what = "NaN or inf" if not np.isfinite(x) else f"beyond {MAX_MAGNITUDE:g} in magnitude"
+        raise StateError(f"{name}: {what} at index {idx}: {x!r}"
+                         + ("" if not np.isfinite(x) else "; the results would overflow"))
 
 
 def joint_array(arm: Arm, value, name: str) -> np.ndarray:
@@ -23,9 +35,7 @@ def joint_array(arm: Arm, value, name: str) -> np.ndarray:
             f"{name} has shape {a.shape}, trailing size {a.shape[-1] if a.ndim else 'none'}; "
             f"this arm has {arm.n} joints"
         )
-    if not np.all(np.isfinite(a)):
-        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
-        raise StateError(f"{name}: NaN or inf at index {idx}: {a[idx]!r}")
+    _check_range(a, name)
     return a
 
 
@@ -37,8 +47,7 @@ def vector_array(value, name: str, size: int = 3) -> np.ndarray:
         raise StateError(f"{name}: not numeric: {value!r}") from None
     if a.ndim == 0 or a.shape[-1] != size:
         raise StateError(f"{name} has shape {a.shape}; expected trailing size {size}")
-    if not np.all(np.isfinite(a)):
-        raise StateError(f"{name}: NaN or inf in {a.tolist() if a.size < 20 else 'array'}")
+    _check_range(a, name)
     return a
 
 

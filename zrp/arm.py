@@ -41,7 +41,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .errors import ModelError
+from .errors import ModelError, printable
 from .units import SI, Units
 
 # A principal moment may exceed the sum of the other two by this much relative to the trace
@@ -51,13 +51,28 @@ _TRIANGLE_RTOL = 1e-9
 _UNIT_TOL = 1e-9
 # b = c + d to this tolerance relative to the arm's size.
 _B_RTOL = 1e-9
+# Largest magnitude of a length, mass, inertia or gravity component: a product of six such
+# numbers (m g c, I qd qd, the m c c of the mass matrix times rates ...) stays below 1e300,
+# so what loads never overflows double precision in the dynamics.
+MAX_MAGNITUDE = 1e50
+
+
+def _name_problem(name: object) -> str | None:
+    """Why ``name`` cannot name an arm or a joint, or None."""
+    if not isinstance(name, str):
+        return f"expected a string, got {type(name).__name__} {printable(repr(name))}"
+    if not name.strip():
+        return "empty"
+    if printable(name) != name:
+        return f"control characters in '{printable(name)}'"
+    return None
 
 
 def _where(source: str, j: int | None, name: str | None, fld: str) -> str:
     """'file: joint 3 (elbow): field' prefix for error messages."""
     parts = [source]
     if j is not None:
-        parts.append(f"joint {j + 1}" + (f" ({name})" if name else ""))
+        parts.append(f"joint {j + 1}" + (f" ({printable(name)})" if name else ""))
     parts.append(fld)
     return ": ".join(parts)
 
@@ -93,16 +108,28 @@ class Arm:
         set_ = object.__setattr__
 
         def arr(value, shape, fld, dtype=float):
+            if dtype is bool:
+                a = np.asarray(value)
+                if a.dtype != bool and not (a.dtype.kind in "iu" and np.isin(a, (0, 1)).all()):
+                    raise ModelError(f"{src}: {fld}: expected booleans, got {printable(value)}")
             try:
                 a = np.array(value, dtype=dtype)
-            except (TypeError, ValueError) as exc:
+            except (TypeError, ValueError, OverflowError) as exc:
                 raise ModelError(f"{src}: {fld}: not numeric ({exc})") from None
             if a.shape != shape:
                 raise ModelError(f"{src}: {fld}: expected shape {shape}, got {a.shape}")
-            if dtype is float and not np.all(np.isfinite(a)):
-                bad = np.argwhere(~np.isfinite(a))[0]
-                j = int(bad[0]) if a.ndim > 1 or shape == (n,) else None
-                raise ModelError(f"{_where(src, j, None, fld)}: NaN or inf in {a.tolist()}")
+            if dtype is float:
+                bad = ~np.isfinite(a) | (np.abs(np.nan_to_num(a)) > MAX_MAGNITUDE)
+                if bad.any():
+                    idx = tuple(int(i) for i in np.argwhere(bad)[0])
+                    j = idx[0] if a.ndim > 1 or shape == (n,) else None
+                    what = ("NaN or inf" if not np.isfinite(a[idx]) else
+                            f"{float(a[idx]):g} is beyond {MAX_MAGNITUDE:g} in magnitude (the "
+                            f"dynamics would overflow)")
+                    name = names[j] if j is not None and j < len(names) else None
+                    row = np.atleast_1d(a[j]) if j is not None else a
+                    shown = f" in {row.tolist()}" if 1 < row.size <= 9 else ""
+                    raise ModelError(f"{_where(src, j, name, fld)}: {what}{shown}")
             a.setflags(write=False)
             return a
 
@@ -110,6 +137,21 @@ class Arm:
         if axes.ndim != 2 or axes.shape[1] != 3:
             raise ModelError(f"{src}: axes: expected shape (n, 3), got {axes.shape}")
         n = axes.shape[0]
+        if n == 0:
+            raise ModelError(f"{src}: an arm has at least one joint, got 0")
+        if _name_problem(self.name):
+            raise ModelError(f"{src}: name: {_name_problem(self.name)}")
+        names = self.joint_names
+        names = tuple(f"joint{j + 1}" for j in range(n)) if names is None else tuple(names)
+        if len(names) != n:
+            raise ModelError(f"{src}: joint names: expected {n}, got {len(names)}")
+        for j, jname in enumerate(names):
+            if _name_problem(jname):
+                raise ModelError(f"{src}: joint {j + 1}: name: {_name_problem(jname)}")
+        dup = next((x for x in names if names.count(x) > 1), None)
+        if dup is not None:
+            raise ModelError(f"{src}: joint name {dup!r} is used twice")
+        set_(self, "joint_names", names)
         set_(self, "axes", arr(axes, (n, 3), "axis"))
         set_(self, "c", arr(self.c, (n, 3), "c"))
         set_(self, "d", arr(self.d, (n, 3), "d"))
@@ -119,16 +161,15 @@ class Arm:
         distal = np.zeros(n, bool) if self.distal is None else self.distal
         set_(self, "distal", arr(distal, (n,), "collar", dtype=bool))
         lim = np.tile([-np.inf, np.inf], (n, 1)) if self.limits is None else self.limits
-        lim = np.array(lim, dtype=float)
+        try:
+            lim = np.array(lim, dtype=float)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise ModelError(f"{src}: limits: not numeric ({exc})") from None
         if lim.shape != (n, 2) or np.any(np.isnan(lim)):
             raise ModelError(f"{src}: limits: expected (n, 2) non-NaN, got {lim.tolist()}")
+        arr(np.where(np.isinf(lim), 0.0, lim), (n, 2), "limits")  # finite ones: in range
         lim.setflags(write=False)
         set_(self, "limits", lim)
-        names = self.joint_names
-        names = tuple(f"joint{j + 1}" for j in range(n)) if names is None else tuple(names)
-        if len(names) != n:
-            raise ModelError(f"{src}: joint names: expected {n}, got {len(names)}")
-        set_(self, "joint_names", names)
         if not isinstance(self.units, Units):
             raise ModelError(f"{src}: units: expected zrp.Units, got {self.units!r}")
         set_(self, "origin", arr(self.origin, (3,), "origin"))
@@ -145,13 +186,15 @@ class Arm:
         for j in range(self.n):
             where = lambda fld, j=j: _where(src, j, self.joint_names[j], fld)  # noqa: E731
             norm = np.linalg.norm(self.axes[j])
+            if norm == 0.0:
+                raise ModelError(f"{where('axis')}: zero vector {self.axes[j].tolist()}")
             if abs(norm - 1.0) > _UNIT_TOL:
                 raise ModelError(
                     f"{where('axis')}: must be a unit vector, got {self.axes[j].tolist()} "
                     f"(norm {norm:.12g})"
                 )
             if self.mass[j] < 0:
-                raise ModelError(f"{where('mass')}: must be >= 0, got {self.mass[j]!r}")
+                raise ModelError(f"{where('mass')}: must be >= 0, got {float(self.mass[j])!r}")
             inertia = self.inertia[j]
             scale = max(np.abs(inertia).max(), 1e-300)
             if np.abs(inertia - inertia.T).max() > 1e-12 * scale:
@@ -161,6 +204,13 @@ class Arm:
                 raise ModelError(
                     f"{where('inertia')}: not positive semi-definite, principal moments "
                     f"{moments.tolist()}"
+                )
+            if self.distal[j] and not self.prismatic[j]:
+                raise ModelError(f"{where('collar')}: only prismatic joints have a collar")
+            lower, upper = self.limits[j]
+            if lower > upper:
+                raise ModelError(
+                    f"{where('limits')}: lower > upper in {self.limits[j].tolist()}"
                 )
         for fld, u in (("hand.axial", self.hand_axial), ("hand.transverse", self.hand_transverse)):
             if abs(np.linalg.norm(u) - 1.0) > _UNIT_TOL:

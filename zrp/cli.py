@@ -1,16 +1,29 @@
 """The ``zrp`` command line.
 
 Each command's work lives beside the algorithm it uses; this module only parses arguments and
-turns bad input into one line on stderr and exit status 2 (no traceback, no partial output).
+turns bad input into one line on stderr and exit status 2 (no traceback, no partial output),
+warnings into one line each, and Ctrl-C into the line ``interrupted`` and exit status 130.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import signal
 import sys
+import threading
+import warnings
+from collections.abc import Iterator
 
-from .errors import IKError, ModelError, StateError
+from .errors import IKError, ModelError, StateError, printable
+
+#: exit status of a command ended by SIGINT (128 + 2, as shells report it)
+INTERRUPTED = 130
+#: seconds a SIGINT may take to end the command before the process exits regardless (a library
+#: that catches BaseException, as trimesh does around its optional imports, would swallow it)
+_INTERRUPT_GRACE_S = 2.0
 
 #: command -> "module:function"; the function takes the parsed arguments, returns the exit code
 _HANDLERS = {
@@ -128,22 +141,83 @@ def _chain_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tip-link", help="URDF/MJCF: link (body) the chain ends at (the hand)")
 
 
+def _exit_interrupted() -> None:
+    sys.stderr.write("interrupted\n")
+    sys.stderr.flush()
+    os._exit(INTERRUPTED)
+
+
+def _importing(frame) -> bool:
+    """Whether ``frame`` runs inside an import (where ``except BaseException`` is common)."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+@contextlib.contextmanager
+def _interrupts() -> Iterator[None]:
+    """SIGINT raises KeyboardInterrupt, which :func:`main` turns into exit status 130.
+
+    Inside an import it ends the process at once (the import may swallow the exception); a
+    second SIGINT, or a first one not acted on within a grace period, does as well. The
+    previous handler is restored afterwards (``main`` is also called from tests).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    timers: list[threading.Timer] = []
+
+    def on_sigint(signum, frame):
+        if timers or _importing(frame):
+            _exit_interrupted()
+        timer = threading.Timer(_INTERRUPT_GRACE_S, _exit_interrupted)
+        timer.daemon = True
+        timers.append(timer)
+        timer.start()
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        for timer in timers:
+            timer.cancel()
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings as one escaped line, without the source line Python would print."""
+    print(f"warning: {printable(message)}", file=file or sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    with _interrupts():
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            with warnings.catch_warnings():
+                warnings.showwarning = _one_line_warning
+                return _run(args)
+        except KeyboardInterrupt:
+            print("interrupted", file=sys.stderr)
+            return INTERRUPTED
+
+
+def _run(args: argparse.Namespace) -> int:
     module, func = _HANDLERS[args.command].split(":")
     try:
         handler = getattr(importlib.import_module(module), func)
         return int(handler(args) or 0)
     except (BadInput, ModelError, StateError, IKError) as exc:
-        print(f"zrp {args.command}: error: {exc}", file=sys.stderr)
+        print(f"zrp {args.command}: error: {printable(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:
         name = f"{exc.filename}: " if exc.filename else ""
-        print(f"zrp {args.command}: error: {name}{exc.strerror or exc}", file=sys.stderr)
+        print(f"zrp {args.command}: error: {printable(name)}{printable(exc.strerror or exc)}",
+              file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # pragma: no cover
-        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -7,6 +7,8 @@ traceback.
 
 from __future__ import annotations
 
+import unicodedata
+
 
 class ModelError(ValueError):
     """An arm description that is malformed or not physical."""
@@ -36,3 +38,14 @@ class NonPhysicalInertiaWarning(UserWarning):
     No rigid body has such an inertia, but the paper's own Table 2 does (link 4), so it is a
     warning unless ``strict=True`` is asked for.
     """
+
+
+def printable(text: object) -> str:
+    """``text`` with control characters escaped (``\\n``, ``\\x1b``): safe on a terminal."""
+    out = []
+    for ch in str(text):
+        if unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") and ch != " ":
+            out.append(repr(ch)[1:-1] if ch.isascii() else f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return "".join(out)

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .arm import Arm, _where
-from .errors import ModelError, NonPhysicalInertiaWarning
+from .errors import ModelError, NonPhysicalInertiaWarning, printable
 from .units import FORCE_UNITS, LENGTH_UNITS, Units
 
 if sys.version_info >= (3, 11):
@@ -46,10 +46,21 @@ def load(path: str | os.PathLike, *, strict: bool = False) -> Arm:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        data = path.read_bytes()
     except OSError as exc:
         raise ModelError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    return loads(text, strict=strict, source=str(path))
+    return loads(utf8(data, str(path)), strict=strict, source=str(path))
+
+
+def utf8(data: bytes, source: str) -> str:
+    """``data`` decoded as UTF-8 (what TOML and MuJoCo's XML parser read), or a ModelError
+    naming the line and the first byte that is not."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise ModelError(f"{source}: line {line}: not UTF-8 text (byte {data[exc.start]:#04x} "
+                         f"at offset {exc.start})") from None
 
 
 def loads(text: str, *, strict: bool = False, source: str = "<string>") -> Arm:
@@ -57,7 +68,9 @@ def loads(text: str, *, strict: bool = False, source: str = "<string>") -> Arm:
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{source}: not valid TOML: {exc}") from None
+        raise ModelError(f"{source}: not valid TOML: {printable(exc)}") from None
+    except RecursionError:
+        raise ModelError(f"{source}: not valid TOML: arrays or tables nested too deeply") from None
     with warnings.catch_warnings():
         if strict:
             warnings.simplefilter("error", NonPhysicalInertiaWarning)
@@ -73,33 +86,45 @@ def _unknown(keys, allowed, where):
         raise ModelError(f"{where}: unknown key {extra[0]!r}; valid keys: {sorted(allowed)}")
 
 
-def _vector(value: Any, where: str, length: int = 3) -> np.ndarray:
+def _show(value: Any) -> str:
+    """A value for a message: repr, escaped, and cut short (a file may hold anything)."""
+    text = printable(repr(value))
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _vector(value: Any, where: str, length: int = 3, infinite: bool = False) -> np.ndarray:
     if not isinstance(value, list) or len(value) != length:
-        raise ModelError(f"{where}: expected a list of {length} numbers, got {value!r}")
-    if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-        raise ModelError(f"{where}: expected numbers, got {value!r}")
-    a = np.array(value, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise ModelError(f"{where}: NaN or inf in {value!r}")
+        raise ModelError(f"{where}: expected a list of {length} numbers, got {_show(value)}")
+    a = np.array([_number(x, where, infinite, value) for x in value])
     return a
 
 
-def _number(value: Any, where: str) -> float:
+def _number(value: Any, where: str, infinite: bool = False, within: Any = None) -> float:
+    """A float from a TOML number (NaN refused, inf too unless ``infinite``)."""
+    shown = _show(value if within is None else within)
     if not isinstance(value, (int, float)) or isinstance(value, bool):
-        raise ModelError(f"{where}: expected a number, got {value!r}")
-    if not np.isfinite(value):
-        raise ModelError(f"{where}: NaN or inf: {value!r}")
-    return float(value)
+        raise ModelError(f"{where}: expected {'numbers' if within else 'a number'}, "
+                         f"got {shown}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ModelError(f"{where}: {_show(value)} is too large for a float") from None
+    if np.isnan(x) or (np.isinf(x) and not infinite):
+        raise ModelError(f"{where}: NaN or inf{' in' if within else ':'} {shown}")
+    return x
+
+
+def _choice(value: Any, valid, where: str, what: str) -> Any:
+    """``value`` if it is one of ``valid`` (strings), else a ModelError listing them."""
+    if not isinstance(value, str) or value not in valid:
+        raise ModelError(f"{where}: unknown {what} {_show(value)}; valid: {list(valid)}")
+    return value
 
 
 def _inertia(value: Any, where: str) -> np.ndarray:
     """[Ixx, Iyy, Izz, Ixy, Ixz, Iyz] (tensor components) or a 3x3 nested list."""
     if isinstance(value, list) and len(value) == 3 and all(isinstance(r, list) for r in value):
-        rows = [_vector(r, where) for r in value]
-        inertia = np.array(rows)
-        if np.abs(inertia - inertia.T).max() > 1e-12 * max(np.abs(inertia).max(), 1e-300):
-            raise ModelError(f"{where}: not symmetric: {value!r}")
-        return inertia
+        return np.array([_vector(r, where) for r in value])  # symmetry: checked by Arm
     ixx, iyy, izz, ixy, ixz, iyz = _vector(value, where, 6)
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
@@ -108,28 +133,21 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
     _unknown(doc, _TOP_KEYS, source)
     units_doc = doc.get("units", {})
     if not isinstance(units_doc, dict):
-        raise ModelError(f"{source}: units: expected a table, got {units_doc!r}")
+        raise ModelError(f"{source}: units: expected a table, got {_show(units_doc)}")
     _unknown(units_doc, {"length", "force"}, f"{source}: units")
-    length = units_doc.get("length", "m")
-    force = units_doc.get("force", "N")
-    if length not in LENGTH_UNITS:
-        raise ModelError(
-            f"{source}: units.length: unknown unit {length!r}; valid: {list(LENGTH_UNITS)}"
-        )
-    if force not in FORCE_UNITS:
-        raise ModelError(
-            f"{source}: units.force: unknown unit {force!r}; valid: {list(FORCE_UNITS)}"
-        )
+    length = _choice(units_doc.get("length", "m"), LENGTH_UNITS, f"{source}: units.length",
+                     "unit")
+    force = _choice(units_doc.get("force", "N"), FORCE_UNITS, f"{source}: units.force", "unit")
     units = Units(length, force)
     name = doc.get("name", Path(source).stem if source != "<string>" else "arm")
     if not isinstance(name, str):
-        raise ModelError(f"{source}: name: expected a string, got {name!r}")
+        raise ModelError(f"{source}: name: expected a string, got {_show(name)}")
     gravity = doc.get("gravity")
     gravity = None if gravity is None else _vector(gravity, f"{source}: gravity")
     origin = _vector(doc.get("origin", [0.0, 0.0, 0.0]), f"{source}: origin")
     hand = doc.get("hand", {})
     if not isinstance(hand, dict):
-        raise ModelError(f"{source}: hand: expected a table, got {hand!r}")
+        raise ModelError(f"{source}: hand: expected a table, got {_show(hand)}")
     _unknown(hand, _HAND_KEYS, f"{source}: hand")
     axial = _vector(hand.get("axial", [0.0, 0.0, 1.0]), f"{source}: hand.axial")
     transverse = _vector(hand.get("transverse", [1.0, 0.0, 0.0]), f"{source}: hand.transverse")
@@ -139,82 +157,52 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
         raise ModelError(f"{source}: joint: expected one or more [[joint]] tables")
     cols: dict[str, list] = {k: [] for k in ("axes", "c", "d", "mass", "inertia", "prismatic",
                                              "distal", "limits", "names")}
-    size = 0.0
     for j, jd in enumerate(joints):
         jname = jd.get("name") if isinstance(jd, dict) else None
         w = lambda fld, j=j, jname=jname: _where(source, j, jname, fld)  # noqa: E731
         if not isinstance(jd, dict):
-            raise ModelError(f"{w('joint')}: expected a table, got {jd!r}")
-        _unknown(jd, _JOINT_KEYS, w("joint"))
+            raise ModelError(f"{w('joint')}: expected a table, got {_show(jd)}")
         if jname is not None and not isinstance(jname, str):
-            raise ModelError(f"{w('name')}: expected a string, got {jname!r}")
+            jname = None
+            raise ModelError(f"{w('name')}: expected a string, got {_show(jd['name'])}")
+        _unknown(jd, _JOINT_KEYS, w("joint"))
         for key in ("type", "axis", "c", "d", "inertia"):
             if key not in jd:
                 raise ModelError(f"{w(key)}: missing")
-        jtype = jd["type"]
-        if jtype not in _TYPES:
-            raise ModelError(f"{w('type')}: unknown joint type {jtype!r}; valid: ['R', 'P']")
-        axis = _vector(jd["axis"], w("axis"))
-        norm = np.linalg.norm(axis)
-        if norm == 0.0:
-            raise ModelError(f"{w('axis')}: zero vector {jd['axis']!r}")
-        if abs(norm - 1.0) > 1e-9:
-            raise ModelError(
-                f"{w('axis')}: must be a unit vector, got {jd['axis']!r} (norm {norm:.12g})"
-            )
+        jtype = _choice(jd["type"], _TYPES, w("type"), "joint type")
         c = _vector(jd["c"], w("c"))
         d = _vector(jd["d"], w("d"))
-        size = max(size, np.abs(c).max(), np.abs(d).max())
-        if "b" in jd:
+        if "b" in jd:  # redundant in the file (b = c + d), so it must agree
             b = _vector(jd["b"], w("b"))
             tol = 1e-9 * max(np.abs(b).max(), np.abs(c).max(), np.abs(d).max(), 1.0)
-            if np.abs(b - (c + d)).max() > tol:
-                raise ModelError(
-                    f"{w('b')}: must equal c + d = {(c + d).tolist()}, got {jd['b']!r}"
-                )
+            with np.errstate(over="ignore", invalid="ignore"):
+                if not np.abs(b - (c + d)).max() <= tol:
+                    raise ModelError(
+                        f"{w('b')}: must equal c + d = {(c + d).tolist()}, got {_show(jd['b'])}"
+                    )
         if ("weight" in jd) == ("mass" in jd):
             raise ModelError(f"{w('weight')}: give exactly one of 'weight' and 'mass'")
         if "weight" in jd:
             weight = _number(jd["weight"], w("weight"))
-            if weight <= 0:
-                raise ModelError(f"{w('weight')}: must be positive, got {jd['weight']!r}")
+            if weight < 0:
+                raise ModelError(f"{w('weight')}: must be >= 0, got {_show(jd['weight'])}")
             mass = weight / units.standard_gravity
         else:
             mass = _number(jd["mass"], w("mass"))
-            if mass <= 0:
-                raise ModelError(f"{w('mass')}: must be positive, got {jd['mass']!r}")
-        inertia = _inertia(jd["inertia"], w("inertia"))
-        moments = np.linalg.eigvalsh(inertia)
-        if moments[0] <= 0:
-            raise ModelError(
-                f"{w('inertia')}: not positive definite, principal moments {moments.tolist()}"
-            )
-        collar = jd.get("collar", "proximal")
-        if collar not in _COLLARS:
-            raise ModelError(
-                f"{w('collar')}: unknown collar {collar!r}; valid: ['proximal', 'distal']"
-            )
-        if collar == "distal" and jtype != "P":
-            raise ModelError(f"{w('collar')}: only prismatic joints have a collar")
         limits = jd.get("limits")
-        if limits is None:
-            limits = np.array([-np.inf, np.inf])
-        else:
-            limits = _vector(limits, w("limits"), 2)
-            if limits[0] > limits[1]:
-                raise ModelError(f"{w('limits')}: lower > upper in {jd['limits']!r}")
-        cols["axes"].append(axis)
+        limits = (np.array([-np.inf, np.inf]) if limits is None  # -inf, inf: one-sided
+                  else _vector(limits, w("limits"), 2, infinite=True))
+        cols["axes"].append(_vector(jd["axis"], w("axis")))
         cols["c"].append(c)
         cols["d"].append(d)
         cols["mass"].append(mass)
-        cols["inertia"].append(inertia)
+        cols["inertia"].append(_inertia(jd["inertia"], w("inertia")))
         cols["prismatic"].append(_TYPES[jtype])
-        cols["distal"].append(_COLLARS[collar])
+        cols["distal"].append(_COLLARS[_choice(jd.get("collar", "proximal"), _COLLARS,
+                                               w("collar"), "collar")])
         cols["limits"].append(limits)
         cols["names"].append(jname if jname is not None else f"joint{j + 1}")
-    if len(set(cols["names"])) != len(cols["names"]):
-        dup = next(x for x in cols["names"] if cols["names"].count(x) > 1)
-        raise ModelError(f"{source}: joint name {dup!r} is used twice")
+    # the physical checks (unit axes, inertias, limits, collars, names) are Arm's
     arm = Arm(
         axes=np.array(cols["axes"]),
         c=np.array(cols["c"]),
@@ -268,7 +256,7 @@ def dumps(arm: Arm) -> str:
         }
         if arm.prismatic[j]:
             jd["collar"] = arm.collars[j]
-        if np.all(np.isfinite(arm.limits[j])):
+        if np.any(np.isfinite(arm.limits[j])):  # one-sided limits as [-inf, upper]
             jd["limits"] = _floats(arm.limits[j])
         doc["joint"].append(jd)
     return tomli_w.dumps(doc)
