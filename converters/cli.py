@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from zrp import formats
-from zrp.errors import ModelError
+from zrp.errors import ModelError, printable
 from zrp.files import check_output_file, write_atomically
 
 from .tree import one_line
@@ -107,5 +107,5 @@ def convert_command(args: argparse.Namespace) -> int:
             f"{formats.of(dst).name.upper()}")
     if notes:
         line += " (" + "; ".join(n.replace("\n", " ") for n in notes) + ")"
-    print(line)
+    print(printable(line))  # names from the input file: escaped
     return 0

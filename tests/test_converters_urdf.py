@@ -314,6 +314,5 @@ def test_missing_file_gives_model_error(tmp_path):
 
 
 def test_duplicate_joint_names_cannot_be_written(puma):
-    arm = puma.replace(joint_names=("a",) * puma.n)
-    with pytest.raises(zrp.ModelError, match="joint name 'a' is used twice"):
-        converters.to_urdf(arm)
+    with pytest.raises(zrp.ModelError, match="joint name 'a' is used twice"):  # nor built
+        converters.to_urdf(puma.replace(joint_names=("a",) * puma.n))

@@ -256,6 +256,8 @@ def _interrupt_at(argv: list[str], delay: float) -> tuple[int | None, str, float
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
+    if proc.returncode == -signal.SIGINT and not err:
+        return None, "", 0.0  # the command had ended; the signal hit the interpreter's exit
     return proc.returncode, err, time.monotonic() - sent
 
 

@@ -288,7 +288,8 @@ def test_progress_bar_does_not_change_the_numbers(puma):
     (dict(torque=lambda t, q, qd: np.zeros(3)), r"torque\(0.0, q, qd\)"),
     (dict(torque=lambda t, q, qd: np.full(6, np.nan)), r"torque\(0.0, q, qd\)"),
     (dict(method="euler"), "method"),
-    (dict(torque=np.full(6, 1e200), dt=1.0, t_end=10.0), "diverged"),
+    (dict(torque=np.full(6, 1e20), dt=1.0, t_end=10.0), "diverged"),
+    (dict(torque=np.full(6, 1e200)), r"torque: beyond 1e\+50 in magnitude"),
 ])
 def test_bad_input_is_named(puma, kwargs, name):
     args = dict(q0=np.zeros(6), qd0=np.zeros(6), torque=None, t_end=0.1, dt=0.01)

@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 from zrp.cli import BadInput
+from zrp.errors import printable
 from zrp.formats import BY_SUFFIX
 
 from .compare import QUANTITIES, QuantityComparison, ValidationRun
@@ -151,9 +152,9 @@ def validate_command(args: argparse.Namespace) -> int:
         print(f"note: engine {name} not compared: {why}")
     for m in run.models:
         for note in m.notes:
-            print(f"note: {m.name}: {note}")
+            print(f"note: {m.name}: {printable(note)}")  # notes name links of the file
         for w in m.warnings:
-            print(f"warning: {m.name}: {w}")
+            print(f"warning: {m.name}: {printable(w)}")
     from .report import write_report
 
     index = write_report(run, args.report)  # the pages and run.json, as a unit
