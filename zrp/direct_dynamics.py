@@ -670,9 +670,10 @@ def mass_matrix_and_bias(
 def mass_matrix(arm: Arm, q: np.ndarray) -> np.ndarray:
     """The joint-space mass (inertia) matrix H(q) of eq 39.
 
-    The composite-rigid-body recursion in the star quantities (:mod:`zrp.articulated`): one
-    pass from the hand to the base, one rotation R(q_k, u_0k) per revolute joint, O(n^2). It
-    equals the qdd columns of the paper's recursion (:func:`mass_matrix_and_bias`) to
+    The composite-rigid-body recursion (:mod:`zrp.articulated`): the composite inertias in the
+    star quantities, carried from the hand to the base with one rotation R(q_k, u_0k) per
+    revolute joint, and each entry H_jk one 6-D dot product in base axes (R_k of eq 3); O(n^2).
+    It equals the qdd columns of the paper's recursion (:func:`mass_matrix_and_bias`) to
     round-off, at a fraction of their cost for long chains.
 
     Args:
@@ -687,7 +688,7 @@ def mass_matrix(arm: Arm, q: np.ndarray) -> np.ndarray:
         StateError: wrong shape, NaN or inf in ``q``.
 
     References:
-        Kazerounian and Gupta, eq 39 (H), eqs 1b, 17, 20, 21 (the star quantities);
+        Kazerounian and Gupta, eq 39 (H), eqs 1b, 3, 17, 20, 21 (the star quantities);
         Featherstone, Rigid Body Dynamics Algorithms, section 6.2 (the recursion).
 
     >>> import zrp
