@@ -11,6 +11,7 @@ import subprocess
 import sys
 import textwrap
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -174,6 +175,18 @@ def test_replacing_a_report_clears_stale_pages_and_keeps_other_files(tmp_path, u
     assert _snapshot(report) == {"README.md": b"mine", "index.html": b"new", "run.json": b"{}"}
     assert _mode(report) == 0o755 and _mode(report / "index.html") == 0o644
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no sibling left behind
+
+
+def test_a_killed_runs_leftovers_are_removed_an_hour_later(tmp_path):
+    report = tmp_path / "report"
+    stale, fresh = tmp_path / ".report.old1.zrp-new", tmp_path / ".report.now1.zrp-new"
+    for d in (stale, fresh):
+        d.mkdir()
+        (d / "index.html").write_text("x")
+    old = time.time() - files.ABANDONED_AFTER_S - 60
+    os.utime(stale, (old, old))
+    files.replace_directory(report, {"index.html": "new"})
+    assert sorted(p.name for p in tmp_path.iterdir()) == [fresh.name, "report"]
 
 
 _KILL_AT = textwrap.dedent("""

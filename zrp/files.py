@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import glob
 import os
 import secrets
 import shutil
@@ -32,9 +33,13 @@ import signal
 import stat
 import tempfile
 import threading
+import time
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
+#: seconds after which a hidden sibling of a report directory is a killed run's leftover (a
+#: report takes well under a second to write once rendered)
+ABANDONED_AFTER_S = 3600.0
 #: names a report directory's owner writes; every other entry is kept when it is replaced
 REPORT_PAGE_SUFFIXES = (".html",)
 REPORT_DATA_FILES = ("run.json",)
@@ -257,9 +262,10 @@ def replace_directory(directory: str | os.PathLike, files: Mapping[str, str | by
         mode = stat.S_IMODE(os.stat(target).st_mode)
     except FileNotFoundError:
         mode = 0o777 & ~umask()
+    prefix = f".{target.name[:32]}."
+    _remove_abandoned(target.parent, prefix)
     try:
-        new = Path(tempfile.mkdtemp(prefix=f".{target.name[:32]}.", suffix=".zrp-new",
-                                    dir=target.parent))
+        new = Path(tempfile.mkdtemp(prefix=prefix, suffix=".zrp-new", dir=target.parent))
     except OSError as exc:
         raise _named(exc, directory) from None
     try:
@@ -279,6 +285,16 @@ def replace_directory(directory: str | os.PathLike, files: Mapping[str, str | by
         raise
     shutil.rmtree(new, ignore_errors=True)  # now the old report
     return directory
+
+
+def _remove_abandoned(parent: Path, prefix: str) -> None:
+    """Remove the hidden siblings a killed run left (the new report it was building, or the
+    old one it had swapped out): none is still in use an hour after it was made."""
+    now = time.time()
+    for entry in parent.glob(f"{glob.escape(prefix)}*.zrp-new"):
+        with contextlib.suppress(OSError):
+            if now - entry.lstat().st_mtime > ABANDONED_AFTER_S and entry.is_dir():
+                shutil.rmtree(entry)
 
 
 def _keep(src: Path, dst: Path) -> None:
