@@ -95,8 +95,7 @@ def _show(value: Any) -> str:
 def _vector(value: Any, where: str, length: int = 3, infinite: bool = False) -> np.ndarray:
     if not isinstance(value, list) or len(value) != length:
         raise ModelError(f"{where}: expected a list of {length} numbers, got {_show(value)}")
-    a = np.array([_number(x, where, infinite, value) for x in value])
-    return a
+    return np.array([_number(x, where, infinite, value) for x in value])
 
 
 def _number(value: Any, where: str, infinite: bool = False, within: Any = None) -> float:
@@ -163,7 +162,6 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
         if not isinstance(jd, dict):
             raise ModelError(f"{w('joint')}: expected a table, got {_show(jd)}")
         if jname is not None and not isinstance(jname, str):
-            jname = None
             raise ModelError(f"{w('name')}: expected a string, got {_show(jd['name'])}")
         _unknown(jd, _JOINT_KEYS, w("joint"))
         for key in ("type", "axis", "c", "d", "inertia"):
