@@ -229,6 +229,8 @@ def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
     hand = ET.SubElement(parent, "body", name=HAND, pos=fmt_vec(si.b[-1]),
                          xyaxes=fmt_vec(np.concatenate([R[:, 0], R[:, 1]])))
     hand.append(ET.Comment(" the tool frame: x = u_0t, z = u_0a, at the hand point h "))
+    # massless, said explicitly: Pinocchio's MJCF parser wants an inertial or a geom per body
+    ET.SubElement(hand, "inertial", pos="0 0 0", mass="0", diaginertia="0 0 0")
     ET.SubElement(hand, "site", name=HAND)
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n", plan

@@ -18,7 +18,7 @@ import pin_direct
 import pytest
 
 from converters.robots import robots_dir
-from validation import mujoco_engine, pinocchio_engine
+from validation import mujoco_engine, pinocchio_engine, registry
 from validation.compare import QUANTITIES, QUANTITY_INPUTS
 from validation.engine import Engine
 from validation.pinocchio_engine import PinocchioEngine
@@ -57,12 +57,53 @@ def ur5():
     return _robot("ur5")
 
 
+def _ur5_mjcf(tmp_path_factory) -> Path:
+    """The UR5's chain written as MJCF by zrp's converter (read back by each MJCF parser)."""
+    import converters
+
+    path = tmp_path_factory.mktemp("ur5") / "ur5.xml"
+    converters.save_model(converters.load_model(_robot("ur5"), base_link="base_link",
+                                                tip_link="ee_link"), path)
+    return path
+
+
+#: MJCF of the UR5 by zrp: its joints keep their names, the tool frame is body ``hand``
+MJCF_KW = {"joint_names": UR5_JOINTS, "tip_link": "hand"}
+
+
+def _builders(ur5, mjcf) -> dict:
+    """Engine name -> builder: every adapter, on the paper's arm (through zrp's converters),
+    on the UR5's URDF and on an MJCF of it, each read by the library's own parser."""
+    from validation.registry import get
+
+    def arm(kind):
+        return lambda: get(kind).from_arm(puma_type(), name=kind, model_name="puma-type")
+
+    def urdf(kind):
+        return lambda: get(kind).from_file(ur5, joint_names=UR5_JOINTS, tip_link="ee_link",
+                                           gravity=(0.0, 0.0, -9.80665), name=kind)
+
+    def xml(kind):
+        return lambda: get(kind).from_file(mjcf, name=kind, **MJCF_KW)
+
+    def direct():
+        model, _, hand = pin_direct.build(puma_type().to_si())
+        return PinocchioEngine(model, hand)
+
+    out = {"zrp": lambda: ZrpEngine(puma_type()), "pinocchio-direct": direct}
+    for kind in ENGINES:
+        spec = get(kind)
+        if kind != "zrp":
+            out[f"{kind}-arm"] = arm(kind)
+        if spec.reads("urdf"):
+            out[f"{kind}-urdf"] = urdf(kind)
+        if spec.reads("mjcf"):
+            out[f"{kind}-mjcf"] = xml(kind)
+    return out
+
+
 def _engines(ur5) -> dict[str, Engine]:
-    arm = puma_type()
-    model, _, hand = pin_direct.build(arm.to_si())
     return {
-        "zrp": ZrpEngine(arm),
-        "pinocchio-direct": PinocchioEngine(model, hand),
         "pinocchio-urdf": pinocchio_engine.from_urdf(ur5, joint_names=UR5_JOINTS,
                                                      tip_link="ee_link"),
         "mujoco-urdf": mujoco_engine.from_file(ur5, joint_names=UR5_JOINTS, tip_link="ee_link",
@@ -70,10 +111,18 @@ def _engines(ur5) -> dict[str, Engine]:
     }
 
 
-@pytest.fixture(scope="module", params=["zrp", "pinocchio-direct", "pinocchio-urdf",
-                                        "mujoco-urdf"])
-def engine(request, ur5):
-    return _engines(ur5)[request.param]
+ENGINES = [s.name for s in registry.engines()[0]]
+ADAPTERS = list(_builders(None, None))
+
+
+@pytest.fixture(scope="module")
+def mjcf(tmp_path_factory):
+    return _ur5_mjcf(tmp_path_factory)
+
+
+@pytest.fixture(scope="module", params=ADAPTERS)
+def engine(request, ur5, mjcf):
+    return _builders(ur5, mjcf)[request.param]()
 
 
 def _states(engine, count=STATES, seed=11):
@@ -110,20 +159,24 @@ def test_jacobian_is_the_derivative_of_the_hand_pose(engine):
     q = s["q"]
     J = engine.hand_jacobian(q)
     R, _ = engine.hand_pose(q)
+    # PyBullet reports poses in single precision (6e-8): a larger step, a looser bar
+    # (truncation h^2 / 6 = 2e-5, round-off 6e-8 / h = 6e-6)
+    single = engine.name.startswith("pybullet")
+    h, tol, ortho = (1e-2, 1e-4, 1e-6) if single else (FD_STEP, FD_TOL, 1e-14)
     np.testing.assert_allclose(R @ R.transpose(0, 2, 1), np.broadcast_to(np.eye(3), R.shape),
-                               atol=1e-14)
+                               atol=ortho)
     fd = np.empty_like(J)
     for i in range(engine.n):
         step = np.zeros(engine.n)
-        step[i] = FD_STEP
+        step[i] = h
         Rp, pp = engine.hand_pose(q + step)
         Rm, pm = engine.hand_pose(q - step)
-        fd[:, :3, i] = (pp - pm) / (2 * FD_STEP)
+        fd[:, :3, i] = (pp - pm) / (2 * h)
         # [omega] = dR/dq R^T
-        W = (Rp - Rm) / (2 * FD_STEP) @ R.transpose(0, 2, 1)
+        W = (Rp - Rm) / (2 * h) @ R.transpose(0, 2, 1)
         fd[:, 3:, i] = 0.5 * np.stack([W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0],
                                        W[:, 1, 0] - W[:, 0, 1]], axis=1)
-    assert _rel(J, fd) < FD_TOL
+    assert _rel(J, fd) < tol
 
 
 def test_mass_matrix_and_bias_are_inverse_dynamics_terms(engine):

@@ -25,6 +25,9 @@ from zrp.cli import main
 from zrp.rotation import rotation_matrix
 
 STATES = 200
+# the harness's logic is the same for any engines: these runs use the three core ones (the
+# other engines are run through the same paths in test_more_engines.py)
+CORE = ["zrp", "pinocchio", "mujoco"]
 DYNAMICS = {"inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"}
 KINEMATICS = {"hand_pose", "hand_jacobian"}
 
@@ -44,7 +47,7 @@ def _validate(tmp_path, capsys, a_name, a_text, b_name, b_text):
     b.write_text(b_text)
     report = tmp_path / "report"
     code = main(["validate", str(a), str(b), "--states", str(STATES), "--report", str(report),
-                 "--no-progress"])
+                 "--no-progress", "--engines", ",".join(CORE)])
     out = capsys.readouterr().out
     return code, out, ValidationRun.from_json((report / "run.json").read_text())
 
@@ -85,7 +88,7 @@ def test_worst_state_can_be_rerun(puma):
     mass = puma.mass.copy()
     mass[1] *= 1.01
     changed = puma.replace(mass=mass)
-    run = validate([puma, changed.replace(name="changed")], states=STATES, seed=4,
+    run = validate([puma, changed.replace(name="changed")], states=STATES, seed=4, engines=CORE,
                    progress=False, worked=False)
     c = next(c for c in run.failures if c.quantity == "inverse_dynamics"
              and c.pair == "zrp[puma-type] vs zrp[changed]")
@@ -170,6 +173,7 @@ def test_same_arm_in_three_formats_agrees(tmp_path, capsys, puma):
         (tmp_path / name).write_text(text)
     report = tmp_path / "report"
     code = main(["validate", *(str(tmp_path / n) for n in files), "--states", "100",
+                 "--engines", ",".join(CORE),
                  "--report", str(report), "--no-progress"])
     out = capsys.readouterr().out
     assert code == 0, out
@@ -183,6 +187,8 @@ def test_same_arm_in_three_formats_agrees(tmp_path, capsys, puma):
     assert readers["mujoco[c.xml]"] == "MuJoCo's MJCF compiler on c.xml"
     assert readers["mujoco[b.urdf]"] == "MuJoCo's URDF importer on b.urdf"
     assert readers["pinocchio[b.urdf]"] == "pinocchio.buildModelFromUrdf on b.urdf"
+    assert readers["pinocchio[c.xml]"] == "pinocchio.buildModelFromMJCF on c.xml"
+    assert "Pinocchio reads no MJCF" not in " ".join(run.models[2].notes)
     assert len(run.round_trips) == 6 and all(t.passed for t in run.round_trips)
 
 

@@ -81,7 +81,8 @@ def disagreeing_run(tmp_path_factory) -> ValidationRun:
     zrp.dump(arm.replace(mass=heavier), b)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", zrp.NonPhysicalInertiaWarning)  # Table 2's link 4
-        return validate([a, b], states=DISAGREEING_STATES, progress=False, worked=False)
+        return validate([a, b], states=DISAGREEING_STATES, progress=False, worked=False,
+                        engines=["zrp", "pinocchio", "mujoco"])
 
 
 @pytest.fixture(scope="module")

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import pytest
 
 from converters.robots import robot_path, robots_dir
 from validation.compare import QUANTITIES, ValidationRun
+from validation.registry import engines
 from zrp.cli import main
+
+#: every engine installed here (CI installs them all); a run without --engines uses them all
+INSTALLED = [s.name for s in engines()[0]]
+PAIRS = len(INSTALLED) * (len(INSTALLED) - 1) // 2
 
 
 def test_default_run_agrees(tmp_path, capsys):
@@ -17,21 +23,19 @@ def test_default_run_agrees(tmp_path, capsys):
     code = main(["validate", "--report", str(report), "--no-progress"])
     out = capsys.readouterr().out
     assert code == 0, out
-    # the summary table: every quantity for every pair of the three engines
+    # the summary table: every quantity for every pair of the installed engines
     for q in QUANTITIES:
-        for pair in ("zrp[puma-type] vs pinocchio[puma-type]",
-                     "zrp[puma-type] vs mujoco[puma-type]",
-                     "pinocchio[puma-type] vs mujoco[puma-type]"):
+        for a, b in itertools.combinations(INSTALLED, 2):
+            pair = f"{a}[puma-type] vs {b}[puma-type]"
             assert any(line.startswith(q) and pair in line and line.endswith("agree")
                        for line in out.splitlines()), (q, pair)
-    assert "all 18 comparisons agree within 1e-09" in out
+    assert f"all {PAIRS * len(QUANTITIES)} comparisons agree within 1e-09" in out
     # the model check finds the paper's link 4
     assert "warning: puma-type: link 4 (joint 3 'elbow'): principal moments" in out
     assert (report / "index.html").is_file()
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert run.passed and run.states == 10_000 and run.seed == 0
-    assert {e.name for e in run.engines} == {
-        "zrp[puma-type]", "pinocchio[puma-type]", "mujoco[puma-type]"}
+    assert [e.name for e in run.engines] == [f"{k}[puma-type]" for k in INSTALLED]
     assert [t.name for t in run.round_trips] == [
         "puma-type: ZRP -> URDF -> ZRP", "puma-type: ZRP -> MJCF -> ZRP"]
     assert all(t.passed for t in run.round_trips)
@@ -51,13 +55,12 @@ def test_vendor_urdf_loaded_directly_by_every_engine(tmp_path, capsys):
     assert code == 0, out
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert [m.kind for m in run.models] == ["urdf"]
-    assert {e.name for e in run.engines} == {
-        "zrp[ur5_robot.urdf]", "pinocchio[ur5_robot.urdf]", "mujoco[ur5_robot.urdf]"}
+    assert [e.name for e in run.engines] == [f"{k}[ur5_robot.urdf]" for k in INSTALLED]
     notes = " ".join(run.models[0].notes)
     assert "loaded directly by pinocchio.buildModelFromUrdf" in notes
     assert "loaded directly by MuJoCo's URDF importer" in notes
     assert "imported by converters.from_urdf: chain from 'base_link' to 'tool0'" in notes
-    assert len(run.comparisons) == 18 and run.passed
+    assert len(run.comparisons) == PAIRS * len(QUANTITIES) and run.passed
     # the UR5's wrist inertias are far too large for its links
     assert any("radius of gyration" in w for w in run.models[0].warnings)
     assert run.worked_example is None
@@ -167,9 +170,8 @@ def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path,
     assert "l1: below the compiler's minimum mass or inertia for a moving body" in out
     assert "warning: massless.urdf: link 2 (joint 1 'j1'): moving link with mass 0 kg" in out
     run = ValidationRun.from_json((report / "run.json").read_text())
-    assert {e.name for e in run.engines} == {"zrp[massless.urdf]", "pinocchio[massless.urdf]",
-                                             "mujoco[massless.urdf]"}
-    assert len(run.comparisons) == 3 * len(QUANTITIES)
+    assert [e.name for e in run.engines] == [f"{k}[massless.urdf]" for k in INSTALLED]
+    assert len(run.comparisons) == PAIRS * len(QUANTITIES)
 
 
 def test_engine_left_out_makes_the_run_incomplete(tmp_path, capsys):
@@ -179,7 +181,7 @@ def test_engine_left_out_makes_the_run_incomplete(tmp_path, capsys):
     finger = robots_dir() / "finger_edu_description/robots/finger_edu.urdf"
     report = tmp_path / "report"
     code = main(["validate", str(finger), "--states", "100", "--report", str(report),
-                 "--no-progress"])
+                 "--no-progress", "--engines", "zrp,pinocchio,mujoco"])
     out = capsys.readouterr().out
     refusal = ("MuJoCo refuses finger_edu.urdf: Error: error 'inertia must have positive "
                "eigenvalues' in fullinertia; Element name 'finger_lower_link'")
@@ -201,7 +203,8 @@ def test_engine_left_out_makes_the_run_incomplete(tmp_path, capsys):
 
     # the gap accepted explicitly: exit 0, and still stated in the last lines and run.json
     code = main(["validate", str(finger), "--states", "100", "--report", str(report),
-                 "--no-progress", "--allow-missing", "mujoco"])
+                 "--no-progress", "--allow-missing", "mujoco", "--engines",
+                 "zrp,pinocchio,mujoco"])
     out = capsys.readouterr().out
     assert code == 0, out
     last = out.strip().splitlines()[-2:]
@@ -220,7 +223,8 @@ def test_anymal_leg_is_compared_by_every_engine(tmp_path, capsys):
     anymal = robots_dir() / "anymal_c_simple_description/urdf/anymal.urdf"
     report = tmp_path / "report"
     code = main(["validate", str(anymal), "--base-link", "base", "--tip-link", "RH_FOOT",
-                 "--states", "100", "--report", str(report), "--no-progress"])
+                 "--states", "100", "--report", str(report), "--no-progress",
+                 "--engines", "zrp,pinocchio,mujoco"])
     out = capsys.readouterr().out
     assert code == 0, out
     engines = ["zrp[anymal.urdf]", "pinocchio[anymal.urdf]", "mujoco[anymal.urdf]"]

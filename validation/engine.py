@@ -115,3 +115,53 @@ class BaseFrame:
     def to_world(self, v: np.ndarray) -> np.ndarray:
         """A base-axes vector (gravity) in world axes."""
         return self.R0 @ np.asarray(v, dtype=float)
+
+
+def urdf_for_dynamics(path, movable=None) -> tuple[str, str]:
+    """A URDF file's text without what dynamics does not need and a parser may trip on:
+    ``<visual>`` and ``<collision>`` (meshes that often cannot be found), ``<mimic>``
+    (constraints; the joints are off the chain, locked) and ``<transmission>``. Inertials,
+    joints and links are untouched, except that with ``movable`` (joint names) every other
+    joint is made fixed (locked at zero). Returns (text, what was changed, for the notes).
+
+    Raises:
+        ModelError: the file is not XML.
+    """
+    from lxml import etree
+
+    from zrp.errors import ModelError
+
+    try:
+        root = etree.parse(str(path), etree.XMLParser(resolve_entities=False, no_network=True,
+                                                      remove_comments=True)).getroot()
+    except (OSError, etree.XMLSyntaxError) as exc:
+        raise ModelError(f"{path}: not valid XML: {exc}") from None
+    dropped = []
+    for tag in ("visual", "collision", "mimic", "transmission"):
+        found = root.findall(f".//{tag}")
+        for el in found:
+            el.getparent().remove(el)
+        if found:
+            dropped.append(f"<{tag}>")
+    changed = ["dropped " + ", ".join(dropped)] if dropped else []
+    if movable is not None:
+        fixed = [j for j in root.findall("joint")
+                 if j.get("type") != "fixed" and j.get("name") not in movable]
+        for j in fixed:
+            j.set("type", "fixed")
+        if fixed:
+            changed.append("made fixed (locked at zero): "
+                           + ", ".join(j.get("name") for j in fixed))
+    return etree.tostring(root, encoding="unicode"), "; ".join(changed)
+
+
+def urdf_root_and_joints(text: str) -> tuple[str, list[str]]:
+    """The root link of URDF text (the link no joint has as child) and its moving joints in
+    file order (for ``converters.to_urdf``'s output: the arm's, base to tip)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    children = {j.find("child").get("link") for j in root.iter("joint")}
+    links = [link.get("name") for link in root.iter("link") if link.get("name") not in children]
+    moving = [j.get("name") for j in root.iter("joint") if j.get("type") != "fixed"]
+    return links[0], moving

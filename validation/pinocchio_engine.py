@@ -9,6 +9,7 @@ velocity; angular velocity). Pinocchio is called once per state (its Python API 
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -161,13 +162,24 @@ def from_urdf(path: str | Path, *, joint_names: list[str] | tuple[str, ...], tip
         base_link: the link whose frame is zrp's base frame (default: the URDF root).
         gravity: in the base link's axes, SI (URDF carries none).
     """
-    full = pin.buildModelFromUrdf(str(path))
+    notes = [f"{name}: {Path(path).name} loaded directly by pinocchio.buildModelFromUrdf"]
+    return _chain_engine(pin.buildModelFromUrdf(str(path)), path, notes, joint_names=joint_names,
+                         tip_link=tip_link, base_link=base_link, gravity=gravity, name=name,
+                         model_name=model_name)
+
+
+def _chain_engine(full: pin.Model, path, notes: list[str], *, joint_names, tip_link: str,
+                  base_link: str | None, gravity, name: str, model_name: str,
+                  world_gravity=None, frame_types=(pin.FrameType.BODY,)) -> PinocchioEngine:
+    """The engine on a parsed file's model: joints off the chain locked, the tool and base
+    frames found (a link's frame, of the first of ``frame_types`` that has one: a joint may
+    have the same name), gravity set (``gravity`` in base axes, or ``world_gravity``, given for
+    MJCF files: their ``world`` body is Pinocchio's universe)."""
     names = list(full.names)
     missing = [j for j in joint_names if j not in names]
     if missing:
         raise ModelError(f"{path}: Pinocchio's model has no joint {missing[0]!r}")
     lock = [i for i in range(1, full.njoints) if names[i] not in joint_names]
-    notes = [f"{name}: {Path(path).name} loaded directly by pinocchio.buildModelFromUrdf"]
     model = full
     if lock:
         locked = ", ".join(names[i] for i in lock)
@@ -178,30 +190,64 @@ def from_urdf(path: str | Path, *, joint_names: list[str] | tuple[str, ...], tip
             notes.append(f"{name}: buildReducedModel refuses the model ({one_line(exc)}); "
                          f"the full model is used with these joints held at zero: {locked}")
     ids = [model.getJointId(j) for j in joint_names]
-    body = pin.FrameType.BODY  # a link's frame (a joint may have the same name)
-    if not model.existFrame(tip_link, body):
-        raise ModelError(f"{path}: Pinocchio's model has no link frame {tip_link!r}")
-    hand = model.getFrameId(tip_link, body)
+
+    def frame(link: str) -> int:
+        for kind in frame_types:
+            if model.existFrame(link, kind):
+                return model.getFrameId(link, kind)
+        raise ModelError(f"{path}: Pinocchio's model has no link frame {link!r}")
+
+    hand = frame(tip_link)
     base = BaseFrame()
-    if base_link is not None:
-        if not model.existFrame(base_link, body):
-            raise ModelError(f"{path}: Pinocchio's model has no link frame {base_link!r}")
+    if base_link is not None and not (world_gravity is not None and base_link == "world"):
         data = model.createData()
         pin.framesForwardKinematics(model, data, pin.neutral(model))
-        placement = data.oMf[model.getFrameId(base_link, body)]
+        placement = data.oMf[frame(base_link)]
         base = BaseFrame(placement.rotation.copy(), placement.translation.copy())
-    model.gravity = pin.Motion(base.to_world(gravity), np.zeros(3))
+    g = base.to_world(gravity) if world_gravity is None else np.asarray(world_gravity, float)
+    model.gravity = pin.Motion(g, np.zeros(3))
     return PinocchioEngine(model, hand, joint_ids=ids, base=base, name=name,
                            model_name=model_name, notes=notes)
 
 
+def from_mjcf(path: str | Path, *, joint_names, tip_link: str, base_link: str | None = None,
+              gravity=None, name: str = "pinocchio", model_name: str = "") -> PinocchioEngine:
+    """Pinocchio loading a user's MJCF file directly (``pinocchio.buildModelFromMJCF``).
+
+    As :func:`from_urdf`; the tool frame may also be an MJCF site. Pinocchio's MJCF parser
+    keeps joint armature (``model.armature``, which its dynamics adds to the mass matrix):
+    set to zero for the comparison, with a note. Gravity is the file's ``<option gravity>``
+    unless given (base axes, SI).
+    """
+    path = Path(path)
+    full = pin.buildModelFromMJCF(str(path))
+    notes = [f"{name}: {path.name} loaded directly by pinocchio.buildModelFromMJCF"]
+    if np.any(full.armature != 0):
+        notes.append(f"{name}: the model has armature (up to {np.abs(full.armature).max():.3g})"
+                     "; set to zero for the comparison")
+        full.armature[:] = 0.0
+    world = None
+    if gravity is None:  # the file's, in world axes (MuJoCo's default when it has none)
+        option = ET.parse(path).getroot().find("option")
+        g = option.get("gravity") if option is not None else None
+        world = [float(x) for x in g.split()] if g else [0.0, 0.0, -9.81]
+    return _chain_engine(full, path, notes, joint_names=joint_names, tip_link=tip_link,
+                         base_link=base_link, gravity=gravity, world_gravity=world, name=name,
+                         model_name=model_name,
+                         frame_types=(pin.FrameType.BODY, pin.FrameType.OP_FRAME))
+
+
 def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | None = None,
               gravity=None, name: str = "pinocchio", model_name: str = "") -> PinocchioEngine:
-    """Pinocchio reading a user's file with its own parser, by format (see :func:`from_urdf`).
+    """Pinocchio reading a user's file with its own parser, by format: :func:`from_urdf` or
+    :func:`from_mjcf`.
 
     Args:
-        gravity: base axes, SI; None: standard gravity along -z (URDF carries none).
+        gravity: base axes, SI; None: the file's (MJCF), standard gravity along -z (URDF).
     """
-    gravity = (0.0, 0.0, -9.80665) if gravity is None else gravity
-    return from_urdf(path, joint_names=joint_names, tip_link=tip_link, base_link=base_link,
-                     gravity=gravity, name=name, model_name=model_name)
+    kw = {"joint_names": joint_names, "tip_link": tip_link, "base_link": base_link,
+          "name": name, "model_name": model_name}
+    if Path(path).suffix.lower() == ".urdf":
+        return from_urdf(path, gravity=(0.0, 0.0, -9.80665) if gravity is None else gravity,
+                         **kw)
+    return from_mjcf(path, gravity=gravity, **kw)

@@ -42,6 +42,7 @@ class EngineSpec:
             means the engine is unavailable); None for zrp itself.
         from_arm: ``(arm, *, name, model_name) -> Engine`` on a :class:`zrp.Arm`.
         arm_reader: how ``from_arm`` gets the arm to the library, for the report.
+        arm_format: the format ``from_arm`` gives the library (``"urdf"``, ``"mjcf"``).
         from_file: ``(path, *, joint_names, tip_link, base_link, gravity, name, model_name)
             -> Engine`` on a user's file of a format in ``readers`` (``gravity``: base axes, SI,
             or None for the file's own); None when the engine reads no files.
@@ -58,6 +59,7 @@ class EngineSpec:
     distribution: str | None
     from_arm: Callable
     arm_reader: str
+    arm_format: str = "urdf"
     from_file: Callable | None = None
     readers: Mapping[str, str] = field(default_factory=dict)
     quantities: tuple[str, ...] = tuple(TABLE)
@@ -112,12 +114,39 @@ def builtin() -> list[EngineSpec]:
             "pinocchio", "Pinocchio", "pin", _lazy("validation.pinocchio_engine:from_arm"),
             "converters.to_urdf, then pinocchio.buildModelFromXML",
             from_file=_lazy("validation.pinocchio_engine:from_file"),
-            readers={"urdf": "pinocchio.buildModelFromUrdf"}),
+            readers={"urdf": "pinocchio.buildModelFromUrdf",
+                     "mjcf": "pinocchio.buildModelFromMJCF"}),
         EngineSpec(
             "mujoco", "MuJoCo", "mujoco", _lazy("validation.mujoco_engine:from_arm"),
-            "converters.to_mjcf, then MuJoCo's compiler (exact inertias restored)",
+            "converters.to_mjcf, then MuJoCo's compiler (exact inertias restored)", "mjcf",
             from_file=_lazy("validation.mujoco_engine:from_file"),
             readers={"urdf": "MuJoCo's URDF importer", "mjcf": "MuJoCo's MJCF compiler"}),
+        EngineSpec(
+            "drake", "Drake", "drake", _lazy("validation.drake_engine:from_arm"),
+            "converters.to_urdf, then Drake's URDF parser (exact inertias in its context)",
+            from_file=_lazy("validation.drake_engine:from_file"),
+            readers={"urdf": "Drake's URDF parser", "mjcf": "Drake's MJCF parser"},
+            extra="drake"),
+        EngineSpec(
+            "idyntree", "iDynTree", "idyntree", _lazy("validation.idyntree_engine:from_arm"),
+            "converters.to_urdf, then iDynTree's URDF parser",
+            from_file=_lazy("validation.idyntree_engine:from_file"),
+            readers={"urdf": "iDynTree's URDF parser (loadReducedModelFromString)"},
+            extra="idyntree"),
+        EngineSpec(
+            "pybullet", "PyBullet", "pybullet", _lazy("validation.pybullet_engine:from_arm"),
+            "converters.to_urdf, then pybullet.loadURDF",
+            from_file=_lazy("validation.pybullet_engine:from_file"),
+            readers={"urdf": "pybullet.loadURDF (URDF_USE_INERTIA_FROM_FILE)"},
+            tolerances={**dict.fromkeys(("inverse_dynamics", "forward_dynamics", "mass_matrix",
+                                         "bias_forces"), 1e-8),
+                        "hand_pose": 1e-6, "hand_jacobian": 1e-8},
+            tolerance_note="Bullet keeps each link's inertia as principal moments in a rotated "
+                           "frame, whose eigen-decomposition costs about 1e-10 relative; "
+                           "forward dynamics is a difference quotient of one step; "
+                           "getLinkState reports link poses in single precision (6e-8 "
+                           "relative per entry)",
+            extra="pybullet"),
     ]
 
 

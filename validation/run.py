@@ -182,8 +182,11 @@ def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[
 
     An engine whose library parses the model's file format reads the user's file itself
     (``from_file``); otherwise it gets the arm (``from_arm``: zrp's converters write it in a
-    format the library reads). An engine whose library refuses the file (MuJoCo refuses
-    massless moving bodies, for one) is left out with a note; the others are still compared.
+    format the library reads). An engine whose library refuses a URDF file, or the arm, is left
+    out with a note (and in the model's ``refused``); the others are still compared. Where an
+    MJCF parser refuses the file (Pinocchio's and Drake's read part of MJCF: not several
+    joints in one body, not sites), an engine that gets the arm as URDF gets it that way
+    instead, said in a note and its reader.
     """
     specs = registry.builtin() if specs is None else specs
     tag = f"[{model.name}]"
@@ -195,24 +198,35 @@ def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[
                  "base_link": model.chain.base}
     for spec in specs:
         name = f"{spec.name}{tag}"
-        direct = model.path is not None and model.chain is not None and spec.reads(model.kind)
-        try:
-            if direct:
-                # URDF has no gravity: every engine uses the import's; MJCF: the file's own
-                gravity = si.gravity if model.kind == "urdf" else None
+        refusal = None
+        if model.path is not None and model.chain is not None and spec.reads(model.kind):
+            # URDF has no gravity: every engine uses the import's; MJCF: the file's own
+            gravity = si.gravity if model.kind == "urdf" else None
+            try:
                 engine = spec.from_file(model.path, gravity=gravity, name=name,
                                         model_name=model.name, **links)
-                reader = f"{spec.readers[model.kind]} on {model.path.name}"
-            else:
-                engine = spec.from_arm(model.arm, name=name, model_name=model.name)
-                reader = spec.arm_reader
-                if model.chain is not None:
-                    reader = f"converters.from_{model.kind} import, then {reader}"
-        except (ValueError, RuntimeError) as exc:  # ModelError is a ValueError
-            what = model.path.name if direct else "the arm"
-            model.refused[name] = f"{spec.library} refuses {what}: {one_line(exc)}"
+                built.append(_Built(engine, spec,
+                                    f"{spec.readers[model.kind]} on {model.path.name}"))
+                continue
+            except (ValueError, RuntimeError) as exc:  # ModelError is a ValueError
+                refusal = f"{spec.library} refuses {model.path.name}: {one_line(exc)}"
+            if model.kind != "mjcf" or spec.arm_format == "mjcf":  # its parser refuses it
+                model.refused[name] = refusal
+                model.notes.append(f"{name}: NOT COMPARED: {refusal}")
+                continue
+        reader = spec.arm_reader
+        if model.chain is not None:
+            reader = f"converters.from_{model.kind} import, then {reader}"
+        try:
+            engine = spec.from_arm(model.arm, name=name, model_name=model.name)
+        except (ValueError, RuntimeError) as exc:
+            model.refused[name] = refusal or f"{spec.library} refuses the arm: {one_line(exc)}"
             model.notes.append(f"{name}: NOT COMPARED: {model.refused[name]}")
             continue
+        if refusal:  # an MJCF parser covering part of MJCF (Pinocchio's, Drake's)
+            model.notes.append(f"{name}: {refusal}; compared on the import written by zrp's "
+                               "converters instead")
+            reader += f" ({spec.library}'s parser refuses {model.path.name})"
         built.append(_Built(engine, spec, reader))
     if model.kind == "urdf" and any(b.reader.endswith(model.path.name) for b in built):
         where = ("zrp's <zrp gravity> element" if _has_zrp_gravity(model.path)

@@ -1,0 +1,165 @@
+"""Drake, iDynTree, PyBullet and Pinocchio's MJCF parser in the harness: every pair of the six
+engines agrees on the paper's arm and on example-robot-data's UR5 and Panda, each library
+reading the URDF (and an MJCF of it) with its own parser; and on random arms.
+"""
+
+from __future__ import annotations
+
+import html
+import itertools
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import converters
+from converters.robots import robot, robot_path
+from validation import registry
+from validation.compare import QUANTITIES, ValidationRun
+from validation.run import arm_effort_scale, compare_pair, evaluate
+from validation.states import state_set
+from validation.strategies import arms
+from validation.zrp_engine import ZrpEngine
+from zrp.cli import main
+
+SIX = ["zrp", "pinocchio", "mujoco", "drake", "idyntree", "pybullet"]
+# few states: the libraries are called once per state from Python
+STATES = 40
+TOLERANCE = 1e-9
+
+
+def _run(tmp_path, capsys, *args) -> tuple[ValidationRun, str]:
+    report = tmp_path / "report"
+    code = main(["validate", *args, "--states", str(STATES), "--report", str(report),
+                 "--no-progress"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    return ValidationRun.from_json((report / "run.json").read_text()), \
+        html.unescape((report / "index.html").read_text())
+
+
+def _all_pairs_agree(run: ValidationRun, kinds: list[str]) -> None:
+    assert [e.kind for e in run.engines] == kinds
+    assert len(run.comparisons) == len(QUANTITIES) * len(kinds) * (len(kinds) - 1) // 2
+    assert run.passed, [f"{c.quantity} {c.pair} {c.max_rel:.3g}" for c in run.failures]
+    # the run's tolerance, or the engine's tolerance class, never anything looser
+    for c in run.comparisons:
+        kinds_of = {e.name: e.kind for e in run.engines}
+        allowed = max(registry.get(kinds_of[n]).tolerance(c.quantity, TOLERANCE)
+                      for n in (c.engine_a, c.engine_b))
+        assert c.tolerance == allowed and c.max_rel <= allowed
+
+
+def _readers_shown(run: ValidationRun, page: str) -> None:
+    """The report's setup table: every engine with its library, version and reader."""
+    setup = page[page.index('<section id="setup">'):page.index('<section id="errors">')]
+    for e in run.engines:
+        assert e.version == registry.get(e.kind).library_version() or e.kind == "zrp"
+        row = f"<tr><td>{e.name}</td><td>{e.library}</td><td class=\"mono\">{e.version}</td>"
+        assert row in setup and e.reader in setup
+
+
+def test_six_engines_on_the_papers_arm(tmp_path, capsys):
+    run, page = _run(tmp_path, capsys, "--engines", ",".join(SIX))
+    _all_pairs_agree(run, SIX)
+    _readers_shown(run, page)
+    readers = {e.kind: e.reader for e in run.engines}
+    assert readers["drake"].startswith("converters.to_urdf, then Drake's URDF parser")
+    notes = " ".join(run.models[0].notes)
+    # the conventions, stated: Drake's floating root and the inertia its parser replaced,
+    # Bullet's zeroed inertia written back, iDynTree's floating base held still
+    assert "welded to the world (Drake would let them float): base" in notes
+    assert "Drake's parser replaced the inertia of link4" in notes
+    assert "Bullet zeroed the inertia of link4" in notes
+    assert "floating base held still" in notes
+    # the worked example overlays every other engine's torques
+    assert sorted(run.worked_example["tau_of"]) == sorted(SIX[1:])
+    assert max(run.worked_example["max_rel"].values()) < 1e-12
+    for label in ("Drake (", "iDynTree (", "PyBullet ("):
+        assert label in page
+
+
+def test_six_engines_read_the_ur5_and_panda_urdfs_themselves(tmp_path, capsys):
+    for name in ("ur5", "panda"):
+        run, page = _run(tmp_path / name, capsys, "--robot", name, "--engines", ",".join(SIX))
+        _all_pairs_agree(run, SIX)
+        _readers_shown(run, page)
+        file = robot_path(name).name
+        for e in run.engines[1:]:
+            assert e.reader == f"{registry.get(e.kind).readers['urdf']} on {file}", e.reader
+        notes = " ".join(run.models[0].notes)
+        if name == "panda":  # fingers locked by every engine, each its own way
+            assert "drake[panda.urdf]: locked at zero (the chain's block of the full model): " \
+                "panda_finger_joint1, panda_finger_joint2" in notes
+            assert "made fixed (locked at zero): panda_finger_joint1, panda_finger_joint2" \
+                in notes
+            assert "drake[panda.urdf]: joint damping (N m s/rad) set to zero" in notes
+
+
+def test_mjcf_of_the_ur5_and_panda_read_by_three_mjcf_parsers(tmp_path, capsys):
+    # MuJoCo, Drake and Pinocchio each parse the MJCF zrp writes of the robot's chain
+    for name in ("ur5", "panda"):
+        r = robot(name)
+        path = tmp_path / f"{name}.xml"
+        converters.save_model(converters.load_model(robot_path(name), base_link=r.base_link,
+                                                    tip_link=r.tip_link), path)
+        kinds = ["zrp", "mujoco", "drake", "pinocchio"]
+        run, _ = _run(tmp_path / name, capsys, str(path), "--engines", ",".join(kinds))
+        _all_pairs_agree(run, kinds)
+        readers = {e.kind: e.reader for e in run.engines}
+        assert readers == {
+            "zrp": "converters.from_mjcf import, then zrp's own algorithms on the arm, "
+                   "converted to SI",
+            "mujoco": f"MuJoCo's MJCF compiler on {name}.xml",
+            "drake": f"Drake's MJCF parser on {name}.xml",
+            "pinocchio": f"pinocchio.buildModelFromMJCF on {name}.xml"}
+
+
+def _disagreements(arm, seed: int) -> list[str]:
+    specs = [registry.get(k) for k in ("drake", "idyntree", "pybullet")]
+    engines = [ZrpEngine(arm, name="zrp")] + [s.from_arm(arm, name=s.name, model_name=arm.name)
+                                               for s in specs]
+    s = state_set(arm.to_si(), 20, seed)
+    values = {e.name: evaluate(e, s)[0] for e in engines}
+    out = []
+    for q, (a, b) in itertools.product(QUANTITIES, itertools.combinations(values, 2)):
+        tol = max([TOLERANCE] + [x.tolerance(q, TOLERANCE) for x in specs if x.name in (a, b)])
+        c = compare_pair(q, a, b, values[a], values[b], model=arm.name, tolerance=tol,
+                         states=s, arm_scale=arm_effort_scale(arm))
+        if not c.passed:
+            out.append(f"{q} {c.pair}: {c.max_rel:.3g} > {tol:g}")
+    return out
+
+
+@settings(max_examples=25)
+@given(arm=arms(), seed=st.integers(0, 2**32 - 1))
+def test_drake_idyntree_pybullet_agree_with_zrp_on_random_arms(arm, seed):
+    # revolute and prismatic joints, collars on either link, any axes, written as URDF
+    assert _disagreements(arm, seed) == []
+
+
+def test_not_installed_engines_are_named(monkeypatch, tmp_path, capsys):
+    from importlib import metadata
+
+    real = metadata.version
+
+    def version(dist):
+        if dist == "drake":
+            raise metadata.PackageNotFoundError(dist)
+        return real(dist)
+
+    monkeypatch.setattr(metadata, "version", version)
+    code = main(["validate", "--engines", "zrp,drake", "--report", str(tmp_path / "r"),
+                 "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and "engine 'drake' cannot be used: Drake is not installed " \
+        "(pip install 'zrp[drake]')" in err
+    # the default run names what it leaves out
+    report = tmp_path / "d"
+    assert main(["validate", "--states", "5", "--report", str(report), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "note: engine drake not compared: Drake is not installed (pip install 'zrp[drake]')" \
+        in out
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert "drake" not in run.requested and "drake" in run.unavailable
+    assert np.all([e.kind != "drake" for e in run.engines])

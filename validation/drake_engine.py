@@ -1,0 +1,372 @@
+"""Drake as an :class:`validation.engine.Engine` (``pip install 'zrp[drake]'``).
+
+Drake reads URDF and MJCF with its own parsers into a continuous-time ``MultibodyPlant``
+(float64). Conventions converted here, each stated in the engine's notes:
+
+- a root body without a joint to the world (a URDF whose root is not a ``world`` link) would
+  float: it is welded to the world;
+- URDF ``<dynamics damping>`` and MJCF joint damping enter Drake's inverse and forward
+  dynamics: set to zero, as are actuators' rotor inertias (reflected inertia);
+- visual and collision elements of a URDF are dropped (their meshes are not needed for
+  dynamics and often cannot be found), as are ``<mimic>`` elements (Drake makes them
+  constraints of discrete plants only; the joints they couple are off the chain, locked);
+- joints off the chain are locked at zero: every quantity is the chain's block of the full
+  model's at zero position, velocity and acceleration of the others, which is the reduced
+  model's exactly; forward dynamics is Drake's ``EvalTimeDerivatives`` (its articulated-body
+  solve, torques through the applied-generalized-force port) when the chain is the whole
+  model, and ``M^-1 (tau - h)`` from Drake's mass matrix and bias terms otherwise;
+- ``CalcInverseDynamics`` with the force elements' contribution (gravity) gives zrp's tau;
+  the bias forces are ``CalcBiasTerm`` (C v) minus ``CalcGravityGeneralizedForces``; the
+  Jacobian is ``CalcJacobianSpatialVelocity`` (rows: angular; linear) with its blocks swapped.
+
+What Drake's parsers warn about (through its logger) goes into the notes, not the terminal.
+Drake is called once per state.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import (
+    BodyIndex,
+    JacobianWrtVariable,
+    MultibodyForces,
+    SpatialInertia,
+    UnitInertia,
+)
+
+from zrp.errors import ModelError
+
+from .engine import BaseFrame, states_2d, urdf_for_dynamics, urdf_root_and_joints
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    return metadata.version("drake")
+
+
+@contextlib.contextmanager
+def _drake_log(said: list[str]):
+    """Drake's log messages (parser warnings) into ``said`` instead of the terminal."""
+    log = logging.getLogger("drake")
+
+    class Keep(logging.Handler):
+        def emit(self, record):
+            said.append(" ".join(record.getMessage().split()))
+
+    handler, propagate = Keep(), log.propagate
+    log.addHandler(handler)
+    log.propagate = False
+    try:
+        yield
+    finally:
+        log.removeHandler(handler)
+        log.propagate = propagate
+
+
+class DrakeEngine:
+    """Drake on a finalized plant whose joints include the arm's (SI).
+
+    Args:
+        plant: the finalized continuous ``MultibodyPlant``.
+        joint_names: the arm's joints, in order (one dof each).
+        tip_frame: name of the frame carrying the tool frame (a body's frame).
+        base: pose of zrp's base frame in Drake's world.
+        name, model_name, notes: see :class:`validation.engine.Engine`.
+    """
+
+    def __init__(self, plant: MultibodyPlant, joint_names, tip_frame: str, *,
+                 base: BaseFrame | None = None, name: str = "drake", model_name: str = "",
+                 notes: list[str] | None = None):
+        self.plant = plant
+        self.context = plant.CreateDefaultContext()
+        self.name = name
+        self.version = _version()
+        self.model = model_name
+        self.notes = list(notes or [])
+        self.base = base or BaseFrame()
+        joints = [plant.GetJointByName(j) for j in joint_names]
+        if any(j.num_velocities() != 1 or j.num_positions() != 1 for j in joints):
+            raise ValueError("Drake model has chain joints with more than one dof")
+        self.n = len(joints)
+        self._iq = np.array([j.position_start() for j in joints])
+        self._iv = np.array([j.velocity_start() for j in joints])
+        self._q0 = plant.GetPositions(self.context).copy()  # others at their zero position
+        self._nv = plant.num_velocities()
+        self._whole = self._nv == self.n
+        self.tip = plant.GetFrameByName(tip_frame)
+        self.world = plant.world_frame()
+        self._port = plant.get_applied_generalized_force_input_port()
+        self._port.FixValue(self.context, np.zeros(self._nv))
+        self._forces = MultibodyForces(plant)
+
+    def _set(self, q, qd=None):
+        x = self._q0.copy()
+        x[self._iq] = q
+        self.plant.SetPositions(self.context, x)
+        v = np.zeros(self._nv)
+        if qd is not None:
+            v[self._iv] = qd
+        self.plant.SetVelocities(self.context, v)
+
+    def _full(self, x):
+        v = np.zeros(self._nv)
+        v[self._iv] = x
+        return v
+
+    def inverse_dynamics(self, q, qd, qdd):
+        q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
+        p, c, f = self.plant, self.context, self._forces
+        out = np.empty_like(q)
+        for i in range(len(q)):
+            self._set(q[i], qd[i])
+            p.CalcForceElementsContribution(c, f)  # gravity (damping is zero)
+            out[i] = p.CalcInverseDynamics(c, self._full(qdd[i]), f)[self._iv]
+        return out
+
+    def _bias(self):
+        p, c = self.plant, self.context
+        return p.CalcBiasTerm(c) - p.CalcGravityGeneralizedForces(c)
+
+    def forward_dynamics(self, q, qd, tau):
+        q, qd, tau = states_2d(q, qd, tau, n=self.n)
+        p, c = self.plant, self.context
+        out = np.empty_like(q)
+        ix = np.ix_(self._iv, self._iv)
+        nq = p.num_positions()
+        for i in range(len(q)):
+            self._set(q[i], qd[i])
+            if self._whole:
+                self._port.FixValue(c, self._full(tau[i]))
+                out[i] = p.EvalTimeDerivatives(c).CopyToVector()[nq:][self._iv]
+            else:
+                M = p.CalcMassMatrix(c)[ix]
+                out[i] = np.linalg.solve(M, tau[i] - self._bias()[self._iv])
+        self._port.FixValue(c, np.zeros(self._nv))
+        return out
+
+    def mass_matrix(self, q):
+        (q,) = states_2d(q, n=self.n)
+        out = np.empty((len(q), self.n, self.n))
+        ix = np.ix_(self._iv, self._iv)
+        for i in range(len(q)):
+            self._set(q[i])
+            out[i] = self.plant.CalcMassMatrix(self.context)[ix]
+        return out
+
+    def bias_forces(self, q, qd):
+        q, qd = states_2d(q, qd, n=self.n)
+        out = np.empty_like(q)
+        for i in range(len(q)):
+            self._set(q[i], qd[i])
+            out[i] = self._bias()[self._iv]
+        return out
+
+    def hand_pose(self, q):
+        (q,) = states_2d(q, n=self.n)
+        R = np.empty((len(q), 3, 3))
+        p = np.empty((len(q), 3))
+        for i in range(len(q)):
+            self._set(q[i])
+            X = self.plant.CalcRelativeTransform(self.context, self.world, self.tip)
+            R[i], p[i] = X.rotation().matrix(), X.translation()
+        return self.base.pose(R, p)
+
+    def hand_jacobian(self, q):
+        (q,) = states_2d(q, n=self.n)
+        J = np.empty((len(q), 6, self.n))
+        w = self.world
+        for i in range(len(q)):
+            self._set(q[i])
+            Jw = self.plant.CalcJacobianSpatialVelocity(
+                self.context, JacobianWrtVariable.kV, self.tip, np.zeros(3), w, w)
+            J[i, :3] = Jw[3:, self._iv]  # Drake's rows: angular, then linear
+            J[i, 3:] = Jw[:3, self._iv]
+        return self.base.jacobian(J)
+
+
+# -- building engines -----------------------------------------------------------------------
+
+
+def _plant(text: str, fmt: str, name: str, source: str) -> tuple[MultibodyPlant, list[str]]:
+    """A finalized plant of URDF or MJCF text, roots welded, damping and rotor inertia zeroed;
+    and the notes saying what was changed or warned about."""
+    notes, said = [], []
+    plant = MultibodyPlant(0.0)
+    with _drake_log(said):
+        try:
+            Parser(plant).AddModelsFromString(text, fmt)
+        except RuntimeError as exc:
+            raise ModelError(f"{source}: Drake's {fmt.upper()} parser refuses it: "
+                             + " ".join(str(exc).split())) from None
+    children = {plant.get_joint(j).child_body().index() for j in plant.GetJointIndices()}
+    welded = []
+    for b in map(BodyIndex, range(1, plant.num_bodies())):  # 0 is the world
+        if b not in children:
+            body = plant.get_body(b)
+            plant.WeldFrames(plant.world_frame(), body.body_frame())
+            welded.append(body.name())
+    if welded:
+        notes.append(f"{name}: welded to the world (Drake would let them float): "
+                     + ", ".join(welded))
+    damped = []
+    for j in plant.GetJointIndices():
+        joint = plant.get_joint(j)
+        if hasattr(joint, "default_damping") and joint.num_velocities() == 1 \
+                and joint.default_damping() != 0:
+            damped.append(f"{joint.name()} {joint.default_damping():.3g}")
+            joint.set_default_damping(0.0)
+    if damped:
+        notes.append(f"{name}: joint damping (N m s/rad) set to zero for the comparison: "
+                     + ", ".join(damped))
+    rotors = []
+    for a in plant.GetJointActuatorIndices():
+        act = plant.get_joint_actuator(a)
+        if act.default_rotor_inertia() != 0:
+            rotors.append(act.name())
+            act.set_default_rotor_inertia(0.0)
+    if rotors:
+        notes.append(f"{name}: rotor (reflected) inertia set to zero: " + ", ".join(rotors))
+    plant.Finalize()
+    notes.extend(f"{name}: Drake's parser warned: {w}" for w in dict.fromkeys(said))
+    return plant, notes
+
+
+def from_arm(arm, *, name: str = "drake", model_name: str | None = None) -> DrakeEngine:
+    """Drake parsing ``converters.to_urdf(arm)``; the tool frame is link ``hand``."""
+    from converters.urdf import to_urdf
+
+    text = to_urdf(arm)
+    plant, notes = _plant(text, "urdf", name, f"{arm.name} (converters.to_urdf)")
+    plant_gravity(plant, arm.to_si().gravity)
+    joints = urdf_root_and_joints(text)[1]
+    engine = DrakeEngine(plant, joints, "hand", name=name,
+                         model_name=arm.name if model_name is None else model_name,
+                         notes=[f"{name}: the arm written as URDF by converters.to_urdf, "
+                                "parsed by Drake's URDF parser"] + notes)
+    _exact_inertias(engine, arm, joints)
+    return engine
+
+
+def _exact_inertias(engine: DrakeEngine, arm, joints: list[str]) -> None:
+    """Write the arm's exact inertias into the engine's context where Drake's parser changed
+    them (it replaces an inertia violating the triangle inequality, as the paper's link 4's,
+    after warning), with a note; Drake computes with the context's values as they are."""
+    si = arm.to_si()
+    plant, ctx = engine.plant, engine.context
+    changed = []
+    for k, joint in enumerate(joints):
+        body = plant.GetJointByName(joint).child_body()
+        R = plant.CalcRelativeTransform(ctx, plant.world_frame(), body.body_frame()) \
+            .rotation().matrix()  # body axes at the zero position, in base (world) axes
+        m = float(si.mass[k])
+        if m == 0:
+            continue
+        com = body.CalcCenterOfMassInBodyFrame(ctx)
+        I_cm = R.T @ si.inertia[k] @ R
+        # unit inertia about the body origin: (I_cm + m (|c|^2 1 - c c^T)) / m
+        G = I_cm / m + (com @ com) * np.eye(3) - np.outer(com, com)
+        now = body.CalcSpatialInertiaInBodyFrame(ctx).CalcRotationalInertia() \
+            .CopyToFullMatrix3() / m
+        if np.allclose(now, G, rtol=1e-14, atol=0):
+            continue
+        unit = UnitInertia(G[0, 0], G[1, 1], G[2, 2], G[0, 1], G[0, 2], G[1, 2])
+        body.SetSpatialInertiaInBodyFrame(ctx, SpatialInertia(m, com, unit,
+                                                              skip_validity_check=True))
+        changed.append(body.name())
+    if changed:
+        engine.notes.append(f"{engine.name}: Drake's parser replaced the inertia of "
+                            f"{', '.join(changed)}; the exact values are set in its context")
+
+
+def plant_gravity(plant: MultibodyPlant, g_world) -> None:
+    plant.mutable_gravity_field().set_gravity_vector(np.asarray(g_world, dtype=float))
+
+
+def _mjcf_gravity(path: Path) -> np.ndarray:
+    """The gravity of an MJCF file's ``<option>`` (MuJoCo's default when absent), world axes."""
+    option = ET.parse(path).getroot().find("option")
+    g = option.get("gravity") if option is not None else None
+    return np.array([float(x) for x in g.split()]) if g else np.array([0.0, 0.0, -9.81])
+
+
+#: the mass Drake's copy of an MJCF file gives its massless bodies' inertials, kg: Drake's
+#: parser needs a positive one (a zero aborts the process), and 1e-300 kg changes no digit of
+#: any result (it is 1e-290 of the lightest real link)
+TINY_MASS = 1e-300
+
+
+def _mjcf_for_drake(path: Path) -> tuple[str, str]:
+    """MJCF text whose massless ``<inertial>`` elements have :data:`TINY_MASS`: Drake's parser
+    requires an inertial of positive mass (it aborts the process on a zero one). Returns (text,
+    what was changed, for the notes)."""
+    from lxml import etree
+
+    try:
+        root = etree.parse(str(path), etree.XMLParser(resolve_entities=False, no_network=True,
+                                                      remove_comments=True)).getroot()
+    except (OSError, etree.XMLSyntaxError) as exc:
+        raise ModelError(f"{path}: not valid XML: {exc}") from None
+    massless = [el for el in root.iter("inertial") if float(el.get("mass", "1")) == 0]
+    for el in massless:
+        el.set("mass", repr(TINY_MASS))
+    bodies = ", ".join(el.getparent().get("name", "?") for el in massless)
+    changed = f"massless bodies given {TINY_MASS:g} kg: {bodies}" if massless else ""
+    return etree.tostring(root, encoding="unicode"), changed
+
+
+def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | None = None,
+              gravity=None, name: str = "drake", model_name: str = "") -> DrakeEngine:
+    """Drake parsing a user's URDF or MJCF file with its own parser.
+
+    Args:
+        path: a ``.urdf`` or MJCF (``.xml``/``.mjcf``) file.
+        joint_names: the chain's moving joints, base to tip; the others are locked at zero.
+        tip_link: the link (body) whose frame is the tool frame.
+        base_link: the link whose frame is zrp's base frame (default: the world).
+        gravity: base axes, SI; None: the file's (MJCF) or standard gravity along -z (URDF).
+    """
+    path = Path(path)
+    urdf = path.suffix.lower() == ".urdf"
+    if urdf:
+        text, changed = urdf_for_dynamics(path)
+        plant, notes = _plant(text, "urdf", name, str(path))
+        notes = [f"{name}: {path.name} parsed by Drake's URDF parser"
+                 + (f" ({changed})" if changed else "")] + notes
+    else:
+        text, changed = _mjcf_for_drake(path)
+        plant, notes = _plant(text, "xml", name, str(path))
+        notes = [f"{name}: {path.name} parsed by Drake's MJCF parser"
+                 + (f" ({changed})" if changed else "")] + notes
+    names = {plant.get_joint(j).name() for j in plant.GetJointIndices()}
+    missing = [j for j in joint_names if j not in names]
+    if missing:
+        raise ModelError(f"{path}: Drake's model has no joint {missing[0]!r}")
+    locked = sorted(n for n in names if n not in joint_names
+                    and plant.GetJointByName(n).num_velocities() > 0)
+    if locked:
+        notes.append(f"{name}: locked at zero (the chain's block of the full model): "
+                     + ", ".join(locked))
+    for link in (tip_link, base_link):
+        if link is not None and not plant.HasFrameNamed(link):
+            raise ModelError(f"{path}: Drake's model has no link (body) {link!r}")
+    base = BaseFrame()
+    if base_link is not None:
+        ctx = plant.CreateDefaultContext()
+        X = plant.CalcRelativeTransform(ctx, plant.world_frame(),
+                                        plant.GetFrameByName(base_link))
+        base = BaseFrame(X.rotation().matrix(), X.translation())
+    if gravity is None:
+        g = np.array([0.0, 0.0, -9.80665]) if urdf else _mjcf_gravity(path)
+    else:
+        g = base.to_world(gravity)
+    plant_gravity(plant, g)
+    return DrakeEngine(plant, joint_names, tip_link, base=base, name=name,
+                       model_name=model_name, notes=notes)
