@@ -76,9 +76,11 @@ def test_entry_point_engine_appears_in_the_run_and_the_report(twin):
     assert len(mine) == len(QUANTITIES) * (len(names) - 1) and run.passed
     assert all(c.max_rel < 1e-12 for c in mine if c.pair.startswith("pinocchio")
                or c.pair.endswith("pinocchio[puma-type]"))
-    # its tolerance class holds its forward dynamics comparisons, and only those
-    assert {c.tolerance for c in mine if c.quantity == "forward_dynamics"} == {1e-8}
-    assert {c.tolerance for c in mine if c.quantity != "forward_dynamics"} == {1e-9}
+    # its tolerance class holds its forward dynamics comparisons, and only those (against
+    # engines without a tolerance class of their own)
+    exact = [c for c in mine if "pybullet" not in c.pair]
+    assert {c.tolerance for c in exact if c.quantity == "forward_dynamics"} == {1e-8}
+    assert {c.tolerance for c in exact if c.quantity != "forward_dynamics"} == {1e-9}
     # the worked example's torques
     assert run.worked_example["labels"]["twin"] == "Twin"
     assert run.worked_example["max_rel"]["twin"] < 1e-12

@@ -107,8 +107,9 @@ CHAINS = [  # file, base, tip, what the engines had to do
 
 @pytest.mark.parametrize("path, base, tip, said", CHAINS, ids=[c[0].split("/")[0] for c in CHAINS])
 def test_every_engine_compares_the_chain_of_a_file_it_refuses_as_a_whole(path, base, tip, said):
-    run = validate([ModelFile(erd(path), base, tip)], states=40, progress=False, worked=False)
-    assert sorted(e.name.split("[")[0] for e in run.engines) == ["mujoco", "pinocchio", "zrp"]
+    run = validate([ModelFile(erd(path), base, tip)], states=40, progress=False, worked=False,
+                   engines=["zrp", "pinocchio", "mujoco"])
+    assert sorted(e.kind for e in run.engines) == ["mujoco", "pinocchio", "zrp"]
     assert len(run.comparisons) == 3 * len(QUANTITIES)
     assert run.passed, [str(c.max_rel) for c in run.failures]
     notes = run.models[0].notes
