@@ -324,7 +324,7 @@ def test_incomplete_report_says_incomplete_never_ok(tmp_path):
 
     _require_chromium()
     path = robots_dir() / "finger_edu_description/robots/finger_edu.urdf"
-    run = validate([path], states=50, progress=False)
+    run = validate([path], states=50, progress=False, engines=["zrp", "pinocchio", "mujoco"])
     assert run.verdict == "incomplete" and not run.failures and run.comparisons
     index = write_report(run, tmp_path / "report")
     root, dom = _rendered(index)
