@@ -219,7 +219,7 @@ def test_survey_on_an_existing_scheduler(tmp_path, capsys):
     zrp.dump(zrp.examples.puma_type(), arm)
     out = tmp_path / "out"
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address=None) as cluster:
+                      dashboard_address=":0") as cluster:
         code = main(["survey", str(arm), "--out", str(out), "--states", str(STATES),
                      "--scheduler", cluster.scheduler_address, "--no-progress"])
     text = capsys.readouterr().out

@@ -77,8 +77,11 @@ class ChainSpec:
 
     @property
     def label(self) -> str:
-        return (f"{Path(self.path).name}: {self.base} -> {self.tip}" if self.base is not None
-                else Path(self.path).name)
+        return self.named(Path(self.path).name)
+
+    def named(self, file: str) -> str:
+        """``"<file>: <base> -> <tip>"`` (the file as given)."""
+        return f"{file}: {self.base} -> {self.tip}" if self.base is not None else file
 
 
 @dataclass(frozen=True)
@@ -414,7 +417,7 @@ def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=None,
+                               processes=True, dashboard_address=":0",  # any free port
                                silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
@@ -458,20 +461,23 @@ def _esc(x: object) -> str:
     return html.escape(str(x), quote=True)
 
 
-def _shown(path: str, root: str | None) -> str:
-    """A file as the index names it: relative to the folder surveyed, else as given."""
+def _shown(path: str, root: str | None, names: Iterable[str] = ()) -> str:
+    """A file as the survey names it: relative to the folder surveyed, else by its name when no
+    other file surveyed has that name (``names``: the names of all), else as given."""
     if root:
         try:
             return str(Path(path).resolve().relative_to(Path(root).resolve()))
         except ValueError:
             pass
-    return path
+    name = Path(path).name
+    return name if list(names).count(name) == 1 else path
 
 
 def render_index(s: Survey) -> str:
     """The survey's index page: one row per chain (self-contained HTML, no scripts)."""
     from .report import CSS, fmt_error, verdict_badge
 
+    names = [Path(p).name for p in dict.fromkeys(r.spec.path for r in s.results)]
     rows = []
     for r in s.results:
         spec = r.spec
@@ -487,7 +493,7 @@ def render_index(s: Survey) -> str:
                      f"<ul class=notes>{warns}</ul></details>")
         rows.append(
             f'<tr class="chain {r.verdict}"><td class="src" title="{_esc(spec.path)}">'
-            f'{_esc(_shown(spec.path, s.root))}</td>'
+            f'{_esc(_shown(spec.path, s.root, names))}</td>'
             f'<td>{chain}<br><span class="joints">{len(spec.joints) or ""}'
             f'{" joints" if spec.joints else ""}</span></td>'
             f'<td class="verdict">{verdict_badge(r.verdict)}</td>'
@@ -596,10 +602,12 @@ def survey_command(args: argparse.Namespace) -> int:
                   allow_missing=args.allow_missing or (), scheduler=args.scheduler,
                   workers=args.workers, progress=not args.no_progress, root=root,
                   command=command, engines=engines)
+    names = [Path(p).name for p in dict.fromkeys(r.spec.path for r in done.results)]
     for r in done.results:
         if r.verdict != "agree":
             why = "; ".join(r.disagreements[:1] + r.missing + r.causes)
-            print(f"{VERDICT_WORDS[r.verdict]}: {r.spec.label}" + (f": {why}" if why else ""))
+            where = r.spec.named(_shown(r.spec.path, done.root, names))
+            print(f"{VERDICT_WORDS[r.verdict]}: {where}" + (f": {why}" if why else ""))
     counts = ", ".join(f"{k} {VERDICT_WORDS[v]}" for v, k in done.counts.items() if k)
     print(f"survey: {done.scope}: {counts} "
           f"({done.seconds:.0f} s, {done.workers} workers)")
