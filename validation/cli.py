@@ -147,6 +147,8 @@ def validate_command(args: argparse.Namespace) -> int:
                    progress=not args.no_progress, base_link=args.base_link,
                    tip_link=args.tip_link, command=command, engines=engines,
                    allow_missing=allowed)
+    for line in run.causes:  # why they differ, before the tables
+        print(line)
     print(summary(run))
     for name, why in run.unavailable.items():
         print(f"note: engine {name} not compared: {why}")

@@ -305,6 +305,8 @@ class ValidationRun:
             installed), for a run that asked for every engine.
         coverage: which engines were compared on which quantity, and the gaps
             (:mod:`validation.coverage`); empty for a run recorded without it.
+        causes: why engines disagree, one line each beginning ``cause: ``
+            (:mod:`validation.causes`); empty when they agree.
     """
 
     command: str
@@ -327,6 +329,7 @@ class ValidationRun:
         """Names of the engines that computed ``quantity`` (on ``model``, if given)."""
         return [e.name for e in self.engines if quantity in e.quantities
                 and (model is None or e.model == model)]
+    causes: list[str] = field(default_factory=list)
 
     @property
     def failures(self) -> list[QuantityComparison]:
@@ -380,6 +383,7 @@ class ValidationRun:
             "duration_s": float(self.duration_s),
             "requested": list(self.requested),
             "unavailable": dict(self.unavailable),
+            "causes": list(self.causes),
         }
 
     def to_json(self, indent: int | None = None) -> str:
@@ -403,6 +407,7 @@ class ValidationRun:
             requested=list(d.get("requested", [])),
             unavailable=dict(d.get("unavailable", {})),
             coverage=Coverage.from_dict(d.get("coverage")),
+            causes=list(d.get("causes", [])),
         )
 
     @classmethod

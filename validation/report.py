@@ -604,6 +604,18 @@ def _render_verdict_table(t: dict, show_model: bool, tolerance: float) -> str:
             f'</tr></thead><tbody>{"".join(body)}</tbody></table>')
 
 
+def render_causes(run: ValidationRun) -> str:
+    """"Why they differ": the run's ``cause:`` lines (:mod:`validation.causes`), or nothing."""
+    causes = getattr(run, "causes", [])
+    if not causes:
+        return ""
+    items = "".join(f"<li><code>{esc(c)}</code></li>" for c in causes)
+    return ('<section id="causes"><h2>Why they differ</h2><p>From the descriptions (as '
+            '<code>zrp diff</code> says it), from what the engines\' loaders did, and from '
+            'the parameters identified from each engine\'s torques.</p>'
+            f'<ul class="causes">{items}</ul></section>')
+
+
 def render_models(ctx: dict) -> str:
     rows = []
     for r in ctx["rows"]:
@@ -905,14 +917,15 @@ Self-contained: no scripts, no network resources.</footer>
 </html>
 """)
 
-_NAV = (("verdict", "Verdict"), ("models", "Models"), ("setup", "Setup"),
+_NAV = (("verdict", "Verdict"), ("causes", "Why they differ"), ("models", "Models"),
+        ("setup", "Setup"),
         ("errors", "Error distributions"), ("worst-states", "Worst states"),
         ("worked-example", "Worked example"), ("round-trips", "Round trips"),
         ("throughput", "Throughput"))
 
 
 def _page(run: ValidationRun, title: str, sections: Sequence[str], back: str | None) -> str:
-    body = "\n".join(sections)
+    body = "\n".join(s for s in sections if s)
     links = [f'<a href="#{key}">{label}</a>' for key, label in _NAV if f'id="{key}"' in body]
     if back:
         links.insert(0, f'<a href="{esc(back)}">&larr; all models</a>')
@@ -939,7 +952,8 @@ def render_full(run: ValidationRun, title: str, back: str | None = None,
         figures: include the error distributions (their drawing is most of a small run's
             time: ``zrp survey`` leaves them out of its many pages).
     """
-    sections = [render_verdict(section_verdict(run)), render_setup(section_setup(run))]
+    sections = [render_verdict(section_verdict(run)), render_causes(run),
+                render_setup(section_setup(run))]
     if figures:
         sections.append(render_errors(section_errors(run)))
     sections.append(render_worst_states(section_worst_states(run)))
@@ -954,7 +968,7 @@ def render_full(run: ValidationRun, title: str, back: str | None = None,
 
 def render_index(run: ValidationRun, pages: dict[str, str]) -> str:
     """The overview page of a run of several models: verdict, links, setup, run-wide results."""
-    sections = [render_verdict(section_verdict(run, pages)),
+    sections = [render_verdict(section_verdict(run, pages)), render_causes(run),
                 render_models(section_models(run, pages)), render_setup(section_setup(run))]
     worked = section_worked_example(run)
     if worked is not None:

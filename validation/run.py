@@ -508,6 +508,12 @@ def validate(
                 arm_scale=max(scale_of[a.model], scale_of[b.model])))
     bar.update(len(pairs))
     bar.close()
+    from .causes import find_causes
+
+    # black boxes: the engines other than zrp's own recursion that compute torques
+    causes = find_causes(loaded, {m: [b.engine for b in bs if b.spec.name != "zrp" and
+                                      "inverse_dynamics" in b.spec.quantities]
+                                  for m, bs in built_of.items()}, s, comparisons)
 
     expected = {f"{sp.name}[{m.name}]": sp.quantities for m in loaded for sp in specs}
     coverage = coverage_of(expected, TABLE, computed, reasons, allow_missing)
@@ -527,6 +533,7 @@ def validate(
         comparisons=comparisons, throughput=throughput, round_trips=trips,
         worked_example=example, started=started, duration_s=time.perf_counter() - t0,
         requested=names, unavailable=unavailable, coverage=coverage,
+        causes=causes,
     )
 
 

@@ -35,6 +35,7 @@ _HANDLERS = {
     "simulate": "zrp.simulate:simulate_command",
     "opcount": "zrp.opcount:opcount_command",
     "engines": "validation.cli:engines_command",
+    "diff": "zrp.diff:diff_command",
 }
 
 
@@ -131,6 +132,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("opcount", help="count operations of zrp's dynamics per state")
     p.add_argument("arm", nargs="?", help="ZRP, URDF or MJCF file (default: the paper's arm)")
+    _chain_arguments(p)
+
+    p = sub.add_parser("diff", help="which parameters two descriptions of one arm differ in")
+    p.add_argument("a", metavar="A", help="ZRP, URDF or MJCF file")
+    p.add_argument("b", metavar="B", help="ZRP, URDF or MJCF file")
+    p.add_argument("--tolerance", type=float, default=1e-9,
+                   help="relative change that counts as the same (default 1e-9)")
     _chain_arguments(p)
     return parser
 

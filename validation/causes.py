@@ -1,0 +1,262 @@
+"""Why engines disagree: one ``cause:`` line per reason, in the words of ``zrp diff``.
+
+Three sources, in this order:
+
+1. **The descriptions.** Models of one arm that differ (a URDF and its MJCF): the
+   differences :func:`zrp.diff.diff_arms` finds between the first model and each other one.
+2. **What a loader did.** An engine's notes that say it changed the model (MuJoCo's compiler
+   balanced an inertia that violates the triangle inequality).
+3. **What an engine's torques say.** Each engine in a disagreement is treated as a black box:
+   its inverse dynamics on the run's states are compared with its own model's description
+   through the joint-torque regressor (:func:`zrp.regressor.regressor`). The gravity-free part
+   ``tau(q, qd, qdd) - tau(q, 0, 0)`` is linear in the inertial parameters; least squares,
+   one physical quantity of one link at a time (a link's mass, its mass centre, its inertia,
+   a joint's armature or damping), finds the few that explain the engine's difference from the
+   description, and the static part ``tau(q, 0, 0)`` then gives the gravity the engine acts
+   with. An engine that computes the description's torques has no cause here.
+
+A disagreement between two engines that none of these explains gets ``cause: not found``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from zrp.arm import Arm
+from zrp.diff import diff_arms, passive_terms, vector_text
+from zrp.regressor import inertial_parameters, regressor
+
+#: states of the run used for the identification (the first ones)
+FIT_STATES = 128
+#: an engine whose gravity-free torques differ from the description's by less than this
+#: relative to their largest is taken to compute the description (round-off of the engines
+#: is ~1e-13; the run's tolerance is usually 1e-9)
+FIT_FLOOR = 1e-10
+#: at most this many quantities are named per engine
+MAX_CAUSES = 4
+#: a quantity is named when it explains at least this fraction of what remains
+EXPLAINS = 0.5
+#: identification is done when what remains is below this fraction of the difference
+DONE = 1e-3
+
+
+def find_causes(models, engines_of: dict, states, comparisons, *,
+                tolerance: float = 1e-9) -> list[str]:
+    """The ``cause:`` lines of a run (empty when every comparison agrees).
+
+    Args:
+        models: the run's models (:class:`validation.run._Model`: name, arm, path, kind, notes).
+        engines_of: model name -> the engines to identify (black boxes computing torques).
+        states: the run's :class:`validation.states.StateSet` (SI).
+        comparisons: the run's :class:`validation.compare.QuantityComparison` list.
+        tolerance: relative change of a description's quantity that counts (as ``zrp diff``).
+    """
+    failed = [c for c in comparisons if not c.passed]
+    if not failed:
+        return []
+    out: list[str] = []
+    explained_pairs: set[tuple[str, str]] = set()  # model pairs a description diff explains
+    for i, a in enumerate(models):
+        for b in models[i + 1:]:
+            diff = diff_arms(a.arm, b.arm, tolerance=tolerance, passive_a=_passive(a),
+                             passive_b=_passive(b))
+            out += [f"cause: {a.name} vs {b.name}: {line}{_hint(line, a, b)}"
+                    for line in diff.lines()]
+            if any(d.size > 0 for d in diff.differences):
+                explained_pairs |= {(a.name, b.name), (b.name, a.name)}
+
+    named_engines: set[str] = set()
+    involved = {c.engine_a for c in failed} | {c.engine_b for c in failed}
+    for m in models:
+        for note in m.notes:
+            if "balanceinertia" in note or "balanced" in note:
+                out.append(f"cause: {note}")
+                named_engines.add(note.split(":", 1)[0])
+        for e in engines_of.get(m.name, []):
+            if e.name not in involved:
+                continue
+            lines = engine_causes(e, m.arm.to_si(), states)
+            if lines:
+                named_engines.add(e.name)
+                out += lines
+
+    unexplained = []
+    for c in failed:
+        # a comparison's model is "A" (one model's engines) or "A vs B"
+        ma, _, mb = c.model.partition(" vs ")
+        mb = mb or ma
+        if (ma, mb) in explained_pairs or {c.engine_a, c.engine_b} & named_engines:
+            continue
+        unexplained.append(c)
+    if unexplained:
+        worst = max(unexplained, key=lambda c: c.max_rel)
+        pairs = sorted({c.pair for c in unexplained})
+        out.append(f"cause: not found: {len(unexplained)} disagreements ({', '.join(pairs[:3])}"
+                   f"{', ...' if len(pairs) > 3 else ''}; worst {worst.quantity} "
+                   f"{worst.max_rel:.2e}) are explained neither by the descriptions nor by "
+                   "the parameters identified from the engines' torques")
+    return out
+
+
+def _passive(model) -> dict:
+    if model.path is None:
+        return {}
+    try:
+        return passive_terms(model.path)
+    except (ValueError, OSError):  # the file was read once already; be safe
+        return {}
+
+
+def _hint(line: str, a, b) -> str:
+    """What the loaders did that explains a description's line, if known."""
+    if ": gravity:" not in line:
+        return ""
+    said = [f"{m.name} sets no gravity: MuJoCo's default 9.81" for m in (a, b)
+            if m.kind == "mjcf" and m.path is not None and not _sets_gravity(m.path)]
+    said += [f"{m.name} is a URDF, which has no gravity: standard 9.80665 along -z"
+             for m in (a, b) if m.kind == "urdf"]
+    return f" ({'; '.join(said)})" if said else ""
+
+
+def _sets_gravity(path) -> bool:
+    from lxml import etree
+
+    root = etree.parse(str(path), etree.XMLParser(resolve_entities=False, no_network=True))
+    return any(el.get("gravity") is not None for el in root.getroot().iter("option"))
+
+
+# -- identification of an engine's effective parameters ------------------------------------------
+
+
+def _directions(arm: Arm) -> list[tuple[int, str, np.ndarray]]:
+    """Per link, the parameter directions of its physical quantities, ``(j, quantity, D)`` with
+    D ``(10 n, k)``: d pi / d(mass) at a fixed mass centre and central inertia (k = 1), d pi /
+    d(mass centre) (k = 3, linearised), d pi / d(central inertia) (k = 6)."""
+    n = arm.n
+    out = []
+    for j in range(n):
+        m, c = float(arm.mass[j]), np.asarray(arm.c[j], float)
+
+        def par(M):  # a symmetric 3x3 in the parameter order xx, xy, yy, xz, yz, zz
+            return np.array([M[0, 0], M[0, 1], M[1, 1], M[0, 2], M[1, 2], M[2, 2]])
+
+        mass = np.zeros((10 * n, 1))
+        mass[10 * j, 0] = 1.0
+        mass[10 * j + 1:10 * j + 4, 0] = c
+        mass[10 * j + 4:10 * j + 10, 0] = par(c @ c * np.eye(3) - np.outer(c, c))
+        centre = np.zeros((10 * n, 3))
+        for k in range(3):
+            e = np.eye(3)[k]
+            centre[10 * j + 1 + k, k] = m
+            centre[10 * j + 4:10 * j + 10, k] = par(
+                m * (2 * c[k] * np.eye(3) - np.outer(e, c) - np.outer(c, e)))
+        inertia = np.zeros((10 * n, 6))
+        for k in range(6):
+            inertia[10 * j + 4 + k, k] = 1.0
+        out += [(j, "mass", mass), (j, "mass centre", centre), (j, "inertia", inertia)]
+    return out
+
+
+def identify(engine, arm: Arm, states) -> dict:
+    """The quantities whose change explains ``engine``'s torques, from its outputs alone.
+
+    Returns:
+        ``{"relative": gravity-free torque difference from the description (relative to the
+        largest), "found": [(j, quantity, fitted value, explained fraction)], "remaining":
+        fraction of the difference left unexplained, "gravity": the gravity the static torques
+        fit (or None)}``.
+    """
+    count = min(FIT_STATES, states.count)
+    q, qd, qdd = states.q[:count], states.qd[:count], states.qdd[:count]
+    zero = np.zeros_like(q)
+    tau = np.asarray(engine.inverse_dynamics(q, qd, qdd), float)
+    static = np.asarray(engine.inverse_dynamics(q, zero, zero), float)
+    Y0 = regressor(arm, q, qd, qdd, gravity=np.zeros(3)).reshape(-1, 10 * arm.n)
+    pi = inertial_parameters(arm).ravel()
+    D = (tau - static).ravel()
+    r = D - Y0 @ pi
+    scale = max(float(np.abs(D).max()), 1e-300)
+    result = {"relative": float(np.abs(r).max() / scale), "found": [], "remaining": 0.0,
+              "gravity": None}
+    found_pi = pi.copy()
+    if result["relative"] > FIT_FLOOR:
+        candidates = [(j, name, Y0 @ Dm, Dm) for j, name, Dm in _directions(arm)]
+        n = arm.n
+        for term, motion in (("armature", qdd), ("damping", qd)):
+            for j in range(n):
+                col = np.zeros((count, n))
+                col[:, j] = motion[:, j]
+                candidates.append((j, term, col.reshape(-1, 1), None))
+        r0 = float(np.linalg.norm(r))
+        rest = r.copy()
+        for _ in range(MAX_CAUSES):
+            best = None
+            for j, name, C, Dm in candidates:
+                x, *_ = np.linalg.lstsq(C, rest, rcond=None)
+                left = float(np.linalg.norm(rest - C @ x))
+                if best is None or left < best[0]:
+                    best = (left, j, name, C, Dm, x)
+            left, j, name, C, Dm, x = best
+            before = float(np.linalg.norm(rest))
+            if left > (1 - EXPLAINS) * before:
+                break
+            rest = rest - C @ x
+            if Dm is not None:
+                found_pi = found_pi + Dm @ x
+            result["found"].append((j, name, _fitted(arm, j, name, x), 1 - left / before))
+            if np.linalg.norm(rest) < DONE * r0:
+                break
+        result["remaining"] = float(np.linalg.norm(rest) / r0)
+    # static torques: linear in gravity, with the parameters found
+    G = np.stack([(regressor(arm, q, zero, zero, gravity=e) @ found_pi.reshape(-1)).ravel()
+                  for e in np.eye(3)], axis=1)
+    if np.abs(G).max() > 0:
+        g, *_ = np.linalg.lstsq(G, static.ravel(), rcond=None)
+        result["gravity"] = g
+    return result
+
+
+def _fitted(arm: Arm, j: int, name: str, x: np.ndarray):
+    """The identified value of a quantity: the description's plus the fitted change."""
+    if name == "mass":
+        return float(arm.mass[j] + x[0])
+    if name == "mass centre":
+        return np.asarray(arm.mass_centres[j] + x)
+    if name == "inertia":
+        xx, xy, yy, xz, yz, zz = x
+        return arm.inertia[j] + np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    return float(x[0])  # armature, damping: the description has none
+
+
+def engine_causes(engine, arm: Arm, states) -> list[str]:
+    """``cause:`` lines for an engine whose torques are not its description's (see
+    :func:`identify`)."""
+    res = identify(engine, arm, states)
+    out = []
+    for j, name, value, frac in res["found"]:
+        where = f"joint {j + 1} {arm.joint_names[j]!r}"
+        if name == "mass":
+            was, now = f"{arm.mass[j]:.10g}", f"{value:.10g} kg"
+        elif name == "mass centre":
+            was, now = vector_text(arm.mass_centres[j]), vector_text(value) + " m"
+        elif name == "inertia":
+            iu = np.triu_indices(3)
+            was = vector_text(arm.inertia[j][iu])
+            now = vector_text(value[iu]) + " (xx, xy, xz, yy, yz, zz)"
+        else:
+            was, now = "0", f"{value:.6g}"
+        out.append(f"cause: {engine.name}: {where}: {name}: its torques fit {now} where the "
+                   f"description says {was} (least squares on {min(FIT_STATES, states.count)} "
+                   f"of the run's states; explains {100 * frac:.4g}% of what remained)")
+    g = res["gravity"]
+    if g is not None:
+        ga = np.asarray(arm.gravity, float)
+        rel = np.linalg.norm(g - ga) / max(np.linalg.norm(ga), np.linalg.norm(g), 1e-300)
+        if rel > 1e-9:
+            out.append(f"cause: {engine.name}: arm: gravity: its static torques fit "
+                       f"{vector_text(g)} m/s^2 where the description says {vector_text(ga)} "
+                       f"({rel:.2g} relative)")
+    if res["found"] and res["remaining"] > 0.1:
+        out.append(f"cause: {engine.name}: {100 * res['remaining']:.2g}% of its torque "
+                   "difference from the description is not explained by any one quantity")
+    return out
