@@ -214,8 +214,10 @@ def _rel(change: float, a: float, b: float) -> float:
 
 
 def _angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
-    """Angle of the rotation Ra^T Rb, rad."""
-    return float(np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1) / 2, -1.0, 1.0)))
+    """Angle of the rotation Ra^T Rb, rad, from ||Ra - Rb||_F = 2 sqrt(2) sin(angle / 2)
+    (accurate near 0, where the arccos of the trace loses half the digits)."""
+    s = np.linalg.norm(np.asarray(Ra) - np.asarray(Rb)) / (2.0 * np.sqrt(2.0))
+    return float(2.0 * np.arcsin(min(1.0, s)))
 
 
 def _principal(I: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

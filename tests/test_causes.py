@@ -1,0 +1,132 @@
+"""``cause:`` lines of ``zrp validate``: each perturbation named with its joint and quantity.
+
+The perturbations of :mod:`perturbations`, applied to example-robot-data's Panda and to a
+hypothesis arm, written as URDF (original) and MJCF (perturbed), are validated together by
+zrp, Pinocchio and MuJoCo: the run must disagree and a ``cause:`` line must name exactly the
+perturbed (joint, quantity); a 1e-13 change must agree and have no cause. An inertia MuJoCo's
+compiler balances is found from MuJoCo's torques alone (least-squares identification), and a
+disagreement nothing explains says ``cause: not found``.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from perturbations import TABLE, TINY, generic, named, round_file
+
+import converters
+from converters.robots import load_robot
+from validation.compare import ValidationRun
+from validation.run import validate
+from validation.strategies import arms
+from zrp.cli import main
+from zrp.diff import diff_arms
+
+ENGINES = ["zrp", "pinocchio", "mujoco"]
+STATES = 16
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return load_robot("panda")
+
+
+def run_pair(arm, perturbation, directory: Path) -> tuple[ValidationRun, set, set]:
+    converters.save_model(arm, directory / "a.urdf")
+    changed = perturbation.apply(arm, perturbation.joint(arm))
+    converters.save_model(changed, directory / "b.xml")
+    run = validate([directory / "a.urdf", directory / "b.xml"], states=STATES, progress=False,
+                   engines=ENGINES)
+    # a change that moves neither torque nor pose (a mass centre of an arm that only
+    # translates) leaves every engine agreeing: then there is nothing to explain
+    moves = any(d.size > 0 for d in diff_arms(arm, changed).differences)
+    want = {(perturbation.where(arm), perturbation.quantity)} if moves else set()
+    return run, named(run.causes), want
+
+
+@pytest.mark.parametrize("perturbation", [*TABLE, TINY], ids=lambda p: p.name)
+def test_validate_names_each_perturbation_of_a_real_robot(panda, perturbation, tmp_path):
+    run, got, want = run_pair(panda, perturbation, tmp_path)
+    assert got == want, run.causes
+    assert run.passed == (not want)
+    assert all(c.startswith("cause: a.urdf vs b.xml: ") for c in run.causes)
+
+
+@pytest.mark.parametrize("perturbation", TABLE, ids=lambda p: p.name)
+@settings(max_examples=1)
+@given(arm=arms(min_joints=2, max_joints=5, gravity=True).filter(generic))
+def test_validate_names_each_perturbation_of_a_random_arm(arm, perturbation):
+    with tempfile.TemporaryDirectory() as d:
+        run, got, want = run_pair(arm, perturbation, Path(d))
+    assert got == want, run.causes
+    assert run.passed == (not want)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("perturbation", [*TABLE, TINY], ids=lambda p: p.name)
+@settings(max_examples=30)
+@given(arm=arms(min_joints=2, max_joints=7, gravity=True).filter(generic))
+def test_validate_names_each_perturbation_of_many_random_arms(arm, perturbation):
+    with tempfile.TemporaryDirectory() as d:
+        run, got, want = run_pair(arm, perturbation, Path(d))
+    assert got == want, run.causes
+
+
+def test_rounded_file_is_one_cause(panda, tmp_path):
+    converters.save_model(panda, tmp_path / "a.urdf")
+    converters.save_model(panda, tmp_path / "a.xml")
+    run = validate([tmp_path / "a.urdf", round_file(tmp_path / "a.xml")], states=STATES,
+                   progress=False, engines=ENGINES)
+    assert not run.passed
+    assert named(run.causes) == {("", "rounding")}, run.causes
+
+
+def test_an_inertia_mujoco_balances_is_found_from_its_torques(panda, tmp_path):
+    """The description keeps an inertia that violates the triangle inequality; MuJoCo's
+    compiler balances it: MuJoCo's torques fit another inertia of that very link."""
+    j = 3
+    moments, axes = np.linalg.eigh(panda.inertia[j])
+    moments[2] = 1.3 * (moments[0] + moments[1])
+    inertia = panda.inertia.copy()
+    inertia[j] = axes @ np.diag(moments) @ axes.T
+    bad = panda.replace(inertia=0.5 * (inertia + inertia.transpose(0, 2, 1)))
+    converters.save_model(bad, tmp_path / "bad.urdf")
+    run = validate([tmp_path / "bad.urdf"], states=STATES, progress=False, engines=ENGINES)
+    assert not run.passed
+    fitted = [c for c in run.causes if c.startswith("cause: mujoco[bad.urdf]: joint ")]
+    assert named(fitted) == {(f"joint {j + 1} {panda.joint_names[j]!r}", "inertia")}
+    assert "its torques fit" in fitted[0] and "explains 100% of what remained" in fitted[0]
+    # the loader's own note says it balanced
+    assert any("balanceinertia" in c for c in run.causes)
+
+
+def test_unexplained_disagreement_says_not_found(panda, tmp_path):
+    """At tolerance 0 the engines' round-off (1e-15) disagrees, and nothing explains it."""
+    converters.save_model(panda, tmp_path / "a.urdf")
+    run = validate([tmp_path / "a.urdf"], states=4, progress=False, engines=ENGINES,
+                   tolerance=0.0)
+    assert not run.passed
+    assert len(run.causes) == 1 and run.causes[0].startswith("cause: not found: ")
+
+
+def test_causes_in_terminal_report_and_run_json(panda, tmp_path, capsys):
+    mass = TABLE[0]
+    converters.save_model(panda, tmp_path / "a.urdf")
+    converters.save_model(mass.apply(panda, mass.joint(panda)), tmp_path / "b.xml")
+    rc = main(["validate", str(tmp_path / "a.urdf"), str(tmp_path / "b.xml"), "--states",
+               str(STATES), "--report", str(tmp_path / "report"), "--no-progress",
+               "--engines", ",".join(ENGINES)])
+    out = capsys.readouterr().out.splitlines()
+    assert rc == 1
+    causes = [x for x in out if x.startswith("cause: ")]
+    assert named(causes) == {(mass.where(panda), "mass")}
+    # before the tables
+    assert out.index(causes[0]) < min(k for k, x in enumerate(out) if x.startswith("quantity"))
+    html = (tmp_path / "report" / "index.html").read_text()
+    assert "Why they differ" in html and "panda_joint" in html
+    run = ValidationRun.from_json((tmp_path / "report" / "run.json").read_text())
+    assert run.causes == causes
