@@ -59,6 +59,19 @@ def test_non_finite_single_states_are_named(puma, state, bad):
         zrp.forward_dynamics(puma, q, qd, broken)
 
 
+def test_magnitudes_beyond_the_limit_are_named(puma, state):
+    """The general path's rule (zrp.arm.MAX_MAGNITUDE) holds on the fast path too."""
+    from zrp.arm import MAX_MAGNITUDE
+
+    q, qd, qdd = state
+    huge = q.copy()
+    huge[2] = 10.0 * MAX_MAGNITUDE
+    with pytest.raises(zrp.StateError, match=r"q: beyond .* in magnitude at index \(2,\)"):
+        zrp.inverse_dynamics(puma, huge, qd, qdd)
+    with pytest.raises(zrp.StateError, match=r"q: beyond .* in magnitude at index \(2,\)"):
+        zrp.forward_dynamics(puma, huge, qd, qdd)
+
+
 def test_wrong_sizes_are_named(puma, state):
     q, qd, qdd = state
     with pytest.raises(zrp.StateError, match="qdd has shape \\(5,\\).*6 joints"):

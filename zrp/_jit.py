@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .arm import Arm
+from .arm import MAX_MAGNITUDE, Arm
 
 KERNELS: dict[str, object] = {}
 
@@ -136,13 +136,15 @@ def packed_model(arm: Arm) -> tuple[np.ndarray, np.ndarray, int]:
 
     Returns:
         ``(floats, flags, n)``: floats u, c, d, b (3n each), mass (n), inertia (6n), gravity
-        (3); flags prismatic, distal, proximal (n each); the number of joints.
+        (3), the largest magnitude a state may have (:data:`zrp.arm.MAX_MAGNITUDE`); flags
+        prismatic, distal, proximal (n each); the number of joints.
     """
     cached = _PACKED.get(id(arm))
     if cached is None:
         m = model_arrays(arm)
         floats = np.concatenate([m.u.ravel(), m.c.ravel(), m.d.ravel(), m.b.ravel(), m.mass,
-                                 m.inertia.ravel(), np.asarray(arm.gravity, dtype=float)])
+                                 m.inertia.ravel(), np.asarray(arm.gravity, dtype=float),
+                                 [MAX_MAGNITUDE]])
         flags = np.concatenate([m.prismatic, m.distal, m.proximal])
         floats.setflags(write=False)
         flags.setflags(write=False)
@@ -171,9 +173,22 @@ def all_finite(a):
 
 
 @kernel
-def all_finite3(a, b, c):
-    """Whether every entry of the 1-D arrays a, b and c is finite (a single state's inputs)."""
-    return all_finite(a) and all_finite(b) and all_finite(c)
+def in_range(a, limit):
+    """Whether every entry of the 1-D array ``a`` is at most ``limit`` in magnitude (False
+    for NaN)."""
+    for x in a:
+        if not abs(x) <= limit:
+            return False
+    return True
+
+
+@kernel
+def inputs_in_range(a, b, c, floats):
+    """Whether a single state's inputs a, b, c pass the checks of :func:`zrp.arguments.
+    joint_array`: finite and within :data:`zrp.arm.MAX_MAGNITUDE` (the last entry of
+    :func:`packed_model`'s floats, not a compiled-in constant)."""
+    limit = floats[floats.shape[0] - 1]
+    return in_range(a, limit) and in_range(b, limit) and in_range(c, limit)
 
 
 @kernel

@@ -33,9 +33,9 @@ import numpy as np
 
 from ._jit import (
     all_finite,
-    all_finite3,
     are_states,
     gravity_row,
+    inputs_in_range,
     kernel,
     model_arrays,
     packed_model,
@@ -579,7 +579,7 @@ def _forward_dynamics_one(floats, flags, q, qd, tau, qdd, articulated):
     what is wrong.
     """
     n = q.shape[0]
-    if not all_finite3(q, qd, tau):
+    if not inputs_in_range(q, qd, tau, floats):
         return False
     u, c, d, b, mass, inertia, prismatic, distal, proximal, gravity = unpack(floats, flags, n)
     Q = q.reshape((1, n))

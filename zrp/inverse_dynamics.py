@@ -43,9 +43,9 @@ import numpy as np
 
 from ._jit import (
     all_finite,
-    all_finite3,
     are_states,
     gravity_row,
+    inputs_in_range,
     kernel,
     model_arrays,
     packed_model,
@@ -376,7 +376,7 @@ def _inverse_dynamics_one(floats, flags, q, qd, qdd, tau):
     finite: the caller then takes the checked path, which says what is wrong.
     """
     n = q.shape[0]
-    if not all_finite3(q, qd, qdd):
+    if not inputs_in_range(q, qd, qdd, floats):
         return False
     u, c, d, b, mass, inertia, prismatic, distal, proximal, gravity = unpack(floats, flags, n)
     none = np.empty((0, 0, 3))
