@@ -18,6 +18,8 @@ from zrp.cli import main
 STATES = 30
 # Workers of the test's LocalCluster (the machine has two cores).
 WORKERS = 2
+# The engines of the survey tests (the rows below name them; every installed one is the default)
+ENGINES = "zrp,pinocchio,mujoco"
 # MuJoCo refuses a moving body of this chain (its inertia is not positive definite)
 FINGER = robots_dir() / "finger_edu_description/robots/finger_edu.urdf"
 
@@ -119,7 +121,8 @@ def surveyed(tmp_path_factory):
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = main(["survey", str(folder), str(robot_path("ur5")), str(FINGER), "--out", str(out),
-                     "--states", str(STATES), "--workers", str(WORKERS), "--no-progress"])
+                     "--states", str(STATES), "--workers", str(WORKERS), "--engines", ENGINES,
+                     "--no-progress"])
     return code, stdout.getvalue(), out, folder
 
 
@@ -221,7 +224,8 @@ def test_survey_on_an_existing_scheduler(tmp_path, capsys):
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                       dashboard_address=":0") as cluster:
         code = main(["survey", str(arm), "--out", str(out), "--states", str(STATES),
-                     "--scheduler", cluster.scheduler_address, "--no-progress"])
+                     "--scheduler", cluster.scheduler_address, "--engines", ENGINES,
+                     "--no-progress"])
     text = capsys.readouterr().out
     assert code == 0, text
     assert text.splitlines()[-2].startswith("survey: 1 chain in 1 file: 1 agree (")

@@ -528,8 +528,8 @@ ul.causes {{ margin: 0; padding-left: 18px; color: var(--bad); font-size: 0.9em;
 &middot; {s.seconds:.0f} s</p></header>
 <main><section id="verdict" class="verdict {word[0]}"><h2>Verdict</h2>
 <p class="banner {word[0]}"><strong>{word[1]}</strong> {_esc(counts)}.</p>
-<p class="scope">Each chain validated by <code>zrp validate</code> (zrp, Pinocchio, MuJoCo on the
-same random states). A chain is INCOMPLETE when an engine was left out, refused when zrp could
+<p class="scope">Each chain validated by <code>zrp validate</code> (every engine of the run on
+the same random states). A chain is INCOMPLETE when an engine was left out, refused when zrp could
 not import it; either makes the survey incomplete (exit 3).</p>
 <pre class="command">{_esc(s.command)}</pre></section>
 <section id="chains"><h2>Chains</h2>
