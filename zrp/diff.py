@@ -60,7 +60,7 @@ class Difference:
     Attributes:
         quantity: one of :data:`QUANTITIES`.
         joint: joint index j (joint k = j + 1), or None for the arm (gravity, tool frame).
-        name: the joint's name in the first description (and the second's if it differs).
+        name: the joint's name in the first description.
         a, b: the two values as text, SI units.
         relative: the relative change (see :func:`diff_arms` for each quantity's measure).
         effect: max over random states and joints of |tau_b - tau_a| over the largest |tau|,
@@ -69,6 +69,7 @@ class Difference:
             the reach, or turn of the tool frame in rad).
         observable: whether the torques can see it (None where torques are not concerned).
         detail: more about the values (principal moments and axes of an inertia).
+        other_name: the joint's name in the second description, where it differs.
     """
 
     quantity: str
@@ -81,11 +82,16 @@ class Difference:
     pose_effect: float = 0.0
     observable: bool | None = None
     detail: str = ""
+    other_name: str | None = None
 
     @property
     def where(self) -> str:
-        """``joint 3 'elbow'`` or ``arm``."""
-        return "arm" if self.joint is None else f"joint {self.joint + 1} {self.name!r}"
+        """``joint 3 'elbow'`` (``joint 3 'elbow' ('joint3' in B)`` where the second
+        description names it otherwise) or ``arm``."""
+        if self.joint is None:
+            return "arm"
+        other = f" ({self.other_name!r} in B)" if self.other_name else ""
+        return f"joint {self.joint + 1} {self.name!r}{other}"
 
     @property
     def size(self) -> float:
@@ -307,9 +313,8 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
 
     out: list[Difference] = []
 
-    def name(j: int) -> str:
-        na, nb = a.joint_names[j], b.joint_names[j]
-        return na if na == nb else f"{na}' / '{nb}"
+    def other(j: int) -> str | None:
+        return None if a.joint_names[j] == b.joint_names[j] else b.joint_names[j]
 
     def add(quantity, j, fld, value, rel, va, vb, *, inertial=False, detail=""):
         if not rel > tolerance:
@@ -322,8 +327,9 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
             observable = None
         else:
             observable = eff > 0
-        out.append(Difference(quantity, j, None if j is None else name(j), va, vb, float(rel),
-                              eff, pose, observable, detail))
+        out.append(Difference(quantity, j, None if j is None else a.joint_names[j], va, vb,
+                              float(rel), eff, pose, observable, detail,
+                              None if j is None else other(j)))
 
     for j in range(n):
         if pa.prismatic[j] != pb.prismatic[j]:
@@ -433,10 +439,9 @@ def _passive_differences(a: Arm, b: Arm, pa: dict, pb: dict, tolerance: float, q
             motion = {"damping": qd[:, j], "friction": np.sign(qd[:, j]),
                       "armature": qdd[:, j]}[term]
             eff = abs(xb - xa) * float(np.abs(motion).max()) / tau_scale
-            nm = a.joint_names[j] if a.joint_names[j] == b.joint_names[j] else \
-                f"{a.joint_names[j]}' / '{b.joint_names[j]}"
-            out.append(Difference(term, j, nm, number_text(xa), number_text(xb), rel, eff, 0.0,
-                                  eff > 0))
+            other = None if a.joint_names[j] == b.joint_names[j] else b.joint_names[j]
+            out.append(Difference(term, j, a.joint_names[j], number_text(xa), number_text(xb),
+                                  rel, eff, 0.0, eff > 0, other_name=other))
     return out
 
 
@@ -485,18 +490,18 @@ def passive_terms(path: str | Path) -> dict[str, dict[str, float]]:
 
 def diff_files(path_a, path_b, *, base_link: str | None = None, tip_link: str | None = None,
                tolerance: float = 1e-9) -> ArmDiff:
-    """:func:`diff_arms` of two files (any formats zrp reads), passive terms included."""
-    from .show import load_any
+    """:func:`diff_arms` of two files (any formats zrp reads), passive terms included.
 
-    arms, passive = [], []
-    for p in (path_a, path_b):
-        links = {} if Path(p).suffix.lower() == ".toml" else {"base_link": base_link,
-                                                               "tip_link": tip_link}
-        arm, _ = load_any(p, **links)
-        arms.append(arm)
-        passive.append(passive_terms(p))
-    return diff_arms(arms[0], arms[1], tolerance=tolerance, passive_a=passive[0],
-                     passive_b=passive[1])
+    The files are read as ``zrp validate`` reads them (:func:`validation.run.load_model`: the
+    same chain rule, and example-robot-data's URDFs with their known base and tip).
+    """
+    from validation.run import load_model
+
+    models = [load_model(Path(p), base_link=None if Path(p).suffix.lower() == ".toml"
+                         else base_link, tip_link=None if Path(p).suffix.lower() == ".toml"
+                         else tip_link) for p in (path_a, path_b)]
+    return diff_arms(models[0].arm, models[1].arm, tolerance=tolerance,
+                     passive_a=passive_terms(path_a), passive_b=passive_terms(path_b))
 
 
 def diff_command(args) -> int:
