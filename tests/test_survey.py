@@ -213,7 +213,7 @@ def _require_chromium() -> None:
 
 def test_survey_on_an_existing_scheduler(tmp_path, capsys):
     """--scheduler sends the chains to a running Dask cluster (here one in this process); a ZRP
-    file is one chain, the arm itself."""
+    file is one chain, the arm itself; the engines are zrp's own three unless named."""
     from distributed import LocalCluster
 
     import zrp
@@ -224,8 +224,7 @@ def test_survey_on_an_existing_scheduler(tmp_path, capsys):
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                       dashboard_address=":0") as cluster:
         code = main(["survey", str(arm), "--out", str(out), "--states", str(STATES),
-                     "--scheduler", cluster.scheduler_address, "--engines", ENGINES,
-                     "--no-progress"])
+                     "--scheduler", cluster.scheduler_address, "--no-progress"])
     text = capsys.readouterr().out
     assert code == 0, text
     assert text.splitlines()[-2].startswith("survey: 1 chain in 1 file: 1 agree (")

@@ -31,6 +31,11 @@ DISAGREE, INCOMPLETE: :mod:`validation.coverage`) or *refused*: zrp could not im
 compared, so it counts as incomplete: the survey exits 0 when every chain agrees, 1 when any
 disagrees, 3 otherwise when any is incomplete or refused (2: bad input, nothing written).
 
+The engines are those zrp's own dependencies install (zrp, Pinocchio, MuJoCo) unless
+``--engines`` names others: with the optional ones (Drake, iDynTree, PyBullet) a chain takes
+about three times as long, and the default survey of example-robot-data must stay within
+minutes on two cores.
+
 Chains run in parallel on a ``dask.distributed`` cluster: an embedded ``LocalCluster`` with one
 single-threaded worker process per core by default, or an existing cluster (``--scheduler
 ADDRESS``), whose workers must be able to read the files and the output directory.
@@ -563,14 +568,15 @@ def survey_command(args: argparse.Namespace) -> int:
         raise BadInput(f"--tolerance must be a finite number >= 0, got {args.tolerance}")
     if args.workers is not None and args.workers < 1:
         raise BadInput(f"--workers must be at least 1, got {args.workers}")
-    engines = None
+    from .registry import builtin, select
+
+    # default: the engines zrp's own dependencies install (module docstring)
+    engines = [s.name for s in builtin() if s.extra is None]
     try:
         check_engine_names(args.allow_missing, "--allow-missing")
         if args.engines is not None:
-            from .registry import select
-
             engines = [e.strip() for e in args.engines.split(",") if e.strip()]
-            select(engines)
+        select(engines)
     except ValueError as exc:
         raise BadInput(str(exc)) from None
     from zrp.files import OutputError, check_output_dir
@@ -596,7 +602,7 @@ def survey_command(args: argparse.Namespace) -> int:
                         *(["--robots", args.robots] if args.robots else []),
                         "--out", str(args.out), "--states", str(args.states),
                         "--seed", str(args.seed), "--tolerance", str(args.tolerance)]
-                       + (["--engines", ",".join(engines)] if engines else [])
+                       + ["--engines", ",".join(engines)]
                        + [x for a in args.allow_missing or () for x in ("--allow-missing", a)])
     done = survey(specs, out, states=args.states, seed=args.seed, tolerance=args.tolerance,
                   allow_missing=args.allow_missing or (), scheduler=args.scheduler,

@@ -106,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-missing", action="append", metavar="ENGINE",
                    help="accept that ENGINE is not compared (as zrp validate); repeatable")
     p.add_argument("--engines", metavar="NAMES",
-                   help="comma-separated engines to compare (default: every installed one)")
+                   help="comma-separated engines to compare (default: zrp,pinocchio,mujoco)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler (default: an embedded LocalCluster)")
     p.add_argument("--workers", type=int,
