@@ -165,3 +165,18 @@ def test_not_installed_engines_are_named(monkeypatch, tmp_path, capsys):
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert "drake" not in run.requested and "drake" in run.unavailable
     assert np.all([e.kind != "drake" for e in run.engines])
+
+
+def test_tip_with_its_mass_centre_off_its_frame():
+    # so100's gripper link: its mass centre is 3 cm off its frame; PyBullet's Jacobian point is
+    # in the link's URDF frame (a point taken in its mass-centre frame, as documented, misses
+    # by 3 cm: 3e-2 relative); iDynTree and Drake locate the frame through their own parsers
+    from converters.robots import robots_dir
+    from validation import ModelFile, validate
+
+    path = robots_dir() / "so_arm_description/urdf/so100.urdf"
+    run = validate([ModelFile(path, "base", "gripper")], states=STATES, progress=False,
+                   worked=False, engines=["zrp", "pinocchio", "drake", "idyntree", "pybullet"])
+    assert run.passed, [f"{c.quantity} {c.pair} {c.max_rel:.3g}" for c in run.failures]
+    jac = [c for c in run.comparisons if c.quantity == "hand_jacobian"]
+    assert len(jac) == 10 and max(c.max_rel for c in jac) < 1e-12

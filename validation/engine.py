@@ -25,6 +25,9 @@ body dynamics alone.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -165,3 +168,32 @@ def urdf_root_and_joints(text: str) -> tuple[str, list[str]]:
     links = [link.get("name") for link in root.iter("link") if link.get("name") not in children]
     moving = [j.get("name") for j in root.iter("joint") if j.get("type") != "fixed"]
     return links[0], moving
+
+
+@contextlib.contextmanager
+def captured_output(said: list[str] | None = None, marker: str = "b3Warning"):
+    """What a library prints to file descriptors 1 and 2 from C or C++ (PyBullet's build time
+    and URDF importer warnings, iDynTree's errors) into ``said`` (one entry per ``marker``)
+    instead of the terminal."""
+    import ctypes
+    import sys
+
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with tempfile.TemporaryFile(mode="w+b") as out:
+        os.dup2(out.fileno(), 1)
+        os.dup2(out.fileno(), 2)
+        try:
+            yield
+        finally:
+            libc.fflush(None)  # C stdio buffers what it prints while fd 1 is not a terminal
+            for fd, old in zip((1, 2), saved, strict=True):
+                os.dup2(old, fd)
+                os.close(old)
+            out.seek(0)
+            text = out.read().decode(errors="replace")
+    if said is not None:
+        for w in text.split(marker)[1:]:
+            said.append(" ".join(w.split("]:", 1)[-1].split()))

@@ -29,7 +29,7 @@ import numpy as np
 
 from zrp.errors import ModelError
 
-from .engine import states_2d, urdf_for_dynamics, urdf_root_and_joints
+from .engine import captured_output, states_2d, urdf_for_dynamics, urdf_root_and_joints
 
 
 def _version() -> str:
@@ -55,23 +55,30 @@ class IDynTreeEngine:
     def __init__(self, text: str, joint_names, *, base_link: str, tip_link: str, gravity,
                  source: str = "", name: str = "idyntree", model_name: str = "",
                  notes: list[str] | None = None):
-        loader = idt.ModelLoader()
-        if not loader.loadReducedModelFromString(text, list(joint_names)):
+        said: list[str] = []
+        with captured_output(said, marker="[ERROR]"):  # iDynTree prints its errors
+            loader = idt.ModelLoader()
+            loaded = loader.loadReducedModelFromString(text, list(joint_names))
+            if loaded:
+                model = loader.model()
+                self.kin = idt.KinDynComputations()
+                self.kin.loadRobotModel(model)
+                self.kin.setFrameVelocityRepresentation(idt.MIXED_REPRESENTATION)
+                based = self.kin.setFloatingBase(base_link)
+                self.tip = self.kin.getFrameIndex(tip_link)
+        why = f" ({'; '.join(dict.fromkeys(said))})" if said else ""
+        if not loaded:
             raise ModelError(f"{source}: iDynTree's URDF parser refuses it (reduced to the "
-                             f"joints {', '.join(joint_names)})")
-        model = loader.model()
-        self.kin = idt.KinDynComputations()
-        self.kin.loadRobotModel(model)
-        self.kin.setFrameVelocityRepresentation(idt.MIXED_REPRESENTATION)
-        if not self.kin.setFloatingBase(base_link):
-            raise ModelError(f"{source}: iDynTree's model has no link {base_link!r}")
-        self.tip = self.kin.getFrameIndex(tip_link)
+                             f"joints {', '.join(joint_names)}){why}")
+        if not based:
+            raise ModelError(f"{source}: iDynTree's model has no link {base_link!r}{why}")
         if self.tip < 0:
-            raise ModelError(f"{source}: iDynTree's model has no frame {tip_link!r}")
+            raise ModelError(f"{source}: iDynTree's model has no frame {tip_link!r}{why}")
         self.name = name
         self.version = _version()
         self.model = model_name
-        self.notes = list(notes or [])
+        self.notes = list(notes or []) + [f"{name}: iDynTree said: {w}"
+                                          for w in dict.fromkeys(said)]
         m = self.kin.model()
         self.n = m.getNrOfDOFs()
         if self.n != len(joint_names):

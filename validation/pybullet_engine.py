@@ -21,8 +21,8 @@ own. Conventions converted here, each stated in the engine's notes:
 - the tool frame is the tip link's URDF frame (``getLinkState(..., computeForwardKinematics)``,
   ``worldLinkFramePosition``): PyBullet reports link poses in single precision (6e-8
   relative), hence the hand pose's tolerance class; the Jacobian is ``calculateJacobian`` at
-  that frame's origin, located through the inertial frame Bullet keeps in double precision
-  (translational, rotational blocks in world axes, as zrp's rows).
+  that frame's origin (its local point is in the link's URDF frame, not, as documented, in the
+  centre-of-mass frame; translational, rotational blocks in world axes, as zrp's rows).
 
 PyBullet is called once per state.
 """
@@ -30,7 +30,6 @@ PyBullet is called once per state.
 from __future__ import annotations
 
 import contextlib
-import os
 import tempfile
 from pathlib import Path
 
@@ -38,7 +37,13 @@ import numpy as np
 
 from zrp.errors import ModelError
 
-from .engine import BaseFrame, states_2d, urdf_for_dynamics, urdf_root_and_joints
+from .engine import (
+    BaseFrame,
+    captured_output,
+    states_2d,
+    urdf_for_dynamics,
+    urdf_root_and_joints,
+)
 
 #: the time step of the forward-dynamics step, s: the difference quotient's round-off is
 #: eps |qd| / DT, 2e-14 relative for unit rates
@@ -49,35 +54,7 @@ DT = 1e-2
 TOLERANCE = 1e-8
 
 
-@contextlib.contextmanager
-def _captured(said: list[str] | None = None):
-    """What PyBullet prints to file descriptors 1 and 2 (its build time, the URDF importer's
-    warnings) into ``said`` (one entry per warning) instead of the terminal."""
-    import ctypes
-    import sys
-
-    libc = ctypes.CDLL(None)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    with tempfile.TemporaryFile(mode="w+b") as out:
-        os.dup2(out.fileno(), 1)
-        os.dup2(out.fileno(), 2)
-        try:
-            yield
-        finally:
-            libc.fflush(None)  # C stdio buffers what it prints while fd 1 is not a terminal
-            for fd, old in zip((1, 2), saved, strict=True):
-                os.dup2(old, fd)
-                os.close(old)
-            out.seek(0)
-            text = out.read().decode(errors="replace")
-    if said is not None:
-        for w in text.split("b3Warning")[1:]:
-            said.append(" ".join(w.split("]:", 1)[-1].split()))
-
-
-with _captured():
+with captured_output():
     import pybullet as pb
 
 
@@ -103,7 +80,7 @@ class PyBulletEngine:
                  base: BaseFrame | None = None, name: str = "pybullet", model_name: str = "",
                  notes: list[str] | None = None):
         text, inertials = _for_bullet(text)
-        with _captured():  # it prints its build time
+        with captured_output():  # it prints its build time
             self.client = pb.connect(pb.DIRECT)
         c = self.client
         said: list[str] = []
@@ -111,7 +88,7 @@ class PyBulletEngine:
             urdf = Path(tmp) / "model.urdf"
             urdf.write_text(text)
             try:
-                with _captured(said):
+                with captured_output(said):
                     self.body = pb.loadURDF(str(urdf), useFixedBase=True,
                                             flags=pb.URDF_USE_INERTIA_FROM_FILE,
                                             physicsClientId=c)
@@ -237,11 +214,9 @@ class PyBulletEngine:
         (q,) = states_2d(q, n=self.n)
         J = np.empty((len(q), 6, self.n))
         zero = [0.0] * self.n
-        # the tip link's frame origin in its centre-of-mass frame, from the inertial frame
-        # Bullet keeps (float64; getLinkState's poses are single precision)
-        info = pb.getDynamicsInfo(self.body, self.tip, physicsClientId=self.client)
-        R_li = np.asarray(pb.getMatrixFromQuaternion(info[4])).reshape(3, 3)
-        local = (-R_li.T @ np.asarray(info[3])).tolist()
+        # the point is given in the link's own (URDF) frame, whatever the documentation says
+        # of its centre-of-mass frame: its origin is the tool frame's
+        local = [0.0, 0.0, 0.0]
         for i in range(len(q)):
             lin, ang = pb.calculateJacobian(self.body, self.tip, local, self._bullet(q[i]),
                                             zero, zero, physicsClientId=self.client)
