@@ -1,4 +1,4 @@
-"""Cross-validation of zrp against Pinocchio and MuJoCo.
+"""Cross-validation of zrp against Pinocchio, MuJoCo, Drake, iDynTree and PyBullet.
 
 >>> from validation import validate
 >>> run = validate([], states=20, progress=False, worked=False)   # the paper's arm
@@ -7,7 +7,7 @@ True
 
 The pieces, for your own tests: :mod:`validation.strategies` (hypothesis arms),
 :mod:`validation.states` (seeded states), :mod:`validation.engine` (the engine interface and
-its zrp, Pinocchio and MuJoCo adapters), :mod:`validation.compare` (the records),
+its adapters; :mod:`validation.registry` lists them), :mod:`validation.compare` (the records),
 :mod:`validation.checks` (model plausibility), :mod:`validation.report` (the HTML report).
 """
 

@@ -1,4 +1,4 @@
-"""``zrp validate``: compare zrp, Pinocchio and MuJoCo on random states, print, write a report.
+"""``zrp validate``: compare the engines on random states, print, write a report.
 
 Exit status (:attr:`ValidationRun.verdict`): 0 when every engine pair agrees on every quantity
 within the tolerance (and every converter round trip comes back), 1 when any disagrees (each

@@ -345,6 +345,9 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
         plant, notes = _plant(text, "xml", name, str(path))
         notes = [f"{name}: {path.name} parsed by Drake's MJCF parser"
                  + (f" ({changed})" if changed else "")] + notes
+    if any("CouldBePhysicallyValid" in n for n in notes):
+        notes.append(f"{name}: Drake's parser replaced an inertia it finds non-physical (its "
+                     "warning above): Drake's model is NOT the file's there")
     names = {plant.get_joint(j).name() for j in plant.GetJointIndices()}
     missing = [j for j in joint_names if j not in names]
     if missing:

@@ -70,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     _chain_arguments(p)
 
     p = sub.add_parser(
-        "validate", help="compare zrp, Pinocchio and MuJoCo on random states, write a report"
+        "validate", help="compare zrp and the other engines on random states, write a report"
     )
     p.add_argument("models", nargs="*", metavar="MODEL",
                    help="ZRP, URDF or MJCF descriptions of the same arm (default: the paper's)")
