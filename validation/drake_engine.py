@@ -305,8 +305,8 @@ TINY_MASS = 1e-300
 
 def _mjcf_for_drake(path: Path) -> tuple[str, str]:
     """MJCF text whose massless ``<inertial>`` elements have :data:`TINY_MASS`: Drake's parser
-    requires an inertial of positive mass (it aborts the process on a zero one). Returns (text,
-    what was changed, for the notes)."""
+    requires an inertial of positive mass (it aborts the process on a zero one); asset paths
+    are absolute. Returns (text, what was changed, for the notes)."""
     from lxml import etree
 
     try:
@@ -314,12 +314,43 @@ def _mjcf_for_drake(path: Path) -> tuple[str, str]:
                                                       remove_comments=True)).getroot()
     except (OSError, etree.XMLSyntaxError) as exc:
         raise ModelError(f"{path}: not valid XML: {exc}") from None
+    # parsed from a string: relative asset paths are made absolute, as MuJoCo resolves them
+    base = path.resolve().parent
+    compiler = root.find("compiler")
+    if compiler is None:
+        compiler = etree.SubElement(root, "compiler")
+        root.insert(0, compiler)
+    for attr in ("meshdir", "texturedir"):
+        compiler.set(attr, str(base / (compiler.get(attr) or compiler.get("assetdir") or "")))
+    for el in root.iter("include"):
+        if el.get("file"):
+            el.set("file", str(base / el.get("file")))
+    changed = []
+    # mesh geoms of bodies with an explicit inertial add nothing to the dynamics (unless the
+    # compiler takes inertias from geoms), and Drake's MJCF parser reads .obj meshes only
+    if compiler.get("inertiafromgeom", "auto") != "true":
+        dropped = 0
+        for body in root.iter("body"):
+            if body.find("inertial") is None:
+                continue
+            for geom in body.findall("geom"):
+                if geom.get("type") == "mesh" or geom.get("mesh"):
+                    body.remove(geom)
+                    dropped += 1
+        used = {g.get("mesh") for g in root.iter("geom")}
+        for asset in root.iter("asset"):
+            for mesh in asset.findall("mesh"):
+                if mesh.get("name", Path(mesh.get("file", "")).stem) not in used:
+                    asset.remove(mesh)
+        if dropped:
+            changed.append(f"{dropped} mesh geoms of bodies with explicit inertials dropped")
     massless = [el for el in root.iter("inertial") if float(el.get("mass", "1")) == 0]
     for el in massless:
         el.set("mass", repr(TINY_MASS))
-    bodies = ", ".join(el.getparent().get("name", "?") for el in massless)
-    changed = f"massless bodies given {TINY_MASS:g} kg: {bodies}" if massless else ""
-    return etree.tostring(root, encoding="unicode"), changed
+    if massless:
+        changed.append(f"massless bodies given {TINY_MASS:g} kg: "
+                       + ", ".join(el.getparent().get("name", "?") for el in massless))
+    return etree.tostring(root, encoding="unicode"), "; ".join(changed)
 
 
 def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | None = None,
