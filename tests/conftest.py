@@ -45,3 +45,7 @@ def massless_hand(puma):
     inertia[-1] = 0.0
     return zrp.Arm(axes=puma.axes, c=puma.c, d=puma.d, mass=mass, inertia=inertia,
                    prismatic=puma.prismatic, source="massless.toml")
+
+
+# pytester: the pytest plugin is tested by running pytest on a temporary project
+pytest_plugins = ["pytester"]

@@ -124,8 +124,9 @@ def test_causes_in_terminal_report_and_run_json(panda, tmp_path, capsys):
     assert rc == 1
     causes = [x for x in out if x.startswith("cause: ")]
     assert named(causes) == {(mass.where(panda), "mass")}
-    # before the tables
-    assert out.index(causes[0]) < min(k for k, x in enumerate(out) if x.startswith("quantity"))
+    # before the digest
+    assert out.index(causes[0]) < min(k for k, x in enumerate(out)
+                                      if x.startswith("inverse_dynamics"))
     html = (tmp_path / "report" / "index.html").read_text()
     assert "Why they differ" in html and "panda_joint" in html
     run = ValidationRun.from_json((tmp_path / "report" / "run.json").read_text())

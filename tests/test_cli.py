@@ -22,7 +22,8 @@ def test_help_lists_every_command(capsys):
 @pytest.mark.parametrize("argv,message", [
     ([], "the following arguments are required: COMMAND"),
     (["frob"], "invalid choice: 'frob'"),
-    (["validate", "--states", "abc"], "argument --states: invalid int value: 'abc'"),
+    (["validate", "--states", "abc"], "argument --states: not a whole number: 'abc'"),
+    (["validate", "--states", "1.5e0"], "argument --states: not a whole number: '1.5e0'"),
     (["simulate", "arm.toml"], "the following arguments are required: --t-end, --dt, --out"),
 ])
 def test_usage_errors_are_one_line_and_exit_2(capsys, argv, message):

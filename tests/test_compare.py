@@ -12,10 +12,13 @@ import pytest
 
 from validation.compare import (
     ABS_FLOOR,
+    ERROR_BINS,
     FLOOR_FRACTION,
     QUANTITIES,
     QUANTITY_INPUTS,
+    Accumulator,
     EngineInfo,
+    ErrorHistogram,
     ModelInfo,
     QuantityComparison,
     RoundTrip,
@@ -25,7 +28,8 @@ from validation.compare import (
     relative_errors,
     unit_acceleration_effort,
 )
-from validation.states import effort_scale, random_states, state_set
+from validation.states import CHUNK, effort_scale, random_states, state_at, state_chunks, state_set
+from zrp.errors import StateError
 
 # The error measure is a few float operations on given numbers: exact up to one rounding.
 EXACT = 1e-15
@@ -135,23 +139,62 @@ def test_run_json_round_trip():
     run = _run(True)
     text = run.to_json()
     d = json.loads(text)
-    assert d["passed"] is False and d["schema"] == 1
+    assert d["passed"] is False and d["schema"] == 2
     assert d["worked_example"]["t"] == [0.0, 1.0, 2.0]
     back = ValidationRun.from_json(text)
     assert back.models == run.models and back.engines == run.engines
     c, c0 = back.comparisons[0], run.comparisons[0]
     assert c.worst_state == c0.worst_state and c.worst_index == c0.worst_index
-    # per-state errors are kept to 4 significant digits
-    np.testing.assert_allclose(c.rel_errors, c0.rel_errors, rtol=1e-3)
+    # the distribution comes back as its counts
+    assert np.array_equal(c.histogram.counts, c0.histogram.counts) and c.histogram.total == 4
     assert back.passed == run.passed
 
 
 def test_infinite_errors_survive_json():
     c = QuantityComparison("hand_pose", "a", "b", "m", 1e-9, np.inf, np.inf, False,
-                           np.array([np.inf, 0.0]), 0, {"q": [0.0]}, 0)
+                           ErrorHistogram.of(np.array([np.inf, 0.0])), 0, {"q": [0.0]}, 0)
     d = json.loads(json.dumps(c.to_dict(), allow_nan=False))
     back = QuantityComparison.from_dict(d)
-    assert back.max_rel == np.inf and back.rel_errors[0] == np.inf
+    assert back.max_rel == np.inf
+    assert (back.histogram.nonfinite, back.histogram.zeros, back.histogram.total) == (1, 1, 2)
+
+
+def test_histogram_bins_errors_on_the_shared_edges():
+    rel = np.array([0.0, 1e-30, 2e-16, 3e-16, 5e-10, 1e9, np.inf, np.nan])
+    h = ErrorHistogram.of(rel)
+    assert (h.zeros, h.nonfinite, h.total) == (1, 2, 8)
+    # five bins per decade: 2e-16 and 3e-16 fall in neighbouring bins
+    k = np.searchsorted(ERROR_BINS, [2e-16, 3e-16, 5e-10], side="right") - 1
+    assert h.counts[k[0]] == 1 and h.counts[k[1]] == 1 and h.counts[k[2]] == 1
+    # beyond the edges: counted in the end bins
+    assert h.counts[0] == 1 and h.counts[-1] == 1
+    assert ERROR_BINS[0] == 1e-24 and ERROR_BINS[-1] == pytest.approx(1e6)
+
+
+def test_accumulated_chunks_equal_one_comparison():
+    # the same comparison added in three chunks as at once: same maxima, worst state, counts
+    # (the floor is fixed by the first chunk, so it is given the same here)
+    rng = np.random.default_rng(8)
+    N = 3000
+    states = _states(N, 3)
+    a = rng.standard_normal((N, 3))
+    b = a * (1 + 1e-12 * rng.standard_normal((N, 3)))
+    whole = compare_values("inverse_dynamics", a, b, engine_a="x", engine_b="y", model="m",
+                           tolerance=1e-9, states=states, seed=1)
+    acc = Accumulator("inverse_dynamics", "x", "y", model="m", tolerance=1e-9, seed=1)
+    acc.floor = whole.floor
+    for lo, hi in ((0, 1000), (1000, 2500), (2500, N)):
+        acc.add(lo, a[lo:hi], b[lo:hi], {k: v[lo:hi] for k, v in states.items()})
+    parts = acc.result()
+    assert parts.worst_index == whole.worst_index and parts.max_rel == whole.max_rel
+    assert parts.max_abs == whole.max_abs and parts.worst_state == whole.worst_state
+    assert parts.worst_values == whole.worst_values and parts.states == N
+    assert np.array_equal(parts.histogram.counts, whole.histogram.counts)
+    # an engine that gave nothing on a chunk: those states are not finite, the pair fails
+    acc.add(N, None, b[:10], {k: v[:10] for k, v in states.items()})
+    failed = acc.result()
+    assert not failed.passed and failed.max_rel == np.inf and failed.worst_index == N
+    assert failed.histogram.nonfinite == 10
 
 
 def test_effort_floor_from_the_mass_matrix():
@@ -188,6 +231,24 @@ def test_state_sets_are_reproducible_and_within_limits(puma):
     assert np.all(s.q >= lo) and np.all(s.q <= hi)
     assert s.state(17)["tau"] == s.tau[17].tolist()
     assert not np.array_equal(state_set(arm, 10, seed=10).q, s.q[:10])
+
+
+def test_large_state_sets_come_in_chunks_each_state_drawn_again_alone(puma):
+    arm = puma.to_si()
+    count = 2 * CHUNK + 123
+    chunks = list(state_chunks(arm, count, seed=4))
+    assert [start for start, _ in chunks] == [0, CHUNK, 2 * CHUNK]
+    assert [c.count for _, c in chunks] == [CHUNK, CHUNK, 123]
+    whole = state_set(arm, count, seed=4)
+    assert whole.count == count
+    # chunks are independent draws, not repeats of each other
+    assert not np.array_equal(chunks[0][1].q[:123], chunks[2][1].q)
+    for index in (0, CHUNK - 1, CHUNK, count - 1):
+        assert state_at(arm, count, 4, index) == whole.state(index)
+    # a set of one chunk is random_states' draw, whatever its size
+    assert np.array_equal(state_set(arm, CHUNK, 4).q, random_states(arm, CHUNK, 4)[0])
+    with pytest.raises(StateError, match="index"):
+        state_at(arm, count, 4, count)
 
 
 def test_random_efforts_are_of_the_arms_size(puma):

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
+import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 
 from converters.robots import robot_path, robots_dir
@@ -21,17 +24,21 @@ def test_default_run_agrees(tmp_path, capsys):
     """The default run: the paper's arm, 10,000 states (its time: benchmarks/bench_validate.py)."""
     report = tmp_path / "report"
     code = main(["validate", "--report", str(report), "--no-progress"])
-    out = capsys.readouterr().out
-    assert code == 0, out
-    # the summary table: every quantity for every pair of the installed engines
+    captured = capsys.readouterr()
+    out = captured.out.splitlines()
+    assert code == 0, captured.out
+    # the digest: one line per quantity, the engine pairs folded as they agree
     for q in QUANTITIES:
-        for a, b in itertools.combinations(INSTALLED, 2):
-            pair = f"{a}[puma-type] vs {b}[puma-type]"
-            assert any(line.startswith(q) and pair in line and line.endswith("agree")
-                       for line in out.splitlines()), (q, pair)
-    assert f"all {PAIRS * len(QUANTITIES)} comparisons agree within 1e-09" in out
-    # the model check finds the paper's link 4
-    assert "warning: puma-type: link 4 (joint 3 'elbow'): principal moments" in out
+        line = next(x for x in out if x.startswith(q))
+        assert re.fullmatch(rf"{q} +agree +{PAIRS} pairs, max \d\.\d\de-\d+", line), line
+    # then the engines compared, the round trips, the report and the verdict
+    assert len(out) == 2 + len(QUANTITIES) + 4, captured.out
+    assert out[-4] == "compared on every quantity: " + ", ".join(
+        f"{k}[puma-type]" for k in INSTALLED)
+    assert out[-1].startswith(f"all {PAIRS * len(QUANTITIES)} comparisons agree within 1e-09 (")
+    # notes and the model check's findings on stderr, not in the digest
+    assert "warning: puma-type: link 4 (joint 3 'elbow'): principal moments" in captured.err
+    assert "note: puma-type:" in captured.err and "note:" not in captured.out
     assert (report / "index.html").is_file()
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert run.passed and run.states == 10_000 and run.seed == 0
@@ -84,7 +91,8 @@ def test_robot_by_name_with_locked_fingers(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("case", ["missing", "malformed-urdf", "malformed-toml", "suffix",
-                                  "states", "seed", "tolerance", "robot", "links", "report"])
+                                  "states", "seed", "tolerance", "robot", "links", "report",
+                                  "fraction", "json", "junit"])
 def test_bad_input_exits_2_with_one_line_and_no_report(tmp_path, capsys, case):
     report = tmp_path / "report"
     bad = tmp_path / "bad.urdf"
@@ -103,11 +111,17 @@ def test_bad_input_exits_2_with_one_line_and_no_report(tmp_path, capsys, case):
         "robot": ["--robot", "r2d2"],
         "links": ["--tip-link", "hand"],
         "report": [],
+        "fraction": ["--states", "1.5e0"],
+        "json": ["--json", str(tmp_path / "nowhere" / "s.json")],
+        "junit": ["--junit", str(tmp_path)],
     }[case]
     if case == "report":
         report = tmp_path / "report.html"
         report.write_text("")
-    code = main(["validate", *args, "--report", str(report), "--no-progress"])
+    try:
+        code = main(["validate", *args, "--report", str(report), "--no-progress"])
+    except SystemExit as exc:  # a usage error, from the argument parser
+        code = exc.code
     captured = capsys.readouterr()
     assert code == 2
     assert captured.out == ""
@@ -120,7 +134,9 @@ def test_bad_input_exits_2_with_one_line_and_no_report(tmp_path, capsys, case):
                 "tolerance": "--tolerance must be a finite number >= 0",
                 "robot": "unknown robot 'r2d2'; valid: ur3, ur5",
                 "links": "--base-link and --tip-link apply to URDF and MJCF models only",
-                "report": "report.html: exists and is not a directory"}[case]
+                "report": "report.html: exists and is not a directory",
+                "fraction": "argument --states: not a whole number: '1.5e0'",
+                "json": "--json", "junit": "is a directory"}[case]
     assert expected in lines[0]
     assert not report.exists() or report.read_text() == ""
 
@@ -133,7 +149,8 @@ def test_run_json_is_plain_json(tmp_path, capsys):
     d = json.loads((report / "run.json").read_text())
     assert d["command"] == "zrp validate --states 20 --seed 3 --tolerance 1e-09"
     assert d["seed"] == 3 and d["states"] == 20 and d["passed"] is True
-    assert len(d["comparisons"][0]["rel_errors"]) == 20
+    h = d["comparisons"][0]["histogram"]
+    assert sum(h["counts"]) + h["zeros"] + h["nonfinite"] == 20
 
 
 MASSLESS = """<robot name="m">
@@ -163,12 +180,13 @@ def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path,
     report = tmp_path / "report"
     code = main(["validate", str(path), "--states", "100", "--report", str(report),
                  "--no-progress"])
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out, err = captured.out, captured.err
     assert code == 0, out
     assert ("note: massless.urdf: mujoco[massless.urdf]: MuJoCo refuses massless.urdf as it is "
-            "(Error: mass and inertia of moving bodies must be larger than mjMINVAL") in out
-    assert "l1: below the compiler's minimum mass or inertia for a moving body" in out
-    assert "warning: massless.urdf: link 2 (joint 1 'j1'): moving link with mass 0 kg" in out
+            "(Error: mass and inertia of moving bodies must be larger than mjMINVAL") in err
+    assert "l1: below the compiler's minimum mass or inertia for a moving body" in err
+    assert "warning: massless.urdf: link 2 (joint 1 'j1'): moving link with mass 0 kg" in err
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert [e.name for e in run.engines] == [f"{k}[massless.urdf]" for k in INSTALLED]
     assert len(run.comparisons) == PAIRS * len(QUANTITIES)
@@ -262,3 +280,82 @@ def test_allow_missing_needs_a_known_engine(tmp_path, capsys):
     assert captured.err.strip().startswith(
         "zrp validate: error: --allow-missing: unknown engine 'bullet'; registered: zrp, "
         "pinocchio, mujoco")
+
+
+def _disagreeing_models(tmp_path):
+    import warnings
+
+    import zrp
+
+    arm = zrp.examples.puma_type()
+    mass = arm.mass.copy()
+    mass[1] *= 1.01
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", zrp.NonPhysicalInertiaWarning)
+        zrp.dump(arm, a)
+        zrp.dump(arm.replace(mass=mass), b)
+    return [str(a), str(b)]
+
+
+def test_ci_outputs_of_a_disagreeing_run(tmp_path, capsys):
+    """--json and --junit as CI reads them, --quiet printing only failures and the verdict,
+    --save-states keeping the raw arrays; two descriptions 1% apart in one link's mass."""
+    models = _disagreeing_models(tmp_path)
+    summary, junit, raw = tmp_path / "s.json", tmp_path / "j.xml", tmp_path / "states.npz"
+    code = main(["validate", *models, "--states", "2e2", "--report", str(tmp_path / "r"),
+                 "--json", str(summary), "--junit", str(junit), "--save-states", str(raw),
+                 "--quiet", "--engines", "zrp,pinocchio,mujoco"])
+    captured = capsys.readouterr()
+    assert code == 1
+    out = captured.out.splitlines()
+    # one line per disagreeing quantity (its 9 pairs folded), then the verdict
+    assert [x.split(":")[1].strip() for x in out[:-1]] == [
+        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"]
+    assert all(x.startswith("disagree: ") and "(and 8 more pairs) on model a.toml vs b.toml"
+               in x and "worst state: seed 0, index " in x for x in out[:-1])
+    assert out[-1] == "36 of 90 comparisons disagree"
+    assert captured.err == ""
+
+    d = json.loads(summary.read_text())
+    assert (d["schema"], d["verdict"], d["exit_code"], d["passed"]) == (1, "disagree", 1, False)
+    assert d["states"] == 200 and d["tolerance"] == 1e-9 and d["causes"] == []
+    assert d["incomplete"] == [] and d["coverage"]["gaps"] == []
+    assert len(d["coverage"]["compared"]["mass_matrix"]) == 6
+    assert len(d["comparisons"]) == 90
+    run = ValidationRun.from_json((tmp_path / "r" / "run.json").read_text())
+    for c, r in zip(d["comparisons"], run.comparisons, strict=True):
+        assert (c["quantity"], c["engine_a"], c["engine_b"]) == (r.quantity, r.engine_a,
+                                                                 r.engine_b)
+        assert c["max_rel"] == r.max_rel and c["passed"] == r.passed
+        assert c["worst"] == {"index": r.worst_index, "state": r.worst_state}
+    failing = {(c["quantity"], c["engine_a"], c["engine_b"]) for c in d["comparisons"]
+               if not c["passed"]}
+    assert len(failing) == 36 and {q for q, _, _ in failing} == {
+        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"}
+
+    root = ET.parse(junit).getroot()
+    assert root.tag == "testsuites" and root.get("tests") == "95" and root.get("failures") == "36"
+    cases = root.findall("testsuite/testcase")
+    assert len(cases) == 95  # 90 comparisons, 4 round trips, the coverage
+    failed = [c for c in cases if c.find("failure") is not None]
+    assert {(c.get("classname").split(".")[-1], c.get("name").split(" on ")[0]) for c in failed} \
+        == {(q, f"{a} vs {b}") for q, a, b in failing}
+    worst = next(r for r in run.failures)
+    case = next(c for c in failed if c.get("name") == f"{worst.pair} on {worst.model}"
+                and c.get("classname") == f"zrp.validate.{worst.quantity}")
+    assert f"index {worst.worst_index}" in case.find("failure").text
+    assert "q=[" in case.find("failure").text
+
+    with np.load(raw) as a:
+        assert a["q"].shape == (200, 6) and a["rel_errors"].shape == (200, 90)
+        assert a["rel_errors"].max(axis=0).tolist() == [c.max_rel for c in run.comparisons]
+        assert str(a["comparisons"][0]) == f"inverse_dynamics: {run.comparisons[0].pair}"
+
+
+def test_states_in_exponent_form(tmp_path, capsys):
+    assert main(["validate", "--states", "1e2", "--report", str(tmp_path / "r"), "--quiet",
+                 "--engines", "zrp,pinocchio,mujoco"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 1 and out[0].startswith("all 18 comparisons agree within 1e-09")
+    assert ValidationRun.from_json((tmp_path / "r" / "run.json").read_text()).states == 100

@@ -17,9 +17,9 @@ from .checks import ModelWarning, check_arm
 from .compare import QuantityComparison, ValidationRun
 from .engine import Engine
 from .run import ModelFile, validate
-from .states import StateSet, random_states, state_set
+from .states import StateSet, random_states, state_at, state_set
 
 __all__ = [
     "Engine", "ModelFile", "ModelWarning", "QuantityComparison", "StateSet", "ValidationRun",
-    "check_arm", "random_states", "state_set", "validate",
+    "check_arm", "random_states", "state_at", "state_set", "validate",
 ]

@@ -1,25 +1,49 @@
 """``zrp validate``: compare the engines on random states, print, write a report.
 
-Exit status (:attr:`ValidationRun.verdict`): 0 when every engine pair agrees on every quantity
-within the tolerance (and every converter round trip comes back), 1 when any disagrees (each
-disagreement is printed with its quantity, engine pair and worst state), 2 on bad input (raised
-as :class:`zrp.cli.BadInput` or :class:`zrp.ModelError` and printed by :mod:`zrp.cli` as one
-line; nothing is written), 3 when the run is incomplete: an engine was not compared on some
-quantity, or fewer than two engines were (:mod:`validation.coverage`); the last lines say which
-engine was left out and why. ``--allow-missing ENGINE`` accepts a known gap (still printed).
+Exit status (:attr:`ValidationRun.verdict`; every command of ``zrp`` uses the same table):
+
+====  =====================================================================================
+0     agree: every engine pair agrees on every quantity within the tolerance, and every
+      converter round trip comes back
+1     disagree: some pair disagrees (each quantity's worst disagreement is printed with its
+      pair and worst state), or a round trip failed
+2     bad input: raised as :class:`zrp.cli.BadInput` or :class:`zrp.ModelError` and printed
+      by :mod:`zrp.cli` as one line on stderr; nothing is written
+3     incomplete: an engine was not compared on some quantity, or fewer than two engines
+      were (:mod:`validation.coverage`); the last lines say which engine was left out and
+      why. ``--allow-missing ENGINE`` accepts a known gap (still printed)
+====  =====================================================================================
+
+What it prints: on stdout one line per cause of a disagreement (``cause: ...``), a digest
+(:func:`digest`: one line per quantity, engine pairs folded when they agree), one
+``disagree:`` line per disagreeing quantity, and the verdict lines last (:func:`verdict_lines`);
+notes and model warnings on stderr. ``--quiet`` prints only the causes, the failures and the
+verdict lines.
+
+For CI, ``--json FILE`` writes :func:`summary_dict` (a small summary: verdict, exit code, per
+quantity and engine pair the errors and tolerance, coverage, causes) and ``--junit FILE`` a
+JUnit XML file (:func:`junit_xml`: one testcase per quantity and engine pair, a failure
+carrying the worst state; one per round trip; one for the coverage). The full run is
+``run.json`` beside the report.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from zrp.cli import BadInput
 from zrp.errors import printable
 from zrp.formats import BY_SUFFIX
 
-from .compare import QUANTITIES, QuantityComparison, ValidationRun
+from .compare import QUANTITIES, QuantityComparison, ValidationRun, _jsonable
+
+#: version of the layout of :func:`summary_dict`
+SUMMARY_SCHEMA = 1
 
 
 def _fmt(x: float) -> str:
@@ -63,35 +87,178 @@ def verdict_lines(run: ValidationRun) -> list[str]:
     return lines
 
 
-def summary(run: ValidationRun) -> str:
-    """The table printed by ``zrp validate``: quantity x engine pair, error, tolerance, verdict."""
-    lines = []
-    for m in run.models:
-        lines.append(f"model {m.name}: {m.n} joints ({m.joint_types}), {m.kind}, {m.source}")
+def causes(run: ValidationRun) -> list[str]:
+    """Why engines disagree, one line each (``"cause: ..."``), when the run says."""
+    return [str(c) for c in getattr(run, "causes", None) or []]
+
+
+def _groups(comps: list[QuantityComparison]) -> dict[str, list[QuantityComparison]]:
+    """Comparisons by model: each model's own first, then those across two models."""
+    out: dict[str, list[QuantityComparison]] = {}
+    for c in sorted(comps, key=lambda c: " vs " in c.model):
+        out.setdefault(c.model, []).append(c)
+    return out
+
+
+def _worst(comps: list[QuantityComparison]) -> QuantityComparison:
+    return max(comps, key=lambda c: c.max_rel)
+
+
+def quantity_line(quantity: str, comps: list[QuantityComparison], width: int = 0) -> str:
+    """One quantity's line of the digest: its verdict and how many engine pairs agree, with the
+    largest error; the models (or pairs of models) whose pairs all agree are folded into one
+    part, each one with disagreements is a part of its own, naming its worst pair."""
+    groups = _groups(comps)
+    several = len(groups) > 1
+    agreeing = [g for g, cs in groups.items() if all(c.passed for c in cs)]
+    parts = []
+    if agreeing:
+        cs = [c for g in agreeing for c in groups[g]]
+        where = f"{', '.join(agreeing)}: " if several else ""
+        parts.append(f"{where}{len(cs)} pair{'s' * (len(cs) > 1)}{' agree' * several}, max "
+                     f"{_fmt(_worst(cs).max_rel)}")
+    for group, cs in groups.items():
+        if group in agreeing:
+            continue
+        bad = [c for c in cs if not c.passed]
+        w = _worst(bad)
+        where = f"{group}: " if several else ""
+        parts.append(f"{where}{len(bad)} of {len(cs)} pairs disagree, max {_fmt(w.max_rel)} "
+                     f"({w.pair})")
+    word = "agree" if len(agreeing) == len(groups) else "DISAGREE"
+    return f"{quantity.ljust(width)}  {word.ljust(8)}  " + "; ".join(parts)
+
+
+def digest(run: ValidationRun) -> str:
+    """The terminal digest: the setting, one line per quantity, the round trips."""
+    lines = [printable(f"model {m.name}: {m.n} joints ({m.joint_types}), {m.kind}, {m.source}")
+             for m in run.models]
     lines.append(f"{run.states} states, seed {run.seed}, relative tolerance {run.tolerance:g}")
-    rows = [("quantity", "engine pair", "max rel err", "tolerance", "max abs err", "verdict")]
+    by_q: dict[str, list[QuantityComparison]] = {}
     for c in run.comparisons:
-        rows.append((c.quantity, c.pair, _fmt(c.max_rel), f"{c.tolerance:g}", _fmt(c.max_abs),
-                     "agree" if c.passed else "DISAGREE"))
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    for k, r in enumerate(rows):
-        lines.append("  ".join(x.ljust(w) for x, w in zip(r, widths, strict=True)).rstrip())
-        if k == 0:
-            lines.append("  ".join("-" * w for w in widths))
+        by_q.setdefault(c.quantity, []).append(c)
+    order = [q for q in QUANTITIES if q in by_q] + sorted(set(by_q) - set(QUANTITIES))
+    width = max((len(q) for q in order), default=0)
+    lines += [quantity_line(q, by_q[q], width) for q in order]
     if not run.comparisons:
         lines.append("(no comparisons)")
     lines += coverage_lines(run)
-    for t in run.round_trips:
-        lines.append(f"round trip {t.name}: {'ok' if t.passed else 'FAILED'}: {t.detail}")
+    ok = [t for t in run.round_trips if t.passed]
+    if ok:
+        lines.append(f"round trips: {len(ok)} of {len(run.round_trips)} come back "
+                     f"({', '.join(t.name for t in ok)})")
     return "\n".join(lines)
 
 
-def describe_failure(c: QuantityComparison) -> str:
-    """One line naming the quantity, the pair and the worst state (seed, index, values)."""
+def describe_failure(c: QuantityComparison, more: int = 0) -> str:
+    """One line naming the quantity, the pair and the worst state (seed, index, values), and
+    how many other pairs disagree on the quantity."""
     state = ", ".join(f"{k}={_vector(v)}" for k, v in c.worst_state.items())
-    return (f"disagree: {c.quantity}: {c.pair} on model {c.model}: max relative error "
+    also = f" (and {more} more pair{'s' * (more > 1)})" if more else ""
+    return (f"disagree: {c.quantity}: {c.pair}{also} on model {c.model}: max relative error "
             f"{_fmt(c.max_rel)} > tolerance {c.tolerance:g}; worst state: seed {c.seed}, "
             f"index {c.worst_index}: {state}")
+
+
+def failure_lines(run: ValidationRun) -> list[str]:
+    """One ``disagree:`` line per disagreeing quantity (its worst pair), one per failed round
+    trip."""
+    by_q: dict[str, list[QuantityComparison]] = {}
+    for c in run.failures:
+        by_q.setdefault(c.quantity, []).append(c)
+    lines = [describe_failure(_worst(cs), len(cs) - 1) for cs in by_q.values()]
+    lines += [f"round trip failed: {t.name}: {t.detail}" for t in run.round_trips
+              if not t.passed]
+    return lines
+
+
+def summary_dict(run: ValidationRun) -> dict:
+    """The ``--json`` summary, plain JSON types:
+
+    - ``schema`` (:data:`SUMMARY_SCHEMA`), ``verdict`` (``"agree"``, ``"disagree"``,
+      ``"incomplete"``), ``exit_code`` (0, 1, 3), ``passed``;
+    - ``command``, ``states``, ``seed``, ``tolerance``, ``duration_s``;
+    - ``comparisons``: per quantity and engine pair ``quantity``, ``engine_a``, ``engine_b``,
+      ``model``, ``passed``, ``max_rel``, ``max_abs`` (SI; null when not finite),
+      ``tolerance``, ``worst`` (``index`` and ``state``: the inputs, SI);
+    - ``round_trips``: ``name``, ``passed``, ``max_error``;
+    - ``coverage`` (:meth:`validation.coverage.Coverage.to_dict`: the engines compared on
+      each quantity, the gaps), ``incomplete`` (why the run is incomplete, one line each)
+      and ``causes`` (list of ``"cause: ..."``, why engines disagree, where known).
+    """
+    return _jsonable({
+        "schema": SUMMARY_SCHEMA, "verdict": run.verdict, "exit_code": run.exit_code,
+        "passed": run.passed, "command": run.command, "states": run.states, "seed": run.seed,
+        "tolerance": run.tolerance, "duration_s": run.duration_s,
+        "comparisons": [{"quantity": c.quantity, "engine_a": c.engine_a, "engine_b": c.engine_b,
+                         "model": c.model, "passed": c.passed, "max_rel": c.max_rel,
+                         "max_abs": c.max_abs, "tolerance": c.tolerance,
+                         "worst": {"index": c.worst_index, "state": c.worst_state}}
+                        for c in run.comparisons],
+        "round_trips": [{"name": t.name, "passed": t.passed, "max_error": t.max_error}
+                        for t in run.round_trips],
+        "coverage": run.coverage.to_dict(), "incomplete": run.incomplete,
+        "causes": causes(run),
+    })
+
+
+def junit_xml(run: ValidationRun) -> str:
+    """The run as JUnit XML: one testcase per quantity and engine pair (class
+    ``zrp.validate.<quantity>``, name the pair), a failure carrying the worst state; one
+    testcase per round trip (class ``zrp.validate.round_trip``) and one for the coverage
+    (``zrp.validate.coverage``, failing when the run is incomplete)."""
+    suite = ET.Element("testsuite", name="zrp validate", timestamp=run.started,
+                       time=f"{run.duration_s:.3f}")
+    props = ET.SubElement(suite, "properties")
+    for k in ("command", "states", "seed", "tolerance"):
+        ET.SubElement(props, "property", name=k, value=str(getattr(run, k)))
+    ET.SubElement(props, "property", name="verdict", value=run.verdict)
+    failures = 0
+    for c in run.comparisons:
+        case = ET.SubElement(suite, "testcase", classname=f"zrp.validate.{c.quantity}",
+                             name=f"{c.pair} on {c.model}", time="0")
+        if not c.passed:
+            failures += 1
+            f = ET.SubElement(case, "failure", type="disagree",
+                              message=f"{c.quantity}: max relative error {_fmt(c.max_rel)} > "
+                                      f"tolerance {c.tolerance:g}")
+            f.text = describe_failure(c)
+    for t in run.round_trips:
+        case = ET.SubElement(suite, "testcase", classname="zrp.validate.round_trip",
+                             name=t.name, time="0")
+        if not t.passed:
+            failures += 1
+            ET.SubElement(case, "failure", type="round trip", message=t.detail).text = t.detail
+    case = ET.SubElement(suite, "testcase", classname="zrp.validate.coverage",
+                         name="every requested engine compared on every quantity", time="0")
+    if run.incomplete:
+        failures += 1
+        ET.SubElement(case, "failure", type="incomplete",
+                      message=run.incomplete[0]).text = "\n".join(run.incomplete)
+    if causes(run):
+        ET.SubElement(suite, "system-out").text = "\n".join(causes(run))
+    suite.set("tests", str(len(run.comparisons) + len(run.round_trips) + 1))
+    suite.set("failures", str(failures))
+    suite.set("errors", "0")
+    root = ET.Element("testsuites", name="zrp validate", tests=suite.get("tests"),
+                      failures=str(failures), errors="0")
+    root.append(suite)
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, "unicode") + "\n"
+
+
+def _output_file(option: str, value: str | None, inputs: list) -> Path | None:
+    """A file to write after the run, checked before it (:func:`zrp.files.check_output_file`:
+    its directory exists, it is not a directory nor one of the models)."""
+    if value is None:
+        return None
+    from zrp.files import OutputError, check_output_file
+
+    try:
+        check_output_file(value, inputs)
+    except OutputError as exc:
+        raise BadInput(f"{option} {value}: {exc.strerror}") from None
+    return Path(value)
 
 
 def validate_command(args: argparse.Namespace) -> int:
@@ -124,6 +291,9 @@ def validate_command(args: argparse.Namespace) -> int:
             select(engines)
         except ValueError as exc:
             raise BadInput(f"--engines: {exc}") from None
+    save_states = _output_file("--save-states", args.save_states, args.models)
+    json_file = _output_file("--json", args.json, args.models)
+    junit_file = _output_file("--junit", args.junit, args.models)
     models = list(args.models)
     files = [m for m in models if Path(m).suffix.lower() in BY_SUFFIX
              and BY_SUFFIX[Path(m).suffix.lower()].chains]
@@ -143,30 +313,40 @@ def validate_command(args: argparse.Namespace) -> int:
                        + (["--tip-link", args.tip_link] if args.tip_link else [])
                        + (["--engines", ",".join(engines)] if engines else [])
                        + [x for name in allowed for x in ("--allow-missing", name)])
-    run = validate(models, states=args.states, seed=args.seed, tolerance=args.tolerance,
-                   progress=not args.no_progress, base_link=args.base_link,
-                   tip_link=args.tip_link, command=command, engines=engines,
-                   allow_missing=allowed)
-    for line in run.causes:  # why they differ, before the tables
-        print(line)
-    print(summary(run))
-    for name, why in run.unavailable.items():
-        print(f"note: engine {name} not compared: {why}")
-    for m in run.models:
-        for note in m.notes:
-            print(f"note: {m.name}: {printable(note)}")  # notes name links of the file
-        for w in m.warnings:
-            print(f"warning: {m.name}: {printable(w)}")
-    from .report import write_report
+    from zrp.files import write_atomically
 
-    index = write_report(run, args.report)  # the pages and run.json, as a unit
-    print(f"report: {index}")
-    for c in run.failures:
-        print(describe_failure(c))
-    for t in run.round_trips:
-        if not t.passed:
-            print(f"round trip failed: {t.name}: {t.detail}")
-    print("\n".join(verdict_lines(run)))
+    from .report import write_report
+    from .run import progress_bar
+
+    bar = progress_bar(args.states, args.no_progress or args.quiet)
+    try:
+        run = validate(models, states=args.states, seed=args.seed, tolerance=args.tolerance,
+                       progress=bar, base_link=args.base_link, tip_link=args.tip_link,
+                       command=command, engines=engines, allow_missing=allowed,
+                       save_states=save_states)
+        bar.set_description_str("zrp validate: writing the report")
+        index = write_report(run, args.report)  # the pages and run.json, as a unit
+        if json_file is not None:
+            write_atomically(json_file, json.dumps(summary_dict(run), indent=1) + "\n")
+        if junit_file is not None:
+            write_atomically(junit_file, junit_xml(run))
+    finally:
+        bar.close()
+    for line in causes(run):  # why they differ, first
+        print(line)
+    if not args.quiet:
+        for name, why in run.unavailable.items():
+            print(f"note: engine {name} not compared: {why}", file=sys.stderr)
+        for m in run.models:
+            for note in m.notes:
+                # notes name links of the file: escaped
+                print(f"note: {m.name}: {printable(note)}", file=sys.stderr)
+            for w in m.warnings:
+                print(f"warning: {m.name}: {printable(w)}", file=sys.stderr)
+        print(digest(run))
+        print(f"report: {index}")
+    for line in failure_lines(run) + verdict_lines(run):
+        print(line)
     return run.exit_code
 
 

@@ -75,16 +75,7 @@ ABS_FLOOR = 1e-12
 EFFORTS = tuple(q.name for q in TABLE.values() if q.effort)
 
 #: version of the JSON layout written by :meth:`ValidationRun.to_dict`
-SCHEMA = 1
-
-# Per-state relative errors are kept to this many significant digits in JSON: enough for a
-# distribution plot, and it keeps a 10,000-state run.json to a few megabytes.
-_JSON_DIGITS = 4
-
-
-def _round(x: float, digits: int = _JSON_DIGITS) -> float:
-    return float(f"{x:.{digits}g}") if math.isfinite(x) else x
-
+SCHEMA = 2
 
 def _floats(a) -> list:
     return np.asarray(a, dtype=float).tolist()
@@ -93,6 +84,60 @@ def _floats(a) -> list:
 def _finite_or_none(x: float) -> float | None:
     """JSON has no inf/nan: they become null."""
     return float(x) if math.isfinite(x) else None
+
+
+#: edges of the per-state relative errors' histogram, the same for every comparison so that the
+#: report's distributions share one x-axis: five log-spaced bins per decade from 1e-24 (below
+#: any round-off of a relative error) to 1e6 (a value a million times off)
+ERROR_BINS = np.logspace(-24, 6, 5 * 30 + 1)
+
+
+@dataclass(frozen=True)
+class ErrorHistogram:
+    """Counts of per-state relative errors in the bins :data:`ERROR_BINS`.
+
+    Attributes:
+        counts: states per bin, shape ``(len(ERROR_BINS) - 1,)``; an error beyond the first or
+            last edge is counted in the end bin.
+        zeros: states where the two engines' values are identical (no place on a log axis).
+        nonfinite: states where an engine gave no value or a non-finite one.
+    """
+
+    counts: np.ndarray
+    zeros: int = 0
+    nonfinite: int = 0
+
+    @classmethod
+    def empty(cls) -> ErrorHistogram:
+        return cls(np.zeros(len(ERROR_BINS) - 1, dtype=np.int64))
+
+    @classmethod
+    def of(cls, rel: np.ndarray) -> ErrorHistogram:
+        """The histogram of relative errors ``rel`` (any shape)."""
+        rel = np.asarray(rel, dtype=float).ravel()
+        finite = np.isfinite(rel)
+        positive = rel[finite & (rel > 0)]
+        bins = np.clip(np.searchsorted(ERROR_BINS, positive, side="right") - 1,
+                       0, len(ERROR_BINS) - 2)
+        return cls(np.bincount(bins, minlength=len(ERROR_BINS) - 1).astype(np.int64),
+                   int(np.count_nonzero(finite & (rel == 0))), int(np.count_nonzero(~finite)))
+
+    def __add__(self, other: ErrorHistogram) -> ErrorHistogram:
+        return ErrorHistogram(self.counts + other.counts, self.zeros + other.zeros,
+                              self.nonfinite + other.nonfinite)
+
+    @property
+    def total(self) -> int:
+        """Number of states counted."""
+        return int(self.counts.sum()) + self.zeros + self.nonfinite
+
+    def to_dict(self) -> dict:
+        return {"counts": [int(x) for x in self.counts], "zeros": int(self.zeros),
+                "nonfinite": int(self.nonfinite)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ErrorHistogram:
+        return cls(np.asarray(d["counts"], dtype=np.int64), int(d["zeros"]), int(d["nonfinite"]))
 
 
 @dataclass(frozen=True)
@@ -108,14 +153,15 @@ class QuantityComparison:
         max_abs: largest ``||a - b||_inf`` over the states, SI units.
         max_rel: largest relative error over the states (see the module docstring).
         passed: ``max_rel <= tolerance`` (and every value finite).
-        rel_errors: relative error per state, shape (states,), for the distribution.
+        histogram: the distribution of the per-state relative errors (:class:`ErrorHistogram`).
         worst_index: index of the state with the largest relative error.
         worst_state: that state's inputs, SI: keys from :data:`QUANTITY_INPUTS`
             (``q``, ``qd``, ``qdd`` or ``tau``), each a list of n floats.
-        seed: seed of the state set, so that ``random_states(arm, count, seed)[worst_index]``
-            reproduces the state.
+        seed: seed of the state set, so that
+            ``validation.states.state_at(arm, states, seed, worst_index)`` reproduces the state.
         floor: the floor of the relative error's denominator used (SI units of the quantity).
         worst_values: both engines' values at the worst state (engine name -> flattened list).
+        states: number of states compared.
     """
 
     quantity: str
@@ -126,12 +172,13 @@ class QuantityComparison:
     max_abs: float
     max_rel: float
     passed: bool
-    rel_errors: np.ndarray
+    histogram: ErrorHistogram
     worst_index: int
     worst_state: dict[str, list[float]]
     seed: int
     floor: float = 0.0
     worst_values: dict[str, list[float]] = field(default_factory=dict)
+    states: int = 0
 
     @property
     def pair(self) -> str:
@@ -140,13 +187,13 @@ class QuantityComparison:
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
-        d["rel_errors"] = [_finite_or_none(_round(float(x)))
-                           for x in np.asarray(self.rel_errors, float)]
+        d["histogram"] = self.histogram.to_dict()
         d["max_abs"] = _finite_or_none(self.max_abs)
         d["max_rel"] = _finite_or_none(self.max_rel)
         d["passed"] = bool(self.passed)
         d["worst_index"] = int(self.worst_index)
         d["seed"] = int(self.seed)
+        d["states"] = int(self.states)
         d["tolerance"] = float(self.tolerance)
         d["floor"] = float(self.floor)
         d["worst_state"] = {k: _floats(v) for k, v in self.worst_state.items()}
@@ -160,9 +207,7 @@ class QuantityComparison:
         d = dict(d)
         d["worst_values"] = {k: [math.nan if x is None else x for x in v]
                              for k, v in d.get("worst_values", {}).items()}
-        d["rel_errors"] = np.array(
-            [np.inf if x is None else x for x in d["rel_errors"]], dtype=float
-        )
+        d["histogram"] = ErrorHistogram.from_dict(d["histogram"])
         for k in ("max_abs", "max_rel"):
             d[k] = math.inf if d[k] is None else d[k]
         return cls(**d)
@@ -437,21 +482,10 @@ def _jsonable(x):
 # -- computing a comparison ---------------------------------------------------------------------
 
 
-def relative_errors(a: np.ndarray, b: np.ndarray, scale: float = 0.0,
-                    weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
-    """Per-state relative and absolute errors of two engines' values (see module docstring).
-
-    Args:
-        a, b: values of shape (N, ...) (each state's trailing axes are flattened).
-        scale: the quantity's natural size, SI (module docstring); 0 for none.
-        weight: (N, m, m) matrices the flattened values are multiplied by before the relative
-            error is taken (forward dynamics: the mass matrix); the absolute error is of the
-            values themselves.
-
-    Returns:
-        (rel (N,), abs (N,), floor). A state where either value is not finite gets
-        ``rel = abs = inf``.
-    """
+def _error_parts(a, b, weight=None):
+    """Per-state ``(diff, size, err, finite)`` of two engines' values (module docstring):
+    the numerator and the larger value of the relative error, the plain absolute error, and
+    where everything is finite."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     if a.shape != b.shape:
@@ -470,8 +504,35 @@ def relative_errors(a: np.ndarray, b: np.ndarray, scale: float = 0.0,
         diff = np.max(np.abs(a - b), axis=1, initial=0.0)
         size = np.maximum(np.max(np.abs(a), axis=1, initial=0.0),
                           np.max(np.abs(b), axis=1, initial=0.0))
+    return diff, size, err, finite
+
+
+def _floor(size: np.ndarray, finite: np.ndarray, scale: float) -> float:
     typical = float(np.median(size[finite])) if finite.any() else 0.0
-    floor = max(FLOOR_FRACTION * max(typical, float(scale)), ABS_FLOOR)
+    return max(FLOOR_FRACTION * max(typical, float(scale)), ABS_FLOOR)
+
+
+def relative_errors(a: np.ndarray, b: np.ndarray, scale: float = 0.0,
+                    weight: np.ndarray | None = None, floor: float | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Per-state relative and absolute errors of two engines' values (see module docstring).
+
+    Args:
+        a, b: values of shape (N, ...) (each state's trailing axes are flattened).
+        scale: the quantity's natural size, SI (module docstring); 0 for none.
+        weight: (N, m, m) matrices the flattened values are multiplied by before the relative
+            error is taken (forward dynamics: the mass matrix); the absolute error is of the
+            values themselves.
+        floor: the denominator's floor, when already fixed (a run's first chunk of states
+            fixes it for the others); None: from these states and ``scale``.
+
+    Returns:
+        (rel (N,), abs (N,), floor). A state where either value is not finite gets
+        ``rel = abs = inf``.
+    """
+    diff, size, err, finite = _error_parts(a, b, weight)
+    if floor is None:
+        floor = _floor(size, finite, scale)
     rel = np.where(finite, diff / np.maximum(np.where(finite, size, 1.0), floor), np.inf)
     return rel, np.where(finite, err, np.inf), floor
 
@@ -485,6 +546,83 @@ def unit_acceleration_effort(mass_matrices: list[np.ndarray]) -> float:
     size = np.max(sizes, axis=0)
     size = size[np.isfinite(size)]
     return float(np.median(size)) if size.size else 0.0
+
+
+class Accumulator:
+    """One :class:`QuantityComparison` built chunk by chunk of states, in memory that does not
+    grow with the number of states: the histogram, the maxima and the worst state with its
+    inputs and both engines' values.
+
+    The floor of the relative error (module docstring) is fixed by the first chunk added (a
+    run's first chunk is :data:`validation.states.CHUNK` states: a median over them is
+    stable), so that every state of the run is judged by the same measure.
+
+    Args:
+        quantity: one of :data:`QUANTITIES`.
+        engine_a, engine_b, model: names for the record.
+        tolerance: relative tolerance.
+        seed: the state set's seed.
+    """
+
+    def __init__(self, quantity: str, engine_a: str, engine_b: str, *, model: str,
+                 tolerance: float, seed: int):
+        if quantity not in QUANTITY_INPUTS:
+            raise ValueError(f"unknown quantity {quantity!r}; valid: {list(QUANTITIES)}")
+        self.quantity, self.engine_a, self.engine_b = quantity, engine_a, engine_b
+        self.model, self.tolerance, self.seed = model, float(tolerance), int(seed)
+        self.floor: float | None = None
+        self.histogram = ErrorHistogram.empty()
+        self.max_abs, self.max_rel = 0.0, -1.0
+        self.states = 0
+        self.worst_index = 0
+        self.worst_state: dict[str, list[float]] = {}
+        self.worst_values: dict[str, list[float]] = {}
+
+    def add(self, start: int, a: np.ndarray | None, b: np.ndarray | None,
+            states: dict[str, np.ndarray], *, scale: float = 0.0,
+            weight: np.ndarray | None = None) -> np.ndarray:
+        """Add the states ``start, start + 1, ...`` of a chunk.
+
+        Args:
+            start: index of the chunk's first state in the run.
+            a, b: the engines' values on the chunk, (N, ...), SI; None: that engine produced
+                nothing on the chunk (every state counts as not finite).
+            states: the chunk's state arrays (``q``, ``qd``, ``qdd``, ``tau``), each (N, n);
+                the quantity's inputs (:data:`QUANTITY_INPUTS`) go into ``worst_state``.
+            scale: the quantity's natural size (module docstring), SI; used by the first chunk.
+            weight: for forward dynamics, the chunk's mass matrices (module docstring).
+
+        Returns:
+            The chunk's per-state relative errors (N,).
+        """
+        N = len(states["q"])
+        if a is None or b is None:
+            rel = err = np.full(N, np.inf)
+        else:
+            rel, err, self.floor = relative_errors(a, b, scale, weight, self.floor)
+        self.histogram = self.histogram + ErrorHistogram.of(rel)
+        self.max_abs = max(self.max_abs, float(err.max(initial=0.0)))
+        k = int(np.argmax(rel)) if N else 0
+        if N and rel[k] > self.max_rel:
+            self.max_rel = float(rel[k])
+            self.worst_index = start + k
+            self.worst_state = {q: _floats(states[q][k]) for q in QUANTITY_INPUTS[self.quantity]}
+            self.worst_values = {} if a is None or b is None else {
+                self.engine_a: _floats(np.asarray(a, float).reshape(N, -1)[k]),
+                self.engine_b: _floats(np.asarray(b, float).reshape(N, -1)[k]),
+            }
+        self.states += N
+        return rel
+
+    def result(self) -> QuantityComparison:
+        """The comparison over every state added."""
+        max_rel = max(self.max_rel, 0.0)
+        return QuantityComparison(
+            quantity=self.quantity, engine_a=self.engine_a, engine_b=self.engine_b,
+            model=self.model, tolerance=self.tolerance, max_abs=self.max_abs, max_rel=max_rel,
+            passed=bool(max_rel <= self.tolerance), histogram=self.histogram,
+            worst_index=self.worst_index, worst_state=self.worst_state, seed=self.seed,
+            floor=float(self.floor or 0.0), worst_values=self.worst_values, states=self.states)
 
 
 def compare_values(
@@ -501,7 +639,8 @@ def compare_values(
     scale: float = 0.0,
     weight: np.ndarray | None = None,
 ) -> QuantityComparison:
-    """Compare two engines' values of ``quantity`` on the same states.
+    """Compare two engines' values of ``quantity`` on the same states, all at once (a run
+    compares chunk by chunk with an :class:`Accumulator`).
 
     Args:
         quantity: one of :data:`QUANTITIES`.
@@ -515,28 +654,6 @@ def compare_values(
         weight: for forward dynamics, the mass matrices (N, n, n) the accelerations are
             compared through (see the module docstring).
     """
-    if quantity not in QUANTITY_INPUTS:
-        raise ValueError(f"unknown quantity {quantity!r}; valid: {list(QUANTITIES)}")
-    rel, err, floor = relative_errors(a, b, scale, weight)
-    worst = int(np.argmax(rel)) if rel.size else 0
-    max_rel = float(rel[worst]) if rel.size else 0.0
-    N = np.asarray(a).shape[0]
-    return QuantityComparison(
-        quantity=quantity,
-        engine_a=engine_a,
-        engine_b=engine_b,
-        model=model,
-        tolerance=float(tolerance),
-        max_abs=float(err.max(initial=0.0)),
-        max_rel=max_rel,
-        passed=bool(max_rel <= tolerance),
-        rel_errors=rel,
-        worst_index=worst,
-        worst_state={k: _floats(states[k][worst]) for k in QUANTITY_INPUTS[quantity]},
-        seed=int(seed),
-        floor=floor,
-        worst_values={
-            engine_a: _floats(np.asarray(a, float).reshape(N, -1)[worst]),
-            engine_b: _floats(np.asarray(b, float).reshape(N, -1)[worst]),
-        } if N else {},
-    )
+    acc = Accumulator(quantity, engine_a, engine_b, model=model, tolerance=tolerance, seed=seed)
+    acc.add(0, a, b, states, scale=scale, weight=weight)
+    return acc.result()

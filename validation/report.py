@@ -261,7 +261,7 @@ def _failure(c: QuantityComparison) -> dict:
         "quantity": c.quantity, "engine_a": c.engine_a, "engine_b": c.engine_b,
         "model": c.model, "max_rel": c.max_rel, "tolerance": c.tolerance,
         "ratio": _severity(c), "max_abs": c.max_abs, "floor": c.floor, "seed": c.seed,
-        "index": int(c.worst_index), "states": int(np.asarray(c.rel_errors).size),
+        "index": int(c.worst_index), "states": int(c.states),
         "state": {k: list(map(float, v)) for k, v in c.worst_state.items()},
         "components": components, "component_engines": engines,
     }
@@ -272,10 +272,13 @@ def section_models(run: ValidationRun, pages: dict[str, str]) -> dict:
     rows = []
     for m in run.models:
         comps = [c for c in run.comparisons if concerns(run, c, m.name)]
+        own = [c for c in comps if c.model == m.name]
+        across = [c for c in comps if c.model != m.name]
         rows.append({"name": m.name, "page": pages.get(m.name), "kind": m.kind,
                      "verdict": model_view(run, m.name).verdict,
                      "source": m.source, "n": m.n, "joint_types": m.joint_types,
-                     "comparisons": len(comps), "failed": sum(not c.passed for c in comps),
+                     "own": (len(own), sum(not c.passed for c in own)),
+                     "across": (len(across), sum(not c.passed for c in across)),
                      "warnings": len(m.warnings)})
     return {"rows": rows}
 
@@ -313,8 +316,15 @@ def _tolerance_text(tolerances: dict[str, float], note: str, run_tolerance: floa
             + (f" ({note})" if note else ""))
 
 
+def error_axis(run: ValidationRun) -> tuple[float, float]:
+    """The x-axis of every error distribution of a run's report, one for all so that they can
+    be compared by eye (:func:`validation.report_figures.decade_range` of every comparison)."""
+    return report_figures.decade_range([c.histogram for c in run.comparisons], run.tolerance)
+
+
 def section_errors(run: ValidationRun) -> dict:
-    """Per-state relative errors of each quantity, grouped by quantity, one entry per pair."""
+    """Histograms of the per-state relative errors of each quantity, grouped by quantity, one
+    entry per pair, all on one x-axis (:func:`error_axis`)."""
     figures = []
     for model in _groups(run):
         comps = [c for c in run.comparisons if c.model == model]
@@ -325,10 +335,11 @@ def section_errors(run: ValidationRun) -> dict:
                 "quantity": q,
                 "model": model,
                 "tolerance": max(c.tolerance for c in qc),
-                "pairs": [(_pair_label(c), np.asarray(c.rel_errors, float)) for c in qc],
+                "pairs": [(_pair_label(c), c.histogram, c.max_rel) for c in qc],
                 "passed": all(c.passed for c in qc),
             })
-    return {"figures": figures, "several_models": len({f["model"] for f in figures}) > 1}
+    return {"figures": figures, "several_models": len({f["model"] for f in figures}) > 1,
+            "xlim": error_axis(run)}
 
 
 def section_worst_states(run: ValidationRun) -> dict:
@@ -533,8 +544,8 @@ def _render_failure(f: dict) -> str:
         f'largest absolute error {esc(fmt_error(f["max_abs"]))} (SI units; the relative '
         f'error\'s denominator is at least {esc(fmt_error(f["floor"]))}).</p>',
         f'<p>Worst state: <b>seed {f["seed"]}, index {f["index"]}</b> of {f["states"]} states '
-        f'({esc(f["model"])}), that is <code>validation.states.state_set(arm.to_si(), '
-        f'{f["states"]}, seed={f["seed"]}).state({f["index"]})</code>{_STATES_ARM}. '
+        f'({esc(f["model"])}), that is <code>validation.states.state_at(arm.to_si(), '
+        f'{f["states"]}, {f["seed"]}, {f["index"]})</code>{_STATES_ARM}. '
         'Inputs (SI):</p>',
         f'<table class="state">{state_rows}</table>',
     ]
@@ -621,17 +632,23 @@ def render_models(ctx: dict) -> str:
     for r in ctx["rows"]:
         name = esc(r["name"])
         link = f'<a href="{esc(r["page"])}">{name}</a>' if r["page"] else name
-        verdict = verdict_badge(r["verdict"])
-        rows.append(f'<tr><td>{link}</td><td>{verdict}</td>'
-                    f'<td class="num">{r["failed"]} / {r["comparisons"]}</td>'
+        cells = []
+        for k, (total, failed) in enumerate((r["own"], r["across"])):
+            badge = (verdict_badge("incomplete") if k == 0 and not failed
+                     and r["verdict"] == "incomplete" else _badge(failed == 0))
+            cells.append(f'<td>{badge} <span class="num">{failed} of {total} disagree</span>'
+                         '</td>' if total else '<td class="na">none</td>')
+        rows.append(f'<tr><td>{link}</td>{"".join(cells)}'
                     f'<td>{esc(r["kind"])}</td><td>{r["n"]} ({esc(r["joint_types"])})</td>'
                     f'<td class="num">{r["warnings"]}</td><td class="src">{esc(r["source"])}</td>'
                     '</tr>')
     return ('<section id="models"><h2>Models</h2><p>Each model has its own page with the error '
             'distributions, worst states and timings, including its comparisons with the other '
-            'models.</p><table class="grid"><thead><tr>'
-            '<th>model</th><th>verdict</th><th>disagree</th><th>kind</th><th>joints</th>'
-            '<th>warnings</th><th>source</th></tr></thead><tbody>'
+            'models. <i>Its engines</i>: the engines of the model compared with each other (the '
+            'model\'s table above); <i>against the other models</i>: its engines compared with '
+            'the other models\' (the tables across models).</p><table class="grid"><thead><tr>'
+            '<th>model</th><th>its engines</th><th>against the other models</th><th>kind</th>'
+            '<th>joints</th><th>warnings</th><th>source</th></tr></thead><tbody>'
             + "".join(rows) + "</tbody></table></section>")
 
 
@@ -684,14 +701,15 @@ def render_errors(ctx: dict) -> str:
     out = ['<section id="errors"><h2>Error distributions</h2>',
            '<p>Relative error per state, <code>||a - b||<sub>&infin;</sub> / max(||a||'
            '<sub>&infin;</sub>, ||b||<sub>&infin;</sub>, floor)</code> over the flattened '
-           'quantity, SI units (see <code>validation.compare</code>); log-spaced bins, '
-           'the dashed red line is the tolerance.</p>']
+           'quantity, SI units (see <code>validation.compare</code>); the same log-spaced '
+           'bins (five per decade) and x-axis for every figure, the dashed red line is the '
+           'tolerance.</p>']
     if not ctx["figures"]:
         out.append("<p>No comparisons in this run.</p>")
     for f in ctx["figures"]:
         model = f" on {f['model']}" if ctx["several_models"] else ""
         svg = report_figures.error_histogram(f["quantity"], f["pairs"], f["tolerance"],
-                                             title=f"{f['quantity']}{model}")
+                                             title=f"{f['quantity']}{model}", xlim=ctx["xlim"])
         model = esc(model)
         out.append(f'<figure class="fig" id="{esc(f["id"])}">{svg}<figcaption>'
                    f'<code>{esc(f["quantity"])}</code>{model}: {_badge(f["passed"])}'
@@ -717,8 +735,8 @@ def render_worst_states(ctx: dict) -> str:
             f'<td class="num">{r["index"]}</td><td class="mono state">{state}</td></tr>')
     return ('<section id="worst-states"><h2>Worst states</h2>'
             '<p>For each comparison, the state with the largest relative error: '
-            f'<code>validation.states.state_set(arm.to_si(), {ctx["states"]}, '
-            f'seed={ctx["seed"]}).state(index)</code>{_STATES_ARM}. A disagreement at the '
+            f'<code>validation.states.state_at(arm.to_si(), {ctx["states"]}, '
+            f'{ctx["seed"]}, index)</code>{_STATES_ARM}. A disagreement at the '
             'top of the page lists its state in full precision.</p>'
             f'<div class="scroll"><table class="grid worst"><thead><tr>{head}</tr></thead><tbody>'
             + "".join(rows) + "</tbody></table></div></section>")

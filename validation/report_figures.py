@@ -77,71 +77,64 @@ def decimate(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
 
 def error_histogram(
     quantity: str,
-    pairs: Sequence[tuple[str, np.ndarray]],
+    pairs: Sequence[tuple[str, object, float]],
     tolerance: float,
     title: str | None = None,
+    xlim: tuple[float, float] | None = None,
 ) -> str:
     """Distribution of the per-state relative errors of one quantity, one line per engine pair.
 
-    Log-spaced bins on a log axis; errors that are exactly zero (identical results) cannot be
-    placed on it and are counted in the legend instead, as are non-finite ones. The tolerance is
-    drawn as a vertical line.
+    The counts are already binned (:class:`validation.compare.ErrorHistogram`, log-spaced bins
+    :data:`validation.compare.ERROR_BINS`) and drawn on a log axis; errors that are exactly zero
+    (identical results) cannot be placed on it and are counted in the legend instead, as are
+    non-finite ones. The tolerance is drawn as a vertical line.
 
     Args:
         quantity: the quantity's name, for the title.
-        pairs: ``(label, rel_errors)`` per engine pair, ``rel_errors`` of shape (states,).
+        pairs: ``(label, histogram, max_rel)`` per engine pair.
         tolerance: the relative tolerance (0: no line).
         title: the figure's title (default: the quantity).
+        xlim: the x-axis range, the same for every figure of a report (default: the populated
+            bins and the tolerance, whole decades).
 
     Returns:
         The figure as SVG text.
     """
+    from .compare import ERROR_BINS
+
     with matplotlib.rc_context(_RC):
         # fixed axes box (not constrained layout) so that every histogram of the page lines up
         # the legend needs about 0.4 in per engine pair
         height = max(2.6, 0.4 * len(pairs) + 0.9)
         fig = Figure(figsize=(FIG_WIDTH, height))
         ax = fig.add_axes((0.075, 0.5 / height, 0.56, 1 - 0.75 / height))
-        errors = [np.asarray(e, dtype=float).ravel() for _, e in pairs]
-        positive = np.concatenate([e[np.isfinite(e) & (e > 0)] for e in errors] or [np.zeros(0)])
-        # bins: whole decades from below the smallest error to above the tolerance and the largest
-        # whole decades, with one decade of room on either side of the tolerance so that its
-        # line shows, and around the errors; a zero tolerance has no place on a log axis
-        marks = [positive.min(), 10 * positive.max()] if positive.size else []
-        if tolerance > 0:
-            marks += [tolerance / 10, tolerance * 10]
-        if not marks:
-            marks = [1e-16, 1e-8]
-        lo = math.floor(math.log10(min(marks)))
-        hi = max(math.ceil(math.log10(max(marks))), lo + 2)
-        edges = np.logspace(lo, hi, 5 * (hi - lo) + 1)  # five bins per decade
-        for k, ((label, _), e) in enumerate(zip(pairs, errors, strict=True)):
-            finite = e[np.isfinite(e)]
-            zeros = int(np.sum(finite == 0))
-            bad = e.size - finite.size
+        populated = False
+        for k, (label, hist, worst) in enumerate(pairs):
             extra = []
-            if zeros:
-                extra.append(f"{zeros} exactly 0")
-            if bad:
-                extra.append(f"{bad} not finite")
-            worst = f"max {sci(float(np.max(e)), strip=False)}" if e.size else "no states"
-            text = f"{label}\n{worst}" + (f" ({', '.join(extra)})" if extra else "")
-            values = finite[finite > 0]
+            if hist.zeros:
+                extra.append(f"{hist.zeros} exactly 0")
+            if hist.nonfinite:
+                extra.append(f"{hist.nonfinite} not finite")
+            top = f"max {sci(float(worst), strip=False)}" if hist.total else "no states"
+            text = f"{label}\n{top}" + (f" ({', '.join(extra)})" if extra else "")
             colour = COLOURS[k % len(COLOURS)]
-            if values.size:
-                ax.hist(values, bins=edges, histtype="step", linewidth=1.6, color=colour,
-                        label=text)
+            if hist.counts.any():
+                populated = True
+                ax.stairs(hist.counts, ERROR_BINS, linewidth=1.6, color=colour, label=text)
             else:
                 ax.plot([], [], color=colour, linewidth=1.6, label=text)
         if tolerance > 0:
             ax.axvline(tolerance, color=TOLERANCE_COLOUR, linestyle="--", linewidth=1.4,
                        label=f"tolerance {sci(tolerance)}")
+        if xlim is None:
+            xlim = decade_range([h for _, h, _ in pairs], tolerance)
         ax.set_xscale("log")
-        ax.set_xlim(edges[0], edges[-1])
+        ax.set_xlim(*xlim)
+        ax.set_ylim(bottom=0)
         ax.set_xlabel("relative error per state")
         ax.set_ylabel("states")
         ax.set_title(title or quantity, loc="left", fontweight="bold")
-        if not positive.size:
+        if not populated:
             ax.text(0.5, 0.5, "every error is exactly 0 or not finite", transform=ax.transAxes,
                     ha="center", va="center")
         ax.legend(loc="upper left", bbox_to_anchor=(1.03, 1.02), frameon=False, labelspacing=0.9)
@@ -171,6 +164,23 @@ def _overlay_style(k: int, colour: str) -> tuple[dict, bool]:
     if markers:
         style.update(markerfacecolor="none", markeredgecolor=colour, markeredgewidth=1.0)
     return style, markers
+
+
+def decade_range(histograms, tolerance: float) -> tuple[float, float]:
+    """An x-axis for histograms of relative errors: whole decades around their populated bins
+    and a decade either side of the tolerance (at least two decades)."""
+    from .compare import ERROR_BINS as edges
+
+    marks = [tolerance / 10, tolerance * 10] if tolerance > 0 else []
+    for h in histograms:
+        filled = np.flatnonzero(h.counts)
+        if filled.size:
+            marks += [edges[filled[0]], edges[filled[-1] + 1]]
+    if not marks:
+        return 1e-16, 1e-8
+    lo = math.floor(math.log10(min(marks)) + 1e-9)
+    hi = max(math.ceil(math.log10(max(marks)) - 1e-9), lo + 2)
+    return 10.0**lo, 10.0**hi
 
 
 def joint_series(

@@ -37,20 +37,21 @@ from zrp.errors import ModelError, NonPhysicalInertiaWarning
 from . import registry
 from .checks import check_arm
 from .compare import (
+    Accumulator,
     EngineInfo,
     ModelInfo,
     QuantityComparison,
     RoundTrip,
     Throughput,
     ValidationRun,
-    compare_values,
     unit_acceleration_effort,
 )
 from .coverage import coverage_of, engine_kind
 from .engine import Engine
 from .quantities import TABLE
+from .raw import RawWriter
 from .registry import EngineSpec
-from .states import StateSet, state_set
+from .states import StateSet, state_chunks
 
 # Converter round trips must reproduce every field to this relative tolerance (required: 1e-12;
 # the files print floats with repr, so only the SI conversion's round-off remains).
@@ -309,46 +310,48 @@ def round_trips(model: _Model) -> list[RoundTrip]:
 # -- the run --------------------------------------------------------------------------------
 
 
-def evaluate(engine: Engine, states: StateSet, notes: list[str] | None = None, bar=None,
-             quantities=None, errors: dict | None = None
-             ) -> tuple[dict[str, np.ndarray | None], list[Throughput]]:
-    """Quantities (default: every one of the table) from one engine on the states, each timed
-    (one batch call). ``errors``, if given, receives ``(engine name, quantity) -> message``
-    for each quantity the engine raised on.
+def evaluate(engine: Engine, states: StateSet, quantities=None,
+             elapsed: dict[str, float] | None = None
+             ) -> tuple[dict[str, np.ndarray | None], dict[str, str]]:
+    """Quantities (default: every one of the table) from one engine on the states (a chunk of
+    a run), one batch call each.
+
+    Args:
+        engine: the engine.
+        states: the states.
+        quantities: the names of the quantities to compute; None: the whole table.
+        elapsed: quantity -> seconds spent, added to (for the throughput).
 
     Returns:
-        (values, throughput): quantity -> values (N, m), flattened by the quantity table
-        (hand_pose as (N, 12): R row by row, then p), or None when the engine raised (and a
-        line in ``notes``).
+        (values, errors): quantity -> values (N, m), flattened by the quantity table
+        (hand_pose as (N, 12): R row by row, then p), or None when the engine raised;
+        quantity -> what it raised.
     """
-    values, speed = {}, []
+    values, errors = {}, {}
     arrays = states.arrays()
     for q in (TABLE[k] for k in (TABLE if quantities is None else quantities)):
-        method = getattr(engine, q.name)
-        args = [arrays[k] for k in q.inputs]
-        try:  # first call: compiled kernels load, caches fill; not part of the throughput
-            method(*(a[:1] for a in args))
-        except (ValueError, ArithmeticError):
-            pass
         start = time.perf_counter()
         try:
-            values[q.name] = q.flatten(method(*args))
+            values[q.name] = q.flatten(getattr(engine, q.name)(*(arrays[k] for k in q.inputs)))
         except (ValueError, ArithmeticError) as exc:  # StateError is a ValueError
             values[q.name] = None
-            if notes is not None:
-                notes.append(f"{engine.name}: {q.name} failed: {exc}")
-            if errors is not None:
-                errors[(engine.name, q.name)] = f"{q.name} failed: {one_line(exc)}"
-        elapsed = time.perf_counter() - start
-        if values[q.name] is not None:
-            speed.append(Throughput(engine.name, q.name, engine.model,
-                                    1e6 * elapsed / states.count, states.count))
-        if bar is not None:
-            bar.update(1)
-    if notes is not None:  # what the library warned about while computing (MuJoCo's engine)
-        notes.extend(f"{engine.name}: warned while computing: {w}"
-                     for w in getattr(engine, "warnings", ()))
-    return values, speed
+            errors[q.name] = f"{q.name} failed: {one_line(exc)}"
+        if elapsed is not None:
+            elapsed[q.name] = elapsed.get(q.name, 0.0) + time.perf_counter() - start
+    return values, errors
+
+
+def _warm_up(engine: Engine, states: StateSet, quantities) -> None:
+    """One state through every quantity: compiled kernels load and caches fill, outside the
+    timed calls."""
+    arrays = states.arrays()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for q in (TABLE[k] for k in quantities):
+            try:
+                getattr(engine, q.name)(*(arrays[k][:1] for k in q.inputs))
+            except (ValueError, ArithmeticError):
+                pass
 
 
 def arm_effort_scale(arm: Arm) -> float:
@@ -365,39 +368,40 @@ def arm_effort_scale(arm: Arm) -> float:
     return float(max(si.mass.sum() * rho**2 + spin, si.mass.sum()))
 
 
+def compare_chunk(acc: Accumulator, start: int, va: dict, vb: dict, states: StateSet, *,
+                  arm_scale: float = 0.0) -> np.ndarray:
+    """Add one chunk of two engines' :func:`evaluate` values to the comparison ``acc`` of one
+    quantity: efforts are also judged against the effort of a unit acceleration (the larger of
+    the mass matrices' and ``arm_scale``, :func:`arm_effort_scale` of the arms, fixed on the
+    first chunk), forward dynamics through the mass matrix (:mod:`validation.compare`).
+
+    Returns:
+        The chunk's per-state relative errors.
+    """
+    spec = TABLE[acc.quantity]
+    x, y = va.get(acc.quantity), vb.get(acc.quantity)
+    W = [v.get(spec.weight) for v in (va, vb)] if spec.weight else []
+    weight = None
+    if any(w is None for w in W):
+        x = y = None
+    elif W and x is not None:
+        weight = 0.5 * (W[0] + W[1])
+        weight = weight.reshape(len(weight), x.shape[1], x.shape[1])
+    scale = 0.0
+    if spec.effort and acc.floor is None:
+        scale = max(unit_acceleration_effort([va.get("mass_matrix"), vb.get("mass_matrix")]),
+                    arm_scale)
+    return acc.add(start, x, y, states.arrays(), scale=scale, weight=weight)
+
+
 def compare_pair(quantity: str, a: str, b: str, va: dict, vb: dict, *, model: str,
                  tolerance: float, states: StateSet, arm_scale: float = 0.0
                  ) -> QuantityComparison:
     """Compare engines ``a`` and ``b`` (names) on one quantity, from their :func:`evaluate`
-    values: efforts are also judged against the effort of a unit acceleration (the larger of
-    the mass matrices' and ``arm_scale``, :func:`arm_effort_scale` of the arms), forward dynamics
-    through the mass matrix (:mod:`validation.compare`)."""
-    x, y = va.get(quantity), vb.get(quantity)
-    spec = TABLE[quantity]
-    W = [v.get(spec.weight) for v in (va, vb)] if spec.weight else []
-    if x is None or y is None or any(w is None for w in W):
-        return _failed(quantity, a, b, model, tolerance, states)
-    scale = 0.0
-    if spec.effort:
-        scale = max(unit_acceleration_effort([va.get("mass_matrix"), vb.get("mass_matrix")]),
-                    arm_scale)
-    weight = None
-    if W:
-        weight = 0.5 * (W[0] + W[1])
-        weight = weight.reshape(len(weight), x.shape[1], x.shape[1])
-    return compare_values(quantity, x, y, engine_a=a, engine_b=b, model=model,
-                          tolerance=tolerance, states=states.arrays(), seed=states.seed,
-                          scale=scale, weight=weight)
-
-
-def _failed(quantity, a, b, model, tolerance, states: StateSet) -> QuantityComparison:
-    """A comparison where one engine produced nothing."""
-    return QuantityComparison(
-        quantity=quantity, engine_a=a, engine_b=b, model=model, tolerance=tolerance,
-        max_abs=np.inf, max_rel=np.inf, passed=False, rel_errors=np.full(states.count, np.inf),
-        worst_index=0,
-        worst_state={k: states.arrays()[k][0].tolist() for k in TABLE[quantity].inputs},
-        seed=states.seed)
+    values on all of ``states`` at once (a run compares chunk by chunk, :func:`compare_chunk`)."""
+    acc = Accumulator(quantity, a, b, model=model, tolerance=tolerance, seed=states.seed)
+    compare_chunk(acc, 0, va, vb, states, arm_scale=arm_scale)
+    return acc.result()
 
 
 def validate(
@@ -406,15 +410,21 @@ def validate(
     states: int = 10_000,
     seed: int = 0,
     tolerance: float = 1e-9,
-    progress: bool = True,
+    progress=True,
     base_link: str | None = None,
     tip_link: str | None = None,
     worked: bool = True,
     command: str | None = None,
     engines=None,
     allow_missing: tuple[str, ...] | list[str] = (),
+    save_states: str | Path | None = None,
 ) -> ValidationRun:
     """Run the engines on the same random states and compare them, every pair, every quantity.
+
+    The states are drawn, evaluated and compared a chunk at a time
+    (:func:`validation.states.state_chunks`): the run keeps only what the report needs (each
+    comparison's histogram, maxima and worst state, :class:`validation.compare.Accumulator`),
+    so its memory does not grow with ``states``.
 
     Args:
         models: model arguments: paths to ZRP (``.toml``), URDF or MJCF (``.xml``, ``.mjcf``)
@@ -424,7 +434,8 @@ def validate(
         states: number of random states (>= 1).
         seed: seed of the states (:func:`validation.states.state_set` on the first model).
         tolerance: relative tolerance (see :mod:`validation.compare` for the error measure).
-        progress: show a progress bar on stderr.
+        progress: show a progress bar on stderr; or a ``tqdm`` bar to advance (left open, so
+            that the caller's next phase can follow on it).
         base_link, tip_link: URDF/MJCF: the chain's first and last link (body).
         worked: include the paper's worked example when the paper's arm is validated.
         command: the command line to record (default: rebuilt from the arguments).
@@ -435,6 +446,8 @@ def validate(
         allow_missing: engines (registry names such as ``"mujoco"``, or names in the run such
             as ``"mujoco[a.urdf]"``) whose absence is accepted: still recorded and stated, but
             the run is not incomplete for it (:mod:`validation.coverage`).
+        save_states: an ``.npz`` file for the raw arrays (states and per-state relative errors,
+            :mod:`validation.raw`); None: none are kept.
 
     Raises:
         ModelError: a model that cannot be read, or models with different joint counts.
@@ -442,8 +455,6 @@ def validate(
             engine that is unknown or not installed (naming it); an ``allow_missing`` entry
             that names no registered engine.
     """
-    from tqdm import tqdm
-
     if states < 1:
         raise ValueError(f"states must be >= 1, got {states}")
     if seed < 0:
@@ -457,84 +468,130 @@ def validate(
         specs, unavailable = registry.select(engines), {}
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
+    bar = progress if hasattr(progress, "update") else progress_bar(states, not progress)
+    bar.set_description_str("zrp validate: loading models")
     args = list(models) or [None]
     loaded = [load_model(a, base_link=base_link, tip_link=tip_link) for a in args]
     _unique_names(loaded)
     if len({m.arm.n for m in loaded}) > 1:
         raise ModelError("models describe different arms: "
                          + ", ".join(f"{m.name} has {m.arm.n} joints" for m in loaded))
+    bar.set_description_str("zrp validate: building engines")
     built_of = {m.name: build_engines(m, specs) for m in loaded}
     built = [b for m in loaded for b in built_of[m.name]]
-    s = state_set(loaded[0].arm.to_si(), states, seed)
-
-    pairs = list(itertools.combinations(built, 2))
-    bar = tqdm(total=sum(len(b.spec.quantities) for b in built) + len(pairs),
-               desc="zrp validate", unit="step", file=sys.stderr, disable=not progress,
-               leave=False, delay=0.5)
-    values, throughput, reasons = {}, [], {}
     notes_of = {m.name: m.notes for m in loaded}
-    for b in built:
-        e = b.engine
-        values[e.name], speed = evaluate(e, s, notes_of[e.model], bar, b.spec.quantities,
-                                         reasons)
-        throughput.extend(speed)
-    # an engine without values of a quantity (or of the matrix it is weighted by) is not
-    # compared on it: a gap in the coverage, not a disagreement
+    scale_of = {m.name: arm_effort_scale(m.arm) for m in loaded}
+    accs = []
+    for q in TABLE:
+        for x, y in itertools.combinations(built, 2):
+            a, b = x.engine, y.engine
+            if q not in x.spec.quantities or q not in y.spec.quantities:
+                continue
+            accs.append((Accumulator(
+                q, a.name, b.name, seed=seed,
+                model=a.model if a.model == b.model else f"{a.model} vs {b.model}",
+                tolerance=max(x.spec.tolerance(q, tolerance), y.spec.tolerance(q, tolerance))),
+                a, b))
+    raw = None
+    if save_states is not None:
+        raw = RawWriter(save_states, states, loaded[0].arm.n,
+                        [f"{acc.quantity}: {acc.engine_a} vs {acc.engine_b}" for acc, _, _ in accs])
+    elapsed = {b.engine.name: {} for b in built}
+    reasons: dict = {}  # (engine name, quantity) -> why it has no values (said once)
+    try:
+        bar.set_description_str("zrp validate: comparing")
+        for start, chunk in state_chunks(loaded[0].arm.to_si(), states, seed):
+            values = {}
+            if start == 0:
+                first = chunk
+            for b in built:
+                e = b.engine
+                if start == 0:
+                    _warm_up(e, chunk, b.spec.quantities)
+                values[e.name], errors = evaluate(e, chunk, b.spec.quantities, elapsed[e.name])
+                for q, why in errors.items():
+                    if (e.name, q) not in reasons:
+                        reasons[(e.name, q)] = why
+                        notes_of[e.model].append(f"{e.name}: {why}")
+            rel = [compare_chunk(acc, start, values[a.name], values[b.name], chunk,
+                                 arm_scale=max(scale_of[a.model], scale_of[b.model]))
+                   for acc, a, b in accs]
+            if raw is not None:
+                raw.add(chunk.arrays(), np.stack(rel, axis=1) if rel else
+                        np.zeros((chunk.count, 0)))
+            bar.update(chunk.count)
+        for b in built:  # what the library warned about while computing (MuJoCo's engine)
+            notes_of[b.engine.model].extend(f"{b.engine.name}: warned while computing: {w}"
+                                            for w in getattr(b.engine, "warnings", ()))
+        if raw is not None:
+            bar.set_description_str("zrp validate: saving states")
+            raw.close()
+            raw = None
+    finally:
+        if raw is not None:
+            raw.close(write=False)
+    # an engine without values of a quantity (or of the matrix it is weighted by) on some chunk
+    # is not compared on it: a gap in the coverage, not a disagreement
     computed = {}
     for q in TABLE:
         weight = TABLE[q].weight
         computed[q] = []
         for b in built:
-            v, name = values[b.engine.name], b.engine.name
-            if v.get(q) is None or (weight and v.get(weight) is None):
-                if (name, q) not in reasons and weight and (name, weight) in reasons:
-                    reasons[(name, q)] = reasons[(name, weight)]
+            name = b.engine.name
+            if q not in b.spec.quantities or (name, q) in reasons:
+                continue
+            if weight and (name, weight) in reasons:
+                reasons[(name, q)] = reasons[(name, weight)]
                 continue
             computed[q].append(name)
     for m in loaded:
         reasons.update({(name, None): why for name, why in m.refused.items()})
-    comparisons = []
-    scale_of = {m.name: arm_effort_scale(m.arm) for m in loaded}
-    for q in TABLE:
-        for x, y in pairs:
-            a, b = x.engine, y.engine
-            if a.name not in computed[q] or b.name not in computed[q]:
-                continue
-            model = a.model if a.model == b.model else f"{a.model} vs {b.model}"
-            tol = max(x.spec.tolerance(q, tolerance), y.spec.tolerance(q, tolerance))
-            comparisons.append(compare_pair(
-                q, a.name, b.name, values[a.name], values[b.name], model=model,
-                tolerance=tol, states=s,
-                arm_scale=max(scale_of[a.model], scale_of[b.model])))
-    bar.update(len(pairs))
-    bar.close()
+    comparisons = [acc.result() for acc, a, b in accs
+                   if a.name in computed[acc.quantity] and b.name in computed[acc.quantity]]
+    throughput = [Throughput(e.name, q, e.model, 1e6 * t / states, states)
+                  for e in (b.engine for b in built) for q, t in elapsed[e.name].items()
+                  if (e.name, q) not in reasons]
     from .causes import find_causes
 
-    # black boxes: the engines other than zrp's own recursion that compute torques
+    bar.set_description_str("zrp validate: causes")
+    # black boxes: the engines other than zrp's own recursion that compute torques; identified
+    # on the first chunk of states
     causes = find_causes(loaded, {m: [b.engine for b in bs if b.spec.name != "zrp" and
                                       "inverse_dynamics" in b.spec.quantities]
-                                  for m, bs in built_of.items()}, s, comparisons)
+                                  for m, bs in built_of.items()}, first, comparisons)
 
     expected = {f"{sp.name}[{m.name}]": sp.quantities for m in loaded for sp in specs}
     coverage = coverage_of(expected, TABLE, computed, reasons, allow_missing)
+    bar.set_description_str("zrp validate: round trips")
     trips = [t for m in loaded for t in round_trips(m)]
     example = None
     if worked and any(m.kind == "builtin" for m in loaded):
+        bar.set_description_str("zrp validate: worked example")
         m = next(m for m in loaded if m.kind == "builtin")
         example = worked_example_record(built_of[m.name])
+    if bar is not progress:
+        bar.close()
     names = [sp.name for sp in specs]
     return ValidationRun(
         command=command or _command(args, states, seed, tolerance, base_link, tip_link,
                                     None if engines is None else names),
         seed=seed, states=states, tolerance=tolerance,
         models=[m.info() for m in loaded],
-        engines=[b.info([q for q in b.spec.quantities if values[b.engine.name].get(q)
-                         is not None]) for b in built],
+        engines=[b.info([q for q in b.spec.quantities if (b.engine.name, q) not in reasons])
+                 for b in built],
         comparisons=comparisons, throughput=throughput, round_trips=trips,
         worked_example=example, started=started, duration_s=time.perf_counter() - t0,
         requested=names, unavailable=unavailable, coverage=coverage,
         causes=causes,
     )
+
+
+def progress_bar(states: int, disable: bool):
+    """The run's progress bar on stderr: states compared, the phase in its description."""
+    from tqdm import tqdm
+
+    return tqdm(total=states, desc="zrp validate", unit="state", unit_scale=True,
+                file=sys.stderr, disable=disable, leave=False, delay=0.5)
 
 
 def check_engine_names(names, what: str = "allow_missing") -> None:

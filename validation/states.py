@@ -1,16 +1,22 @@
-"""Reproducible random joint states.
+"""Reproducible random joint states, drawn in chunks.
 
-Every state set is drawn from ``numpy.random.default_rng(seed)`` in a fixed order, so that a
-state named in a report by its seed and index can be drawn again:
+A set of ``count`` states is drawn in chunks of :data:`CHUNK` states: chunk 0 from
+``numpy.random.default_rng(seed)``, chunk ``k`` from ``numpy.random.default_rng([seed, k])``,
+each in a fixed order (q, qd, qdd, then tau). A validation run holds one chunk at a time, so its
+memory does not grow with the number of states, and a state named in a report by its count,
+seed and index is drawn again from its chunk alone (:func:`state_at`):
 
 >>> from zrp.examples import puma_type
 >>> s = state_set(puma_type().to_si(), 100, seed=7)
 >>> s.state(42)["q"] == random_states(puma_type().to_si(), 100, 7)[0][42].tolist()
 True
+>>> state_at(puma_type().to_si(), 100, 7, 42) == s.state(42)
+True
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,9 +73,10 @@ def effort_scale(arm: Arm) -> np.ndarray:
 class StateSet:
     """N reproducible random states of an arm, in its units (SI when drawn on ``arm.to_si()``).
 
-    ``q``, ``qd``, ``qdd`` are exactly :func:`random_states` ``(arm, count, seed)``; ``tau`` is
-    drawn after them from the same generator, normal with standard deviation
-    :func:`effort_scale` per joint (for forward dynamics).
+    Each chunk's ``q``, ``qd``, ``qdd`` are drawn as by :func:`random_states` (a set of at most
+    :data:`CHUNK` states: exactly ``random_states(arm, count, seed)``); its ``tau`` is drawn
+    after them from the same generator, normal with standard deviation :func:`effort_scale` per
+    joint (for forward dynamics).
     """
 
     seed: int
@@ -91,14 +98,52 @@ class StateSet:
         return {k: v[index].tolist() for k, v in self.arrays().items()}
 
 
-def state_set(arm: Arm, count: int, seed: int = 0) -> StateSet:
-    """Draw a :class:`StateSet` (see there); ``count`` >= 1."""
+#: states per chunk: a validation run holds this many at a time (a 7-joint arm's mass matrices
+#: of one chunk are 4 MB per engine), and its first chunk sets the error floors
+#: (:mod:`validation.compare`); a set of at most this many is one chunk, drawn exactly as
+#: :func:`random_states`
+CHUNK = 10_000
+
+
+def _check(count: int, seed: int) -> None:
     if count < 1:
         raise StateError(f"count: must be >= 1, got {count}")
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise StateError(f"seed: must be a whole number >= 0, got {seed!r}")
-    rng = np.random.default_rng(seed)
+
+
+def _chunk(arm: Arm, count: int, seed: int, k: int) -> StateSet:
+    """Chunk ``k`` of a set of ``count`` states (module docstring)."""
+    rng = np.random.default_rng(seed if k == 0 else [seed, k])
+    size = min(CHUNK, count - k * CHUNK)
     # Same draws, same order as random_states, so that its q, qd, qdd are reproduced exactly.
-    q, qd, qdd = _draw(arm, count, rng)
-    tau = effort_scale(arm) * rng.standard_normal((count, arm.n))
+    q, qd, qdd = _draw(arm, size, rng)
+    tau = effort_scale(arm) * rng.standard_normal((size, arm.n))
     return StateSet(seed=int(seed), q=q, qd=qd, qdd=qdd, tau=tau)
+
+
+def state_chunks(arm: Arm, count: int, seed: int = 0) -> Iterator[tuple[int, StateSet]]:
+    """The set of ``count`` states chunk by chunk: ``(index of the chunk's first state,
+    chunk)``, each chunk at most :data:`CHUNK` states."""
+    _check(count, seed)
+    for k in range(-(-count // CHUNK)):
+        yield k * CHUNK, _chunk(arm, count, seed, k)
+
+
+def state_set(arm: Arm, count: int, seed: int = 0) -> StateSet:
+    """Draw a :class:`StateSet` of ``count`` >= 1 states (see there and the module docstring),
+    all of them at once."""
+    parts = [c for _, c in state_chunks(arm, count, seed)]
+    if len(parts) == 1:
+        return parts[0]
+    return StateSet(int(seed), *(np.concatenate([getattr(c, k) for c in parts])
+                                 for k in ("q", "qd", "qdd", "tau")))
+
+
+def state_at(arm: Arm, count: int, seed: int, index: int) -> dict[str, list[float]]:
+    """State ``index`` of the set of ``count`` states of ``seed``, as lists (``q``, ``qd``,
+    ``qdd``, ``tau``), drawing only its chunk: ``state_set(arm, count, seed).state(index)``."""
+    _check(count, seed)
+    if not 0 <= index < count:
+        raise StateError(f"index: must be in [0, {count}), got {index}")
+    return _chunk(arm, count, seed, index // CHUNK).state(index % CHUNK)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import math
 import os
 import signal
 import sys
@@ -75,7 +76,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("models", nargs="*", metavar="MODEL",
                    help="ZRP, URDF or MJCF descriptions of the same arm (default: the paper's)")
     p.add_argument("--robot", help="a robot from example-robot-data (ur5, panda, ...)")
-    p.add_argument("--states", type=int, default=10_000, help="random states (default 10000)")
+    p.add_argument("--states", type=whole_number, default=10_000,
+                   help="random states, e.g. 10000 or 1e4 (default 10000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--tolerance", type=float, default=1e-9,
                    help="relative tolerance (default 1e-9)")
@@ -84,6 +86,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-missing", action="append", metavar="ENGINE",
                    help="accept that ENGINE (e.g. mujoco) is not compared (still stated); "
                    "repeatable. Without it a run that leaves an engine out exits 3")
+    p.add_argument("--save-states", metavar="FILE.npz",
+                   help="also save the raw arrays (states, per-state relative errors)")
+    p.add_argument("--json", metavar="FILE", help="also write a JSON summary (for CI)")
+    p.add_argument("--junit", metavar="FILE", help="also write JUnit XML (for CI)")
+    p.add_argument("--quiet", action="store_true",
+                   help="print only the failures and the verdict line")
     _chain_arguments(p)
     p.add_argument("--engines", metavar="NAMES",
                    help="comma-separated engines to compare (default: every installed one; "
@@ -98,8 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="survey a robot collection: every URDF of example-robot-data")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output directory: index.html and one report per chain")
-    p.add_argument("--states", type=int, default=1000,
-                   help="random states per chain (default 1000)")
+    p.add_argument("--states", type=whole_number, default=1000,
+                   help="random states per chain, e.g. 1000 or 1e3 (default 1000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--tolerance", type=float, default=1e-9,
                    help="relative tolerance (default 1e-9)")
@@ -141,6 +149,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="relative change that counts as the same (default 1e-9)")
     _chain_arguments(p)
     return parser
+
+
+def whole_number(text: str) -> int:
+    """An argument that counts something: ``10000``, ``1e4`` or ``2.5e5`` (a float that is a
+    whole number, exactly); ``1.5e0`` or ``abc`` is a usage error."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        x = float(text)
+    except ValueError:
+        x = math.nan
+    if not (math.isfinite(x) and x == int(x) and abs(x) < 2**53):
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}")
+    return int(x)
 
 
 def _chain_arguments(p: argparse.ArgumentParser) -> None:

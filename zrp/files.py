@@ -72,15 +72,21 @@ def _temporary_name(directory: Path, suffix: str = ".tmp") -> Path:
     return directory / f".zrp-{secrets.token_hex(6)}{suffix}"
 
 
-def _create(path: Path, data: bytes, mode: int | None = None) -> None:
-    """Write a new file (never an existing one), 0666 less the umask unless ``mode``."""
+def _create(path: Path, data, mode: int | None = None) -> None:
+    """Write a new file (never an existing one), 0666 less the umask unless ``mode``; ``data``
+    is bytes, or a function writing them to the binary file it is given (a large output
+    streamed, never whole in memory)."""
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
         if mode is not None:
             os.fchmod(fd, mode)
-        view = memoryview(data)
-        while view:
-            view = view[os.write(fd, view):]
+        if callable(data):
+            with os.fdopen(os.dup(fd), "wb") as f:
+                data(f)
+        else:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
         os.fsync(fd)
     finally:
         os.close(fd)
@@ -91,19 +97,19 @@ def _named(exc: OSError, path: Path) -> OSError:
     return OutputError(exc.errno, exc.strerror or str(exc), str(path))
 
 
-def write_atomically(path: str | os.PathLike, data: str | bytes, *,
-                     encoding: str = "utf-8") -> None:
+def write_atomically(path: str | os.PathLike, data, *, encoding: str = "utf-8") -> None:
     """Write ``data`` to ``path`` through a temporary file in the same directory, renamed.
 
     A new file gets 0666 less the umask, a replaced file keeps its permission bits. ``str`` is
-    written in ``encoding`` exactly as given (no newline translation).
+    written in ``encoding`` exactly as given (no newline translation); ``bytes`` as they are; a
+    function is called with the open binary file and writes the content itself.
 
     Raises:
         OutputError: the file cannot be written (naming ``path``, never the temporary file).
     """
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
-    blob = _encode(data, encoding)
+    blob = data if callable(data) else _encode(data, encoding)
     try:
         mode = stat.S_IMODE(os.stat(path).st_mode)
     except OSError:
