@@ -77,10 +77,15 @@ def test_one_mass_changed_by_one_percent(tmp_path, capsys, puma):
     assert all(c.passed for c in run.comparisons if c.quantity in KINEMATICS)
     # 3 x 3 cross-model pairs for each of the four dynamics quantities
     assert len(run.failures) == 4 * 9
-    assert "disagree: mass_matrix: zrp[a.toml] vs zrp[b.toml] on model a.toml vs b.toml" in out
-    line = next(x for x in out.splitlines()
-                if x.startswith("disagree: inverse_dynamics: zrp[a.toml] vs zrp[b.toml]"))
-    assert re.search(r"worst state: seed 0, index \d+: q=\[.*\], qd=\[.*\], qdd=\[.*\]", line)
+    # one line per disagreeing quantity: its worst pair, the other eight folded
+    lines = [x for x in out.splitlines() if x.startswith("disagree: ")]
+    assert [x.split(":")[1].strip() for x in lines] == [
+        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"]
+    pair = r"\w+\[a\.toml\] vs \w+\[b\.toml\]"
+    assert all(re.match(rf"disagree: \w+: {pair} \(and 8 more pairs\) on model a\.toml vs "
+                        r"b\.toml: max relative error", x) for x in lines), lines
+    assert re.search(r"worst state: seed 0, index \d+: q=\[.*\], qd=\[.*\], qdd=\[.*\]",
+                     lines[0])
     assert "36 of 90 comparisons disagree" in out
 
 
@@ -125,7 +130,8 @@ def test_axis_flipped(tmp_path, capsys, puma):
     assert code == 1
     assert KINEMATICS <= _failing(run)
     assert _cross_model_only(run)
-    assert "disagree: hand_pose: zrp[a.toml] vs zrp[b.toml]" in out
+    assert re.search(r"^disagree: hand_pose: \w+\[a\.toml\] vs \w+\[b\.toml\] \(and 8 more",
+                     out, re.M)
 
 
 def test_urdf_with_lengths_in_millimetres(tmp_path, capsys, puma):
@@ -142,7 +148,8 @@ def test_urdf_with_lengths_in_millimetres(tmp_path, capsys, puma):
     assert KINEMATICS <= _failing(run)
     assert "mass_matrix" in _failing(run)
     assert _cross_model_only(run)
-    assert "disagree: hand_pose: zrp[a.toml] vs zrp[b.urdf]" in out
+    assert re.search(r"^disagree: hand_pose: \w+\[a\.toml\] vs \w+\[b\.urdf\] \(and 8 more",
+                     out, re.M)
     # the URDF is read by all three engines directly, and they agree among themselves
     assert {e.name for e in run.engines} >= {"zrp[b.urdf]", "pinocchio[b.urdf]",
                                              "mujoco[b.urdf]"}
@@ -155,7 +162,7 @@ def test_difference_below_tolerance_passes(tmp_path, capsys, puma):
                                "b.toml", _changed(puma, mass=mass))
     assert code == 0, out
     assert run.passed and len(run.comparisons) == len(QUANTITIES) * 15
-    assert "all 90 comparisons agree within 1e-09" in out
+    assert "agree: all 90 comparisons within 1e-09" in out
 
 
 def _physical(puma):
