@@ -162,7 +162,7 @@ def test_difference_below_tolerance_passes(tmp_path, capsys, puma):
                                "b.toml", _changed(puma, mass=mass))
     assert code == 0, out
     assert run.passed and len(run.comparisons) == len(QUANTITIES) * 15
-    assert "agree: all 90 comparisons within 1e-09" in out
+    assert "all 90 comparisons agree within 1e-09" in out
 
 
 def _physical(puma):
