@@ -308,17 +308,22 @@ def test_ci_outputs_of_a_disagreeing_run(tmp_path, capsys):
     captured = capsys.readouterr()
     assert code == 1
     out = captured.out.splitlines()
-    # one line per disagreeing quantity (its 9 pairs folded), then the verdict
-    assert [x.split(":")[1].strip() for x in out[:-1]] == [
+    # the cause (the mass that differs), one line per disagreeing quantity (its 9 pairs
+    # folded), then the verdict
+    causes = [x for x in out if x.startswith("cause: ")]
+    assert causes and out[:len(causes)] == causes
+    assert causes[0].startswith("cause: a.toml vs b.toml: joint 2 ") and "mass" in causes[0]
+    failing = out[len(causes):-1]
+    assert [x.split(":")[1].strip() for x in failing] == [
         "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"]
     assert all(x.startswith("disagree: ") and "(and 8 more pairs) on model a.toml vs b.toml"
-               in x and "worst state: seed 0, index " in x for x in out[:-1])
+               in x and "worst state: seed 0, index " in x for x in failing)
     assert out[-1] == "36 of 90 comparisons disagree"
     assert captured.err == ""
 
     d = json.loads(summary.read_text())
     assert (d["schema"], d["verdict"], d["exit_code"], d["passed"]) == (1, "disagree", 1, False)
-    assert d["states"] == 200 and d["tolerance"] == 1e-9 and d["causes"] == []
+    assert d["states"] == 200 and d["tolerance"] == 1e-9 and d["causes"] == causes
     assert d["incomplete"] == [] and d["coverage"]["gaps"] == []
     assert len(d["coverage"]["compared"]["mass_matrix"]) == 6
     assert len(d["comparisons"]) == 90
