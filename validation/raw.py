@@ -12,7 +12,8 @@ failed run leaves no file). Arrays of the file, for N states, n joints and C com
 >>> import tempfile
 >>> from validation.run import validate
 >>> path = Path(tempfile.mkdtemp()) / "states.npz"
->>> run = validate([], states=20, progress=False, worked=False, save_states=path)
+>>> run = validate([], states=20, progress=False, worked=False, save_states=path,
+...                engines=["zrp", "pinocchio", "mujoco"])
 >>> raw = np.load(path)
 >>> raw["q"].shape, raw["rel_errors"].shape, str(raw["comparisons"][0])
 ((20, 6), (20, 18), 'inverse_dynamics: zrp[puma-type] vs pinocchio[puma-type]')
