@@ -159,9 +159,9 @@ def test_not_installed_engines_are_named(monkeypatch, tmp_path, capsys):
     # the default run names what it leaves out
     report = tmp_path / "d"
     assert main(["validate", "--states", "5", "--report", str(report), "--no-progress"]) == 0
-    out = capsys.readouterr().out
+    err = capsys.readouterr().err  # notes go to stderr
     assert "note: engine drake not compared: Drake is not installed (pip install 'zrp[drake]')" \
-        in out
+        in err
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert "drake" not in run.requested and "drake" in run.unavailable
     assert np.all([e.kind != "drake" for e in run.engines])
