@@ -1,4 +1,4 @@
-"""Throughput of zrp's batched dynamics against Pinocchio and MuJoCo called per state (issue 8).
+"""Throughput of zrp's batched dynamics against Pinocchio and MuJoCo called per state.
 
 On the paper's arm (Tables 1, 2) and on the UR5 of example-robot-data, on the same random
 states, this times
@@ -12,6 +12,8 @@ zrp (one batched call)                per state from Python
 ``mass_matrix_and_bias``              ``crba`` + ``nonLinearEffects``
 ``mass_matrix`` + ``bias_forces``     ``crba`` + ``nonLinearEffects``
 ``forward_dynamics``                  ``pinocchio.aba``, ``mujoco.mj_forward``
+``inverse_dynamics_derivatives``      ``pinocchio.computeRNEADerivatives``
+``forward_dynamics_derivatives``      ``pinocchio.computeABADerivatives``
 ====================================  ===============================================
 
 and prints microseconds per state, the ratios (engine time / zrp time: how many times zrp's
@@ -48,6 +50,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import zrp  # noqa: E402
 from validation.states import random_states  # noqa: E402
+from zrp.derivatives import (  # noqa: E402
+    forward_dynamics_derivatives,
+    inverse_dynamics_derivatives,
+)
 from zrp.direct_dynamics import (  # noqa: E402
     bias_forces,
     forward_dynamics,
@@ -56,8 +62,10 @@ from zrp.direct_dynamics import (  # noqa: E402
 )
 from zrp.inverse_dynamics import inverse_dynamics  # noqa: E402
 
-# Targets of issue 8 (ratios on a 2-core machine, batches of 100,000 states).
-TARGETS = {"inverse_dynamics/rnea": 3.0, "forward_dynamics/aba": 2.0, "mass_matrix/crba": 1.0}
+# Targets (ratios on a 2-core machine, batches of 100,000 states).
+TARGETS = {"inverse_dynamics/rnea": 3.0, "forward_dynamics/aba": 2.0, "mass_matrix/crba": 1.0,
+           "inverse_dynamics_derivatives/computeRNEADerivatives": 3.0,
+           "forward_dynamics_derivatives/computeABADerivatives": 2.0}
 SINGLE_STATE_TARGET_US = 50.0
 
 
@@ -150,6 +158,22 @@ class Pinocchio:
             if out is not None:
                 out[i] = qdd
 
+    def rnea_derivatives(self, q, qd, qdd, out=None):
+        """d tau / d q, d tau / d qd per state (``out``: two (N, n, n) arrays)."""
+        pin, m, d = self.pin, self.model, self.data
+        for i, (a, b, c) in enumerate(zip(q, qd, qdd, strict=True)):
+            dq, dv, _ = pin.computeRNEADerivatives(m, d, a, b, c)
+            if out is not None:  # views of d: copied before the next call
+                out[0][i], out[1][i] = dq, dv
+
+    def aba_derivatives(self, q, qd, tau, out=None):
+        """d qdd / d q, d qdd / d qd, M^-1 per state (``out``: three (N, n, n) arrays)."""
+        pin, m, d = self.pin, self.model, self.data
+        for i, (a, b, c) in enumerate(zip(q, qd, tau, strict=True)):
+            dq, dv, minv = pin.computeABADerivatives(m, d, a, b, c)
+            if out is not None:
+                out[0][i], out[1][i], out[2][i] = dq, dv, minv
+
 
 class Mujoco:
     """MuJoCo's mj_inverse and mj_forward, one call per state (qpos, qvel, ... set each time)."""
@@ -240,6 +264,8 @@ def bench_arm(name, arm, pinocchio: Pinocchio, mujoco: Mujoco | None, notes, sta
     mass_matrix_and_bias(arm, q[:2], qd[:2])
     mass_matrix(arm, q[:2])
     bias_forces(arm, q[:2], qd[:2])
+    inverse_dynamics_derivatives(arm, q[:2], qd[:2], qdd[:2])
+    forward_dynamics_derivatives(arm, q[:2], qd[:2], tau[:2])
 
     zrp_calls = {
         "inverse_dynamics": lambda: inverse_dynamics(arm, q, qd, qdd),
@@ -249,6 +275,8 @@ def bench_arm(name, arm, pinocchio: Pinocchio, mujoco: Mujoco | None, notes, sta
         "mass_matrix + bias_forces": lambda: (mass_matrix(arm, q),
                                               bias_forces(arm, q, qd)),
         "forward_dynamics": lambda: forward_dynamics(arm, q, qd, tau),
+        "inverse_dynamics_derivatives": lambda: inverse_dynamics_derivatives(arm, q, qd, qdd),
+        "forward_dynamics_derivatives": lambda: forward_dynamics_derivatives(arm, q, qd, tau),
     }
     us = 1e6 / states
     ours = {k: best_time(f, repeat) * us for k, f in zrp_calls.items()}
@@ -264,6 +292,10 @@ def bench_arm(name, arm, pinocchio: Pinocchio, mujoco: Mujoco | None, notes, sta
         ("mass_matrix + bias_forces", "crba + nonLinearEffects"):
             lambda: pinocchio.crba_nle(pq, pqd),
         ("forward_dynamics", "pinocchio.aba"): lambda: pinocchio.aba(pq, pqd, ptau),
+        ("inverse_dynamics_derivatives", "pinocchio.computeRNEADerivatives"):
+            lambda: pinocchio.rnea_derivatives(pq, pqd, pqdd),
+        ("forward_dynamics_derivatives", "pinocchio.computeABADerivatives"):
+            lambda: pinocchio.aba_derivatives(pq, pqd, ptau),
     }
     if mujoco is not None:
         engines[("inverse_dynamics", "mujoco.mj_inverse")] = lambda: mujoco.inverse(q, qd, qdd)
@@ -280,6 +312,16 @@ def bench_arm(name, arm, pinocchio: Pinocchio, mujoco: Mujoco | None, notes, sta
     pinocchio.aba(pq[:k], pqd[:k], ptau[:k], out=qdd_pin)
     qdd_zrp = forward_dynamics(arm, q[:k], qd[:k], tau[:k])
     checks.append(("qdd", "pinocchio.aba", rel_diff(qdd_zrp, qdd_pin)))
+    n = arm.n
+    d_pin = [np.empty((k, n, n)) for _ in range(5)]
+    pinocchio.rnea_derivatives(pq[:k], pqd[:k], pqdd[:k], out=d_pin[:2])
+    pinocchio.aba_derivatives(pq[:k], pqd[:k], ptau[:k], out=d_pin[2:])
+    d_zrp = (*inverse_dynamics_derivatives(arm, q[:k], qd[:k], qdd[:k]),
+             *forward_dynamics_derivatives(arm, q[:k], qd[:k], tau[:k]))
+    for what, mine, ref in zip(("dtau/dq", "dtau/dqd", "dqdd/dq", "dqdd/dqd", "dqdd/dtau"),
+                               d_zrp, d_pin, strict=True):
+        engine = "computeRNEADerivatives" if what.startswith("dtau") else "computeABADerivatives"
+        checks.append((what, engine, rel_diff(mine, ref)))
     if mujoco is not None:
         tau_mj = np.empty((k, arm.n))
         mujoco.inverse(q[:k], qd[:k], qdd[:k], out=tau_mj)
@@ -297,13 +339,13 @@ def bench_arm(name, arm, pinocchio: Pinocchio, mujoco: Mujoco | None, notes, sta
           f"best of {repeat}")
     for note in notes:
         print(f"  note: {note}")
-    print(f"  {'zrp function':<27} {'us/state':>9} {'1 core':>8}   {'engine, per state':<27} "
+    print(f"  {'zrp function':<29} {'us/state':>9} {'1 core':>8}   {'engine, per state':<34} "
           f"{'us/state':>9} {'ratio':>7} {'1 core':>7}")
     ratios = {}
     for (fn, engine), t in theirs.items():
         ratio, ratio_1 = t / ours[fn], t / ours_1[fn]
         ratios[f"{fn}/{engine.split('.')[-1]}"] = ratio
-        print(f"  {fn:<27} {ours[fn]:>9.3f} {ours_1[fn]:>8.3f}   {engine:<27} {t:>9.3f} "
+        print(f"  {fn:<29} {ours[fn]:>9.3f} {ours_1[fn]:>8.3f}   {engine:<34} {t:>9.3f} "
               f"{ratio:>6.1f}x {ratio_1:>6.1f}x")
     print(f"  single state (median, best): zrp.inverse_dynamics {lat_id[0]:.1f}, {lat_id[1]:.1f}"
           f" us; zrp.forward_dynamics {lat_fd[0]:.1f}, {lat_fd[1]:.1f} us; "
@@ -355,7 +397,7 @@ def main(argv: list[str] | None = None) -> int:
         results[name] = bench_arm(name, arm, pin_engine, mj_engine, notes, args.states,
                                   args.repeat, args.seed)
 
-    print("\ntargets (issue 8): " + "; ".join(f"{k} >= {v:g}x" for k, v in TARGETS.items())
+    print("\ntargets: " + "; ".join(f"{k} >= {v:g}x" for k, v in TARGETS.items())
           + f"; single-state inverse_dynamics < {SINGLE_STATE_TARGET_US:g} us")
     for name, ratios in results.items():
         verdicts = [f"{k} {ratios[k]:.1f}x {'ok' if ratios[k] >= v else 'MISSED'}"
