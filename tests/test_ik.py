@@ -376,3 +376,30 @@ def test_rotation_vector_inverts_eq_1b_at_every_angle():
 def test_docstring_examples():
     result = doctest.testmod(importlib.import_module("zrp.ik"))
     assert result.attempted >= 4 and result.failed == 0
+
+
+# Poses of the Panda checked with limits=True (random configurations within its limits).
+PANDA_POSES = 25
+
+
+def test_limits_keep_panda_solutions_within_its_urdf_limits():
+    # From the zero position (outside the Panda's range: joint 4 stops at -0.07 rad) most
+    # solutions leave the URDF's limits; with limits=True every one is within them, as
+    # Pinocchio reads them from the file, and reaches its pose.
+    from converters import robots
+
+    arm = robots.load_robot("panda")
+    model = pin.buildModelFromUrdf(str(robots.robot_path("panda")))
+    lower, upper = model.lowerPositionLimit[:7], model.upperPositionLimit[:7]
+    q, _, _ = random_states(arm, PANDA_POSES, seed=21)
+    R, p = zrp.forward_kinematics(arm, q)
+    free = inverse_kinematics(arm, R, p, np.zeros(7))
+    assert np.any((free < lower) | (free > upper))
+    sol = inverse_kinematics(arm, R, p, np.zeros(7), limits=True)
+    assert np.all((sol >= lower) & (sol <= upper))
+    R_s, p_s = zrp.forward_kinematics(arm, sol)
+    np.testing.assert_allclose(p_s, p, atol=IK_TOL + FK_ROUNDOFF)
+    np.testing.assert_allclose(R_s, R, atol=IK_TOL + FK_ROUNDOFF)
+    # a pose alone gets the solution it gets in the batch
+    np.testing.assert_array_equal(
+        inverse_kinematics(arm, R[3], p[3], np.zeros(7), limits=True), sol[3])

@@ -323,6 +323,25 @@ def test_cli_writes_the_samples(tmp_path, capsys):
     assert len(notes) == 1 and "triangle inequality" in notes[0]
 
 
+@pytest.mark.parametrize("dt, steps, message", [
+    ("2", 1, "--dt 2 s longer than --t-end 1 s; 1 equal step of 1 s, ending exactly at --t-end"),
+    ("0.3", 4, "--dt 0.3 s does not divide --t-end 1 s; 4 equal steps of 0.25 s"),
+    ("0.25", 4, None),
+])
+def test_cli_says_when_it_changes_the_step(tmp_path, capsys, dt, steps, message):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", str(zrp.examples.path()), "--t-end", "1", "--dt", dt,
+                 "--out", str(out), "--no-progress"]) == 0
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert table.shape[0] == steps + 1 and table[-1, 0] == 1.0
+    said = [x for x in capsys.readouterr().err.splitlines() if "step changed" in x]
+    if message is None:
+        assert said == []
+    else:
+        assert len(said) == 1 and said[0].startswith("zrp simulate: note: step changed: ")
+        assert message in said[0]
+
+
 @pytest.mark.parametrize("extra, message", [
     (["--torque", "1,2,3"], "--torque has 3 values"),
     (["--q0", "0,0,x,0,0,0"], "--q0: not a number"),

@@ -78,6 +78,8 @@ _HOMOTOPY_STEPS = 8
 # where damped Newton and the continuation both stall, and their generator's seed.
 _RESTART_RADII = (0.3, 0.3, 0.3, 0.3, 1.0, 1.0, 1.0, 1.0, np.pi, np.pi, np.pi, np.pi)
 _RESTART_SEED = 0
+# Within joint limits, this many more starts drawn uniformly over the joints' ranges.
+_BOX_STARTS = 24
 # Default largest change of a scaled joint value (rad, or length / L) between two samples of a
 # path before follow_path reports a jump to another branch.
 MAX_JUMP = 0.5
@@ -148,8 +150,12 @@ def _pose_error(arm, R_t, p_t, q):
     return e_p, e_o, f
 
 
-def _newton(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
+def _newton(arm: Arm, R_t, p_t, q, tol: float, max_iter: int, bounds=None):
     """Damped Newton (Levenberg-Marquardt) on flat batches; returns q, e_p, e_o, converged.
+
+    With ``bounds`` (lower, upper joint values, each (n,), infinite where a joint has no
+    limit), q starts and stays inside: each step is projected onto the box (the projected
+    Newton method), and a step is accepted only if the projected point lowers the cost.
 
     Per state, with the scaled Jacobian J_s = U diag(s) V^T (SVD), the step is the damped
     least-squares solution of J_s dx = e_s, i.e. of (J_s^T J_s + lambda I) dx = J_s^T e_s:
@@ -178,6 +184,8 @@ def _newton(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
     def converged(e_p, e_o):
         return (np.linalg.norm(e_p, axis=-1) <= tol) & (np.linalg.norm(e_o, axis=-1) <= tol)
 
+    if bounds is not None:
+        q = np.clip(q, *bounds)
     e_s, J_s, cost, e_p, e_o = evaluate(R_t, p_t, q)
     lam = np.full(N, _LAMBDA_START)
     stalled = np.zeros(N, bool)
@@ -192,6 +200,8 @@ def _newton(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
         Ute = np.einsum("nik,ni->nk", U, e_s[active])
         dx = np.einsum("nkj,nk->nj", Vt, gain * Ute)
         q_try = q[active] + dx * scale
+        if bounds is not None:
+            q_try = np.clip(q_try, *bounds)
         es_t, Js_t, cost_t, ep_t, eo_t = evaluate(R_t[active], p_t[active], q_try)
         ok = cost_t < cost[active]
         acc = active[ok]
@@ -205,7 +215,7 @@ def _newton(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
     return q, e_p, e_o, converged(e_p, e_o)
 
 
-def _homotopy(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
+def _homotopy(arm: Arm, R_t, p_t, q, tol: float, max_iter: int, bounds=None):
     """Newton along a straight pose path from the start's own pose to the target.
 
     The start pose (R_0, h_0) = FK(q0) moves to the target in ``_HOMOTOPY_STEPS`` equal steps
@@ -230,7 +240,7 @@ def _homotopy(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
             p_s = h_0[live] + s * (p_t[live] - h_0[live])
         else:
             R_s, p_s = R_t[live], p_t[live]
-        q_s, ep_s, eo_s, ok_s = _newton(arm, R_s, p_s, q[live], tol, max_iter)
+        q_s, ep_s, eo_s, ok_s = _newton(arm, R_s, p_s, q[live], tol, max_iter, bounds)
         q[live] = q_s
         if step == _HOMOTOPY_STEPS:
             e_p[live], e_o[live], ok[live] = ep_s, eo_s, ok_s
@@ -238,7 +248,7 @@ def _homotopy(arm: Arm, R_t, p_t, q, tol: float, max_iter: int):
     return q, e_p, e_o, ok
 
 
-def _restarts(arm: Arm, R_t, p_t, q0, tol: float, max_iter: int):
+def _restarts(arm: Arm, R_t, p_t, q0, tol: float, max_iter: int, bounds=None):
     """Damped Newton from ``_RESTART_RADII`` random starts about each q0, nearest solution kept.
 
     The last resort where Newton from q0 and the continuation both stall: a local minimum of
@@ -254,9 +264,17 @@ def _restarts(arm: Arm, R_t, p_t, q0, tol: float, max_iter: int):
     rng = np.random.default_rng(_RESTART_SEED)
     # the same K offsets for every state: a pose's result does not depend on its batch
     z = rng.uniform(-1.0, 1.0, (K, 1, n)) * np.asarray(_RESTART_RADII)[:, None, None]
-    starts = (q0[None] + z * scale).reshape(K * N, n)
+    starts = q0[None] + z * scale
+    if bounds is not None:
+        # within joint limits, also starts spread over the whole range: the solutions near
+        # q0 may all lie outside it
+        lo, hi = (np.where(np.isfinite(b), b, q0 + side * np.pi * scale)
+                  for b, side in zip(bounds, (-1, 1), strict=True))
+        starts = np.concatenate([starts, lo + (hi - lo) * rng.random((_BOX_STARTS, 1, n))])
+        K += _BOX_STARTS
+    starts = starts.reshape(K * N, n)
     q, e_p, e_o, ok = _newton(
-        arm, np.tile(R_t, (K, 1, 1)), np.tile(p_t, (K, 1)), starts, tol, max_iter
+        arm, np.tile(R_t, (K, 1, 1)), np.tile(p_t, (K, 1)), starts, tol, max_iter, bounds
     )
     q, e_p, e_o, ok = (a.reshape((K, N) + a.shape[1:]) for a in (q, e_p, e_o, ok))
     distance = np.where(ok, np.linalg.norm((q - q0[None]) / scale, axis=-1), np.inf)
@@ -267,14 +285,16 @@ def _restarts(arm: Arm, R_t, p_t, q0, tol: float, max_iter: int):
     return q[best, i], e_p[best, i], e_o[best, i], ok[best, i]
 
 
-def _solve(arm: Arm, R_t, p_t, q0, tol: float, max_iter: int):
-    """Damped Newton from q0; where it stalls, continuation from q0's pose, then restarts."""
-    q, e_p, e_o, ok = _newton(arm, R_t, p_t, q0.copy(), tol, max_iter)
+def _solve(arm: Arm, R_t, p_t, q0, tol: float, max_iter: int, bounds=None):
+    """Damped Newton from q0; where it stalls, continuation from q0's pose, then restarts
+    (all within ``bounds``, if given: see :func:`_newton`)."""
+    q, e_p, e_o, ok = _newton(arm, R_t, p_t, q0.copy(), tol, max_iter, bounds)
     for fallback in (_homotopy, _restarts):
         if ok.all():
             break
         bad = np.flatnonzero(~ok)
-        q_f, ep_f, eo_f, ok_f = fallback(arm, R_t[bad], p_t[bad], q0[bad].copy(), tol, max_iter)
+        q_f, ep_f, eo_f, ok_f = fallback(arm, R_t[bad], p_t[bad], q0[bad].copy(), tol, max_iter,
+                                         bounds)
         better = bad[ok_f]
         q[better], e_p[better], e_o[better], ok[better] = (
             q_f[ok_f], ep_f[ok_f], eo_f[ok_f], True)
@@ -299,8 +319,28 @@ def _check_pose(arm: Arm, R, p, q0):
 # -- joint values ------------------------------------------------------------------------------
 
 
+def joint_bounds(arm: Arm) -> tuple[np.ndarray, np.ndarray]:
+    """The arm's joint limits as (lower, upper), each (n,): infinite where unknown."""
+    lo = np.where(np.isfinite(arm.limits[:, 0]), arm.limits[:, 0], -np.inf)
+    hi = np.where(np.isfinite(arm.limits[:, 1]), arm.limits[:, 1], np.inf)
+    return lo, hi
+
+
+def _into_limits(arm: Arm, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Revolute joint values moved by whole turns into their range where a turn brings them
+    in (the same rotation), so that a start or a wrapped solution is not clipped needlessly."""
+    turn = 2 * np.pi
+    k = np.ceil((lo - q) / turn)  # fewest turns up to reach lo (0 where already above)
+    k = np.where(np.isfinite(k) & (k > 0), k, 0.0)
+    down = np.floor((hi - q) / turn)
+    k = np.where(np.isfinite(down) & (down < 0), down, k)
+    moved = q + k * turn
+    inside = (moved >= lo) & (moved <= hi)
+    return np.where(~arm.prismatic & inside, moved, q)
+
+
 def inverse_kinematics(
-    arm: Arm, R, p, q0, *, tol: float = TOL, max_iter: int = MAX_ITER
+    arm: Arm, R, p, q0, *, tol: float = TOL, max_iter: int = MAX_ITER, limits: bool = False
 ) -> np.ndarray:
     """Joint values that put the hand at rotation ``R`` and point ``p`` (inverse of eq 1a).
 
@@ -327,6 +367,10 @@ def inverse_kinematics(
         tol: required accuracy, in the arm's length unit for the position of h and in rad for
             the orientation (each error separately).
         max_iter: iteration limit.
+        limits: keep every joint within ``arm.limits`` where the arm has them: revolute
+            joints are first moved by whole turns into their range, then each Newton step is
+            projected onto the range (a joint may end on its limit); a pose that no solution
+            within the limits reaches from q0 raises IKError.
 
     Returns:
         q, shape ``(batch..., n)``.
@@ -340,7 +384,11 @@ def inverse_kinematics(
     """
     _check_settings(tol, max_iter)
     batch, R_t, p_t, q = _check_pose(arm, R, p, q0)
-    q, e_p, e_o, ok = _solve(arm, R_t, p_t, q, tol, max_iter)
+    bounds = None
+    if limits:
+        bounds = joint_bounds(arm)
+        q = _into_limits(arm, q, *bounds)
+    q, e_p, e_o, ok = _solve(arm, R_t, p_t, q, tol, max_iter, bounds)
     if not ok.all():
         bad = np.flatnonzero(~ok)
         i = int(bad[0])
@@ -351,7 +399,8 @@ def inverse_kinematics(
         raise IKError(
             f"inverse kinematics did not converge{many}; {where}position error {pos:.3g} "
             f"{arm.units.length}, orientation error {ang:.3g} rad (tolerance {tol:g}); "
-            f"unreachable pose or a start too far away",
+            f"unreachable pose{' within the joint limits' if limits else ''} or a start too "
+            "far away",
             residual=max(pos, ang),
             q=q.reshape(batch + (arm.n,)),
         )
@@ -404,8 +453,8 @@ def inverse_kinematics_branches(
     rng = np.random.default_rng(seed)
     L = length_scale(arm)
     half = np.where(arm.prismatic, L, np.pi)
-    lo = np.where(np.isfinite(arm.limits[:, 0]), arm.limits[:, 0], -half)
-    hi = np.where(np.isfinite(arm.limits[:, 1]), arm.limits[:, 1], half)
+    lo, hi = joint_bounds(arm)
+    lo, hi = np.where(np.isfinite(lo), lo, -half), np.where(np.isfinite(hi), hi, half)
     q = lo + (hi - lo) * rng.random((starts, arm.n))
     R_t = np.broadcast_to(R, (starts, 3, 3)).copy()
     p_t = np.broadcast_to(p, (starts, 3)).copy()

@@ -356,6 +356,17 @@ def simulate_command(args) -> int:
     arm, notes = load_any(args.arm, base_link=args.base_link, tip_link=args.tip_link)
     for note in notes:  # e.g. the paper's link 4 inertia: said once, then simulated as given
         print(f"zrp simulate: note: {note}", file=sys.stderr)
+    try:
+        steps = step_count(args.t_end, args.dt)
+    except StateError as exc:
+        raise BadInput(str(exc)) from None
+    h = args.t_end / steps
+    if abs(h - args.dt) > _STEP_RTOL * args.dt:  # said, not done silently
+        why = (f"longer than --t-end {args.t_end:g} s" if args.dt > args.t_end
+               else f"does not divide --t-end {args.t_end:g} s")
+        print(f"zrp simulate: note: step changed: --dt {args.dt:g} s {why}; {steps} equal "
+              f"step{'s' * (steps > 1)} of {h:.6g} s, ending exactly at --t-end",
+              file=sys.stderr)
     torque = _vector_option(args.torque, "--torque", arm)
     q0 = _vector_option(args.q0, "--q0", arm)
     qd0 = _vector_option(args.qd0, "--qd0", arm)
