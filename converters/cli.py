@@ -1,5 +1,9 @@
 """``zrp convert IN OUT [--base-link L] [--tip-link L]``: formats by extension.
 
+``IN`` may carry its chain, ``IN::BASE..TIP`` (:func:`converters.split_chain`); the chain rule
+is :func:`converters.import_model`'s, the same for every command. Link, joint and tool frame
+names are kept, so the chain's ends have the same names in ``OUT``.
+
 ``.toml`` (ZRP), ``.urdf``, ``.xml``/``.mjcf`` (MJCF). The output is written to a temporary file
 beside OUT and renamed onto it once the conversion has succeeded, so bad input leaves no file
 (and never a half-written one). One line is printed on success, with what the conversion did
@@ -37,13 +41,15 @@ def convert(src: Path, dst: Path, *, base_link: str | None = None,
         ModelError: unknown extensions, unreadable or invalid input, an output directory that
             does not exist.
     """
-    formats.of(src)  # an unknown input suffix is named before the output's
+    from . import import_model, split_chain
+
+    formats.of(split_chain(src)[0])  # an unknown input suffix is named before the output's
     out_fmt = formats.of(dst)
     check_output_file(dst, [src])  # before reading: never onto the input, nor into nowhere
     notes: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        arm, chain = formats.read(src, base_link=base_link, tip_link=tip_link)
+        arm, chain = import_model(src, base_link=base_link, tip_link=tip_link)
         if chain is not None:
             notes.append(f"chain {chain.base} -> {chain.tip}")
             if chain.locked:
@@ -101,7 +107,7 @@ def read_back(arm, text: str, fmt: formats.FileFormat, dst: Path) -> None:
 
 def convert_command(args: argparse.Namespace) -> int:
     """Handler of ``zrp convert`` (arguments: see :func:`zrp.cli.build_parser`)."""
-    src, dst = Path(args.input), Path(args.output)
+    src, dst = args.input, Path(args.output)
     arm, notes = convert(src, dst, base_link=args.base_link, tip_link=args.tip_link)
     line = (f"{src} -> {dst}: {arm.name!r}, {arm.n} joints ({''.join(arm.joint_types)}), "
             f"{formats.of(dst).name.upper()}")

@@ -1,9 +1,11 @@
 """ZRP <-> MJCF, and the exact MuJoCo model of an arm.
 
-Writing (:func:`to_mjcf`): the same tree as the URDF, in SI. Body ``link{k+1}`` (the link joint k
-moves) has its frame at the joint centre, base-aligned at the zero position, with the ``hinge`` or
-``slide`` joint k at its origin along u_0k and an explicit ``<inertial pos=c mass fullinertia>``;
-a massless body ``hand`` with a site ``hand`` carries the tool frame (x = u_0t, z = u_0a). The
+Writing (:func:`to_mjcf`): the same tree as the URDF, in SI, with the arm's names: a fixed body
+``arm.base_link`` at the world's origin (none when it is ``world``, MuJoCo's own name for it);
+body ``arm.link_names[k-1]`` (the link joint k moves, by default ``link{k+1}``) has its frame
+at the joint centre, base-aligned at the zero position, with the ``hinge`` or ``slide`` joint k
+at its origin along u_0k and an explicit ``<inertial pos=c mass fullinertia>``; a massless body
+``arm.tip_link`` with a site of the same name carries the tool frame (x = u_0t, z = u_0a). The
 compiler is told everything it would otherwise default: ``angle="radian"``,
 ``inertiafromgeom="false"``, ``autolimits="false"``; gravity is set; contacts are off; armature,
 damping, friction loss and stiffness are zero, so the model's dynamics is exactly the arm's.
@@ -62,6 +64,7 @@ from .tree import (
     check_names,
     fmt,
     fmt_vec,
+    link_names,
     one_line,
     principal_axes,
     read_limit,
@@ -71,8 +74,8 @@ from .tree import (
     write_limit,
 )
 
-#: name of the body and of the site carrying the tool frame in :func:`to_mjcf`'s model
-HAND = "hand"
+#: MuJoCo's name of its world body
+WORLD = "world"
 #: custom text naming the collar of a prismatic joint: ``COLLAR_TEXT + joint name``
 COLLAR_TEXT = "zrp.collar."
 #: custom numeric with the exact mass and inertia of a body written with a placeholder:
@@ -114,6 +117,7 @@ def _is_zero_link(arm: Arm, j: int) -> bool:
 
 def _plan(arm: Arm) -> list[_Body]:
     """The bodies of the arm's MJCF (arm in SI)."""
+    names = link_names(arm)[1]
     centres = arm.joint_centres
     bodies: list[_Body] = []
     pending: list[int] = []
@@ -126,7 +130,7 @@ def _plan(arm: Arm) -> list[_Body]:
         pending = []
         mass, inertia = float(arm.mass[j]), arm.inertia[j].copy()
         moments = np.linalg.eigvalsh(inertia)
-        body = _Body(f"link{j + 2}", j, joints, centres[j] - parent_origin, mass, inertia)
+        body = _Body(names[j], j, joints, centres[j] - parent_origin, mass, inertia)
         tiny = _MIN_MOMENT + _MOMENT_RTOL * max(moments.sum(), 0.0)
         if mass < _MIN_MASS or moments[0] < tiny:
             body.placeholder = True
@@ -205,6 +209,9 @@ def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
             ET.SubElement(custom, "numeric", name=EXACT_NUMERIC + b.name, data=fmt_vec(
                 [si.mass[b.link], I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
     parent = ET.SubElement(root, "worldbody")
+    if si.base_link != WORLD:
+        parent = ET.SubElement(parent, "body", name=si.base_link)
+        ET.SubElement(parent, "inertial", pos="0 0 0", mass="0", diaginertia="0 0 0")
     for b in plan:
         body = ET.SubElement(parent, "body", name=b.name, pos=fmt_vec(b.pos))
         origin = centres[b.link]
@@ -226,12 +233,12 @@ def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
                       fullinertia=fmt_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
         parent = body
     R = si.hand_rotation
-    hand = ET.SubElement(parent, "body", name=HAND, pos=fmt_vec(si.b[-1]),
+    hand = ET.SubElement(parent, "body", name=si.tip_link, pos=fmt_vec(si.b[-1]),
                          xyaxes=fmt_vec(np.concatenate([R[:, 0], R[:, 1]])))
     hand.append(ET.Comment(" the tool frame: x = u_0t, z = u_0a, at the hand point h "))
     # massless, said explicitly: Pinocchio's MJCF parser wants an inertial or a geom per body
     ET.SubElement(hand, "inertial", pos="0 0 0", mass="0", diaginertia="0 0 0")
-    ET.SubElement(hand, "site", name=HAND)
+    ET.SubElement(hand, "site", name=si.tip_link)
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n", plan
 
@@ -618,6 +625,10 @@ def import_mjcf(source, *, base_body: str | None = None, tip_body: str | None = 
     base = base_body if base_body is not None else base_link
     tip = tip_body if tip_body is not None else tip_link
     bodies, name, gravity, src, notes, m, names, joint_ids = mjcf_tree(source)
+    top = [b for b in bodies if b.parent == 0]
+    if base is None and len(top) == 1 and not top[0].joints and \
+            np.array_equal(top[0].frame, np.eye(4)):
+        base = top[0].name  # the world's frame, under the name the file gives it
     tip_frame = tip_name = None
     if tip is not None and tip not in names:
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, tip)
@@ -652,7 +663,9 @@ def from_mjcf(source, *, base_body: str | None = None, tip_body: str | None = No
 
     Args:
         source: a path, or the MJCF text itself.
-        base_body: the body whose frame is the base frame (default: the world body).
+        base_body: the body whose frame is the base frame (default: the world body, or the
+            one body fixed at the world's origin that everything else hangs from, which is
+            the same frame: the base link of a URDF as :func:`to_mjcf` writes it).
         tip_body: the hand body, or a site (default: the only leaf body below the base).
         base_link, tip_link: the same, under the names the URDF importer uses.
 

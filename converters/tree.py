@@ -427,6 +427,10 @@ def arm_from_tree(
         distal=np.array([lk.joint.kind == "prismatic" and lk.joint.distal for lk in links]),
         limits=np.array([lk.joint.limits for lk in links], dtype=float),
         joint_names=tuple(lk.joint.name for lk in links),
+        link_names=tuple(f"{lk.owner.name}_{lk.joint.name}" if lk.intermediate else lk.owner.name
+                         for lk in links),
+        base_link=chain.base,
+        tip_link=chain.tip,
         name=name,
         origin=centres[0],
         gravity=R_b.T @ np.asarray(gravity, dtype=float),
@@ -476,6 +480,23 @@ def check_names(arm: Arm, what: str) -> None:
             raise ModelError(f"{arm.source}: joint name {name!r} is used twice; {what} needs "
                              f"unique joint names")
         seen.add(name)
+
+
+def link_names(arm: Arm) -> tuple[str, list[str], str]:
+    """(base, moved links, tip): the arm's link names as a file writes them, unique.
+
+    The tip keeps its name (it names the tool frame); a moved link whose name is taken (the
+    tip is often the link the last joint moves, whose written frame is not the tool frame)
+    gets ``_link`` appended until it is free.
+    """
+    taken = {arm.base_link, arm.tip_link}
+    links = []
+    for name in arm.link_names:
+        while name in taken:
+            name += "_link"
+        taken.add(name)
+        links.append(name)
+    return arm.base_link, links, arm.tip_link
 
 
 def read_source(source) -> tuple[bytes, str, str | None]:

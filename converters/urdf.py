@@ -1,10 +1,12 @@
 """ZRP <-> URDF.
 
-Writing (:func:`to_urdf`): one link per ZRP link, all frames base-aligned at the zero position.
-The base link ``base`` carries joint 1 at ``arm.origin``; joint k's origin in link k's frame is
-the body vector b_0k (identity rotation), its axis u_0k; link k+1's ``<inertial>`` sits at the
-mass centre (origin c_0,k+1) with the inertia tensor in base axes; the hand is a fixed child link
-``hand`` at b_0,n+1 whose frame is the tool frame (x = u_0t, z = u_0a). Floats are written with
+Writing (:func:`to_urdf`): one link per ZRP link, all frames base-aligned at the zero position,
+named as the arm names them (``arm.base_link``, ``arm.link_names``, ``arm.tip_link``; by
+default ``base``, ``link2`` ... ``link{n+1}``, ``hand``). The base link carries joint 1 at
+``arm.origin``; joint k's origin in link k's frame is the body vector b_0k (identity rotation),
+its axis u_0k; link k+1's ``<inertial>`` sits at the mass centre (origin c_0,k+1) with the
+inertia tensor in base axes; the hand is a fixed child link ``arm.tip_link`` at b_0,n+1 whose
+frame is the tool frame (x = u_0t, z = u_0a). Floats are written with
 ``repr`` (lossless), always in SI.
 
 URDF cannot say everything the ZRP description does; this is how the gaps are filled:
@@ -48,6 +50,7 @@ from .tree import (
     check_names,
     fmt,
     fmt_vec,
+    link_names,
     matrix_rpy,
     read_limit,
     read_source,
@@ -55,16 +58,7 @@ from .tree import (
     write_limit,
 )
 
-#: name of the base link and of the hand link in the URDF that :func:`to_urdf` writes
-BASE_LINK = "base"
-HAND_LINK = "hand"
-
 _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
-
-
-def link_name(j: int) -> str:
-    """URDF name of ZRP link k+1 (moved by joint k = j + 1), numbered as in the paper."""
-    return f"link{j + 2}"
 
 
 # -- writing --------------------------------------------------------------------------------
@@ -95,10 +89,11 @@ def to_urdf(arm: Arm, *, continuous: bool = True) -> str:
     for msg in triangle_notes(si):
         robot.append(ET.Comment(f" {msg} (written as given; Pinocchio accepts it, MuJoCo's "
                                 f"compiler does not) "))
-    ET.SubElement(robot, "link", name=BASE_LINK)
-    parent, offset = BASE_LINK, si.origin
+    base, links, tip = link_names(si)
+    ET.SubElement(robot, "link", name=base)
+    parent, offset = base, si.origin
     for j in range(si.n):
-        child = link_name(j)
+        child = links[j]
         lo, hi = si.limits[j]
         known = np.isfinite(lo) or np.isfinite(hi)
         if si.prismatic[j]:
@@ -123,15 +118,15 @@ def to_urdf(arm: Arm, *, continuous: bool = True) -> str:
         ET.SubElement(inertial, "inertia", ixx=fmt(I[0, 0]), ixy=fmt(I[0, 1]), ixz=fmt(I[0, 2]),
                       iyy=fmt(I[1, 1]), iyz=fmt(I[1, 2]), izz=fmt(I[2, 2]))
         parent, offset = child, si.b[j]
-    hand_joint = "hand_joint"
+    hand_joint = f"{tip}_joint"
     while hand_joint in si.joint_names:
         hand_joint += "_"
     robot.append(ET.Comment(" the hand: tool frame x = u_0t, z = u_0a at the hand point h "))
     joint = ET.SubElement(robot, "joint", name=hand_joint, type="fixed")
     ET.SubElement(joint, "parent", link=parent)
-    ET.SubElement(joint, "child", link=HAND_LINK)
+    ET.SubElement(joint, "child", link=tip)
     ET.SubElement(joint, "origin", xyz=fmt_vec(offset), rpy=fmt_vec(matrix_rpy(si.hand_rotation)))
-    ET.SubElement(robot, "link", name=HAND_LINK)
+    ET.SubElement(robot, "link", name=tip)
     ET.indent(robot, space="  ")
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
 
@@ -439,13 +434,13 @@ def pinocchio_model(arm: Arm, *, continuous: bool = True):
     see :func:`pinocchio_configuration`.
 
     Returns:
-        ``(model, hand_frame_id)``: the frame of the ``hand`` link, the tool frame.
+        ``(model, hand_frame_id)``: the frame of the ``arm.tip_link`` link, the tool frame.
     """
     import pinocchio as pin
 
     model = pin.buildModelFromXML(to_urdf(arm, continuous=continuous))
     model.gravity = pin.Motion(np.asarray(arm.to_si().gravity, dtype=float), np.zeros(3))
-    return model, model.getFrameId(HAND_LINK, pin.FrameType.BODY)
+    return model, model.getFrameId(arm.tip_link, pin.FrameType.BODY)
 
 
 def pinocchio_configuration(model, q) -> np.ndarray:

@@ -101,11 +101,16 @@ def test_failed_conversion_leaves_an_existing_output_alone(tmp_path, capsys):
     ([PUMA, "out.dae"], "out.dae: unknown file type '.dae'"),
     (["absent.urdf", "out.toml"], "absent.urdf: no such file"),
     ([PUMA, "no/such/dir/out.urdf"], "out.urdf: no such directory"),
-    ([PUMA, "out.urdf", "--tip-link", "x"], "apply to URDF and MJCF files only"),
+    ([PUMA, "out.urdf", "--tip-link", "x"], "a ZRP file is one chain, from 'base' to 'hand'; it "
+                                            "has no tip link 'x'"),
+    ([PUMA, "out.urdf", "--tip-link", "hand"], None),
 ])
 def test_bad_arguments_exit_2(tmp_path, capsys, argv, message):
     argv = [a if isinstance(a, Path) else tmp_path / a for a in argv[:2]] + argv[2:]
     code, _, stderr = run(capsys, *argv)
+    if message is None:  # the ZRP file's own tip
+        assert code == 0
+        return
     assert code == 2 and message in stderr
     assert not (tmp_path / "out.urdf").exists() and not (tmp_path / "out.toml").exists()
 

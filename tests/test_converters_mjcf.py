@@ -151,7 +151,7 @@ def test_compiled_model_drops_small_products_of_inertia_which_mujoco_model_resto
                   d=[[0.2, 0, 0], [0.1, 0, 0]], mass=[1.0, 2.0], inertia=[inertia, inertia],
                   prismatic=[False, False])
     compiled = mujoco.MjModel.from_xml_string(converters.to_mjcf(arm))
-    assert compiled.body_sameframe[1:3].all()
+    assert compiled.body_sameframe[2:4].all()  # body 1 is the base
     assert _torque_error(compiled, arm) > 10 * DYNAMICS_RTOL
     assert _torque_error(converters.mujoco_model(arm).model, arm) < 1e-13
 
@@ -167,7 +167,7 @@ def test_mj_set_const_does_not_bring_the_sameframe_shortcut_back():
                   inertia=[5e-3 * np.eye(3), 5e-3 * np.eye(3), inertia],
                   prismatic=[False, False, True], gravity=[0.0, 0.0, 0.0])
     model, _ = converters.mujoco_model(arm)
-    assert not model.body_sameframe[1:4].any()
+    assert not model.body_sameframe[2:5].any()  # body 1 is the base
     assert _torque_error(model, arm) < 1e-13
 
 

@@ -51,12 +51,14 @@ def test_default_run_agrees(tmp_path, capsys):
 
 
 def test_vendor_urdf_loaded_directly_by_every_engine(tmp_path, capsys):
-    # example-robot-data's own file: zrp imports it from base_link to tool0 (the chain
-    # converters.robots gives the UR5; the file alone has three leaves)
+    # example-robot-data's own file, its chain given with the model (the file alone has three
+    # leaves; the built-in robot table is for --robot only, so the bare path is ambiguous)
     ur5 = robot_path("ur5")
     report = tmp_path / "report"
-    code = main(["validate", str(ur5), "--states", "1000", "--report", str(report),
-                 "--no-progress"])
+    assert main(["validate", str(ur5), "--report", str(report), "--no-progress"]) == 2
+    assert "ambiguous tip" in capsys.readouterr().err
+    code = main(["validate", f"{ur5}::base_link..tool0", "--states", "1000", "--report",
+                 str(report), "--no-progress"])
     out = capsys.readouterr().out
     assert code == 0, out
     run = ValidationRun.from_json((report / "run.json").read_text())
@@ -132,7 +134,7 @@ def test_bad_input_exits_2_with_one_line_and_no_report(tmp_path, capsys, case):
                 "seed": "--seed must be a non-negative integer, got -1",
                 "tolerance": "--tolerance must be a finite number >= 0",
                 "robot": "unknown robot 'r2d2'; valid: ur3, ur5",
-                "links": "--base-link and --tip-link apply to URDF and MJCF models only",
+                "links": "--base-link and --tip-link apply to model files only",
                 "report": "report.html: exists and is not a directory",
                 "fraction": "argument --states: not a whole number: '1.5e0'",
                 "json": "--json", "junit": "is a directory"}[case]

@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 
 import converters
+import validation.run
 import zrp
 from converters import robots
 from converters.tree import ConversionWarning
 from converters.urdf import import_urdf
 from validation.checks import check_arm
-from validation.compare import QUANTITIES
+from validation.compare import QUANTITIES, ValidationRun
 from validation.run import ModelFile, validate
 from validation.states import random_states
 from zrp.cli import main
@@ -125,3 +126,79 @@ def test_mujoco_warnings_go_into_the_notes(tmp_path, monkeypatch, capfd):
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     assert ("mujoco[double_pendulum.urdf]: MuJoCo warned: joint 'joint1' has equal lower and "
             "upper limits, limit ignored") in run.models[0].notes
+
+
+# -- names and chains kept ---------------------------------------------------------------------
+
+
+def _names(arm) -> tuple:
+    return arm.joint_names, arm.link_names, arm.base_link, arm.tip_link
+
+
+def test_names_are_kept_through_urdf_zrp_and_mjcf():
+    arm = converters.from_urdf(robots.robot_path("ur10"), base_link="base_link",
+                               tip_link="tool0")
+    assert _names(arm) == (
+        ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+         "wrist_2_joint", "wrist_3_joint"),
+        ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
+         "wrist_3_link"), "base_link", "tool0")
+    urdf = converters.from_urdf(converters.to_urdf(arm))
+    mjcf = converters.from_mjcf(converters.to_mjcf(arm))
+    toml = zrp.loads(zrp.dumps(arm))
+    for back in (urdf, mjcf, toml):
+        assert _names(back) == _names(arm)
+        assert back.isclose(arm, rtol=1e-12)
+
+
+def test_tip_named_like_the_link_it_ends_keeps_its_name():
+    # so100: the chain ends at the link 'gripper' the last joint moves; the written file's
+    # tool frame is 'gripper', the link whose frame is base-aligned 'gripper_link'
+    arm = converters.from_urdf(erd("so_arm_description/urdf/so100.urdf"), base_link="base",
+                               tip_link="gripper")
+    for back in (converters.from_urdf(converters.to_urdf(arm), tip_link="gripper"),
+                 converters.from_mjcf(converters.to_mjcf(arm), tip_link="gripper")):
+        assert back.tip_link == "gripper" and back.link_names[-1] == "gripper_link"
+        assert back.isclose(arm, rtol=1e-12)
+
+
+def test_converted_file_validates_against_its_source_with_the_same_tip(tmp_path, capsys):
+    urdf = robots.robot_path("ur10")
+    xml = tmp_path / "ur10.xml"
+    assert main(["convert", str(urdf), str(xml), "--tip-link", "tool0"]) == 0
+    report = tmp_path / "report"
+    code = main(["validate", str(urdf), str(xml), "--tip-link", "tool0", "--states", "200",
+                 "--report", str(report), "--no-progress"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "chain from 'world' to 'tool0'" in out
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert len(run.engines) == 6 and run.passed
+    assert all(t.passed for t in run.round_trips)
+
+
+def test_one_chain_rule_for_every_command(tmp_path, capsys):
+    # z1: the file's own chain (root to its only leaf) in show, convert and validate alike,
+    # wherever the file lies; the robot table's ends only for --robot z1
+    z1 = robots.robot_path("z1")
+    copy = tmp_path / "z1.urdf"
+    copy.write_text(z1.read_text())
+    n = converters.load_model(z1).n
+    assert validation.run.load_model(z1).arm.n == n == validation.run.load_model(copy).arm.n
+    assert main(["show", str(z1)]) == 0
+    assert f"{n} joints" in capsys.readouterr().out.splitlines()[0]
+    assert main(["convert", str(copy), str(tmp_path / "z1.toml")]) == 0
+    assert zrp.load(tmp_path / "z1.toml").n == n
+    r = robots.robot("z1")
+    assert converters.load_model(f"{z1}::{r.base_link}..{r.tip_link}").n == 6 != n
+
+
+@pytest.mark.parametrize("argument, message", [
+    ("arm.urdf::base_link", "a model's chain is written PATH::BASE..TIP"),
+])
+def test_bad_chain_argument_is_one_line_exit_2(tmp_path, capsys, argument, message):
+    code = main(["validate", str(tmp_path / argument), "--report", str(tmp_path / "r"),
+                 "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()

@@ -37,8 +37,11 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from zrp.cli import BadInput
+<<<<<<< HEAD
 from zrp.errors import printable
 from zrp.formats import BY_SUFFIX
+=======
+>>>>>>> dc6896b (Names and chains kept: link, body and tool frame names through URDF, ZRP and MJCF; one chain rule for every command; PATH::BASE..TIP per model)
 
 from .compare import QUANTITIES, QuantityComparison, ValidationRun, _jsonable
 
@@ -295,10 +298,9 @@ def validate_command(args: argparse.Namespace) -> int:
     json_file = _output_file("--json", args.json, args.models)
     junit_file = _output_file("--junit", args.junit, args.models)
     models = list(args.models)
-    files = [m for m in models if Path(m).suffix.lower() in BY_SUFFIX
-             and BY_SUFFIX[Path(m).suffix.lower()].chains]
-    if (args.base_link or args.tip_link) and not (files or args.robot):
-        raise BadInput("--base-link and --tip-link apply to URDF and MJCF models only")
+    if (args.base_link or args.tip_link) and not (models or args.robot):
+        raise BadInput("--base-link and --tip-link apply to model files only (the paper's "
+                       "arm is one chain)")
     if args.robot:
         from converters.robots import robot, robot_path
 

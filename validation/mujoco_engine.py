@@ -216,12 +216,12 @@ class MujocoEngine:
 
 def from_arm(arm, *, name: str = "mujoco", model_name: str | None = None) -> MujocoEngine:
     """MuJoCo compiling ``converters.to_mjcf(arm)`` (through ``converters.mujoco_model``, which
-    restores inertias the compiler would refuse); the tool frame is body ``hand``."""
-    from converters.mjcf import HAND, mujoco_model
+    restores inertias the compiler would refuse); the tool frame is body ``arm.tip_link``."""
+    from converters.mjcf import mujoco_model
 
     model, notes = mujoco_model(arm)
     return MujocoEngine(
-        model, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HAND), name=name,
+        model, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, arm.tip_link), name=name,
         model_name=arm.name if model_name is None else model_name,
         notes=[f"{name}: the arm written as MJCF by converters.to_mjcf, compiled by MuJoCo"]
         + [f"{name}: {x}" for x in notes],

@@ -100,62 +100,42 @@ class ModelFile:
     tip_link: str | None = None
 
 
-def known_robot(path: Path):
-    """The :mod:`converters.robots` record whose URDF ``path`` is (example-robot-data's own
-    file), or None."""
-    from converters import robots
-
-    try:
-        home = robots.robots_dir()
-    except ModelError:
-        return None
-    for r in robots.ROBOTS.values():
-        if (home / r.urdf).resolve() == path.resolve():
-            return r
-    return None
-
-
 def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None) -> _Model:
     """A model argument -> its ZRP arm and kind.
 
     Args:
-        arg: a path, a :class:`ModelFile`, an Arm, or None for the paper's arm.
-        base_link, tip_link: URDF/MJCF: the chain's ends, unless ``arg`` names its own. A URDF
-            of example-robot-data that :mod:`converters.robots` knows gets that table's links
-            when neither is given.
+        arg: a path (``PATH::BASE..TIP`` gives its own chain), a :class:`ModelFile`, an Arm,
+            or None for the paper's arm.
+        base_link, tip_link: the chain's ends, unless ``arg`` names its own; the rule is
+            :func:`converters.import_model`'s, the same for every command.
 
     Raises:
         ModelError: missing file, unknown format, or whatever the reader finds wrong.
     """
+    from converters import import_model, split_chain
+
     if arg is None:
         return _builtin()
     if isinstance(arg, Arm):
         return _Model(arg.name, arg.source, "zrp", arg)
     if isinstance(arg, ModelFile):
-        base_link = arg.base_link if arg.base_link is not None else base_link
-        tip_link = arg.tip_link if arg.tip_link is not None else tip_link
-        arg = arg.path
-    path = Path(arg)
+        path, base, tip = arg.path, arg.base_link, arg.tip_link
+    else:
+        path, base, tip = split_chain(arg)
+    base = base if base is not None else base_link
+    tip = tip if tip is not None else tip_link
+    path = Path(path)
     kind = formats.of(path).name
     if not path.is_file():
         raise ModelError(f"{path}: no such file")
-    if kind == "zrp":
-        with warnings.catch_warnings():
-            # the triangle inequality is reported with the other model checks
-            warnings.simplefilter("ignore", NonPhysicalInertiaWarning)
-            arm = formats.load(path)
-        return _Model(path.name, str(path), kind, arm, path)
-    said = []
-    if kind == "urdf" and base_link is None and tip_link is None:
-        robot = known_robot(path)
-        if robot is not None:
-            base_link, tip_link = robot.base_link, robot.tip_link
-            said.append(f"zrp[{path.name}]: example-robot-data's {robot.name}: chain from "
-                        f"{base_link!r} to {tip_link!r} (converters.robots)")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        arm, chain = formats.read(path, base_link=base_link, tip_link=tip_link)
-    said += [f"zrp[{path.name}]: {w.message}" for w in caught]
+        # the triangle inequality is reported with the other model checks
+        warnings.simplefilter("ignore", NonPhysicalInertiaWarning)
+        arm, chain = import_model(path, base_link=base, tip_link=tip)
+    said = [f"zrp[{path.name}]: {w.message}" for w in caught]
+    if chain is None:
+        return _Model(path.name, str(path), kind, arm, path, notes=said)
     note = (f"zrp[{path.name}]: imported by converters.from_{kind}: chain from "
             f"{chain.base!r} to {chain.tip!r}"
             + (f", locked: {', '.join(chain.locked)}" if chain.locked else ""))
@@ -252,8 +232,8 @@ def _has_zrp_gravity(path: Path) -> bool:
 
 def arm_difference(a: Arm, b: Arm) -> tuple[float, str]:
     """Largest difference of any numeric field of two arms relative to the field's largest
-    entry, and the field's name (``inf`` when joint counts, types, prismatic collars or which
-    limits are known differ)."""
+    entry, and the field's name (``inf`` when joint counts, types, prismatic collars, which
+    limits are known, joint names or the names of the chain's ends differ)."""
     a, b = a.to_si(), b.to_si()
     if a.n != b.n:
         return np.inf, f"{a.n} joints against {b.n}"
@@ -264,6 +244,9 @@ def arm_difference(a: Arm, b: Arm) -> tuple[float, str]:
         return np.inf, f"collar of joint {int(np.argmax(collar)) + 1}"
     if not np.array_equal(np.isfinite(a.limits), np.isfinite(b.limits)):
         return np.inf, "joint limits known for different joints"
+    for what in ("joint_names", "base_link", "tip_link"):  # a chain's names mean the same
+        if getattr(a, what) != getattr(b, what):
+            return np.inf, f"{what} {getattr(a, what)!r} against {getattr(b, what)!r}"
     fields = ("axes", "c", "d", "mass", "inertia", "origin", "gravity", "hand_axial",
               "hand_transverse")
     worst, where = 0.0, "every field"

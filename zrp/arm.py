@@ -28,6 +28,10 @@ field         paper symbol        shape        meaning
 ``hand_transverse``  u_0t         (3,)         hand's transverse unit vector
 ============  ==================  ===========  ==============================================
 
+Names, kept through the converters so that a chain's ends mean the same in every file:
+``joint_names`` (one per joint), ``link_names`` (link k+1, the one joint k moves),
+``base_link`` (link 1) and ``tip_link`` (the frame carrying the tool frame).
+
 Glossary (paper -> URDF / MJCF / Pinocchio / MuJoCo): u_0k -> ``<axis xyz>`` /
 ``joint axis`` / ``model.joints[i]`` axis / ``jnt_axis``; c, d -> ``<joint origin>`` and
 ``<inertial origin>`` / ``body pos`` and ``inertial pos`` / ``model.jointPlacements`` and
@@ -95,6 +99,9 @@ class Arm:
     distal: np.ndarray | None = None
     limits: np.ndarray | None = None
     joint_names: tuple[str, ...] | None = None
+    link_names: tuple[str, ...] | None = None
+    base_link: str = "base"
+    tip_link: str = "hand"
     name: str = "arm"
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
     gravity: np.ndarray | None = None
@@ -170,6 +177,19 @@ class Arm:
         arr(np.where(np.isinf(lim), 0.0, lim), (n, 2), "limits")  # finite ones: in range
         lim.setflags(write=False)
         set_(self, "limits", lim)
+<<<<<<< HEAD
+=======
+        names = self.joint_names
+        names = tuple(f"joint{j + 1}" for j in range(n)) if names is None else tuple(names)
+        if len(names) != n:
+            raise ModelError(f"{src}: joint names: expected {n}, got {len(names)}")
+        set_(self, "joint_names", names)
+        links = self.link_names
+        links = tuple(f"link{j + 2}" for j in range(n)) if links is None else tuple(links)
+        if len(links) != n:
+            raise ModelError(f"{src}: link names: expected {n}, got {len(links)}")
+        set_(self, "link_names", links)
+>>>>>>> dc6896b (Names and chains kept: link, body and tool frame names through URDF, ZRP and MJCF; one chain rule for every command; PATH::BASE..TIP per model)
         if not isinstance(self.units, Units):
             raise ModelError(f"{src}: units: expected zrp.Units, got {self.units!r}")
         set_(self, "origin", arr(self.origin, (3,), "origin"))

@@ -74,7 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
         "validate", help="compare zrp and the other engines on random states, write a report"
     )
     p.add_argument("models", nargs="*", metavar="MODEL",
-                   help="ZRP, URDF or MJCF descriptions of the same arm (default: the paper's)")
+                   help="ZRP, URDF or MJCF descriptions of the same arm (default: the paper's); "
+                   "PATH::BASE..TIP gives a model its own chain")
     p.add_argument("--robot", help="a robot from example-robot-data (ur5, panda, ...)")
     p.add_argument("--states", type=whole_number, default=10_000,
                    help="random states, e.g. 10000 or 1e4 (default 10000)")
@@ -169,8 +170,10 @@ def whole_number(text: str) -> int:
 
 def _chain_arguments(p: argparse.ArgumentParser) -> None:
     """--base-link/--tip-link: which chain of a URDF or MJCF file is the arm."""
-    p.add_argument("--base-link", help="URDF/MJCF: link (body) the chain starts from")
-    p.add_argument("--tip-link", help="URDF/MJCF: link (body) the chain ends at (the hand)")
+    p.add_argument("--base-link", help="URDF/MJCF: link (body) the chain starts from (a file "
+                   "argument PATH::BASE..TIP gives its own)")
+    p.add_argument("--tip-link", help="URDF/MJCF: link (body or site) the chain ends at (the "
+                   "hand)")
 
 
 def _exit_interrupted() -> None:

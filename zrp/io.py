@@ -24,9 +24,10 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-_TOP_KEYS = {"name", "units", "gravity", "origin", "hand", "joint"}
+_TOP_KEYS = {"name", "units", "gravity", "origin", "hand", "joint", "base_link", "tip_link"}
 _JOINT_KEYS = {
     "name", "type", "axis", "c", "d", "b", "weight", "mass", "inertia", "collar", "limits",
+    "link",
 }
 _HAND_KEYS = {"axial", "transverse"}
 _TYPES = {"R": False, "P": True}
@@ -144,6 +145,12 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
     gravity = doc.get("gravity")
     gravity = None if gravity is None else _vector(gravity, f"{source}: gravity")
     origin = _vector(doc.get("origin", [0.0, 0.0, 0.0]), f"{source}: origin")
+    ends = {}
+    for key in ("base_link", "tip_link"):
+        if key in doc:
+            if not isinstance(doc[key], str) or not doc[key]:
+                raise ModelError(f"{source}: {key}: expected a name, got {doc[key]!r}")
+            ends[key] = doc[key]
     hand = doc.get("hand", {})
     if not isinstance(hand, dict):
         raise ModelError(f"{source}: hand: expected a table, got {_show(hand)}")
@@ -155,7 +162,12 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
     if not isinstance(joints, list) or not joints:
         raise ModelError(f"{source}: joint: expected one or more [[joint]] tables")
     cols: dict[str, list] = {k: [] for k in ("axes", "c", "d", "mass", "inertia", "prismatic",
+<<<<<<< HEAD
                                              "distal", "limits", "names")}
+=======
+                                             "distal", "limits", "names", "links")}
+    size = 0.0
+>>>>>>> dc6896b (Names and chains kept: link, body and tool frame names through URDF, ZRP and MJCF; one chain rule for every command; PATH::BASE..TIP per model)
     for j, jd in enumerate(joints):
         jname = jd.get("name") if isinstance(jd, dict) else None
         w = lambda fld, j=j, jname=jname: _where(source, j, jname, fld)  # noqa: E731
@@ -200,7 +212,17 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
                                                w("collar"), "collar")])
         cols["limits"].append(limits)
         cols["names"].append(jname if jname is not None else f"joint{j + 1}")
+<<<<<<< HEAD
     # the physical checks (unit axes, inertias, limits, collars, names) are Arm's
+=======
+        link = jd.get("link", f"link{j + 2}")
+        if not isinstance(link, str) or not link:
+            raise ModelError(f"{w('link')}: expected a name, got {link!r}")
+        cols["links"].append(link)
+    if len(set(cols["names"])) != len(cols["names"]):
+        dup = next(x for x in cols["names"] if cols["names"].count(x) > 1)
+        raise ModelError(f"{source}: joint name {dup!r} is used twice")
+>>>>>>> dc6896b (Names and chains kept: link, body and tool frame names through URDF, ZRP and MJCF; one chain rule for every command; PATH::BASE..TIP per model)
     arm = Arm(
         axes=np.array(cols["axes"]),
         c=np.array(cols["c"]),
@@ -211,6 +233,8 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
         distal=np.array(cols["distal"]),
         limits=np.array(cols["limits"]),
         joint_names=tuple(cols["names"]),
+        link_names=tuple(cols["links"]),
+        **ends,
         name=name,
         origin=origin,
         gravity=gravity,
@@ -240,6 +264,9 @@ def dumps(arm: Arm) -> str:
         "hand": {"axial": _floats(arm.hand_axial), "transverse": _floats(arm.hand_transverse)},
         "joint": [],
     }
+    for key, default in (("base_link", "base"), ("tip_link", "hand")):
+        if getattr(arm, key) != default:
+            doc[key] = getattr(arm, key)
     for j in range(arm.n):
         inertia = arm.inertia[j]
         jd: dict[str, Any] = {
@@ -256,6 +283,8 @@ def dumps(arm: Arm) -> str:
             jd["collar"] = arm.collars[j]
         if np.any(np.isfinite(arm.limits[j])):  # one-sided limits as [-inf, upper]
             jd["limits"] = _floats(arm.limits[j])
+        if arm.link_names[j] != f"link{j + 2}":
+            jd["link"] = arm.link_names[j]
         doc["joint"].append(jd)
     return tomli_w.dumps(doc)
 

@@ -18,8 +18,9 @@ from .arm import Arm
 
 def load_any(path: str | Path, *, base_link: str | None = None,
              tip_link: str | None = None) -> tuple[Arm, list[str]]:
-    """Load an arm by file suffix (:func:`zrp.load`), collecting warnings (e.g. a
-    non-physical inertia); ``base_link``, ``tip_link`` choose the chain of a URDF or MJCF.
+    """Load an arm by file suffix, collecting warnings (e.g. a non-physical inertia); the
+    chain chosen by ``converters.import_model``'s rule (``PATH::BASE..TIP``, else
+    ``base_link``, ``tip_link``, else the file's root and only leaf).
 
     Returns:
         ``(arm, warning messages)``.
@@ -27,11 +28,11 @@ def load_any(path: str | Path, *, base_link: str | None = None,
     Raises:
         ModelError: an unknown suffix, or a file that is not a valid description.
     """
-    from .formats import load
+    import converters  # its readers (yourdfpy, mujoco) are imported when used
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        arm = load(path, base_link=base_link, tip_link=tip_link)
+        arm = converters.load_model(path, base_link=base_link, tip_link=tip_link)
     return arm, [str(w.message) for w in caught]
 
 
