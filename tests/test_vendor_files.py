@@ -202,3 +202,33 @@ def test_bad_chain_argument_is_one_line_exit_2(tmp_path, capsys, argument, messa
     err = capsys.readouterr().err
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
+
+
+TWO_ARMS = """<mujoco model="two">
+  <worldbody>
+    <body name="torso">
+      <body name="r1" pos="0.2 0 0"><joint name="r_j1" axis="0 0 1"/>
+        <inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.02 0.03"/>
+        <body name="r2" pos="0.3 0 0"><joint name="r_j2" axis="0 1 0"/>
+          <inertial pos="0.1 0 0" mass="0.5" diaginertia="0.01 0.01 0.01"/>
+          <body name="right_hand" pos="0.2 0 0"/></body></body>
+      <body name="l1" pos="-0.2 0 0"><joint name="l_j1" axis="0 0 1"/>
+        <inertial pos="-0.1 0 0" mass="1" diaginertia="0.01 0.02 0.03"/>
+        <body name="left_hand" pos="-0.3 0 0"/></body>
+    </body>
+  </worldbody>
+  <actuator><motor name="m_r1" joint="r_j1"/><motor name="m_l1" joint="l_j1"/></actuator>
+  <sensor><jointpos name="s_l1" joint="l_j1"/></sensor>
+</mujoco>
+"""
+
+
+def test_mujoco_keeps_a_file_whose_actuators_drive_joints_off_the_chain(tmp_path):
+    # robosuite's baxter and tiago: the other arm's actuators named joints MuJoCo's copy had
+    # removed (locked), and it refused the file
+    path = tmp_path / "two.xml"
+    path.write_text(TWO_ARMS)
+    run = validate([ModelFile(path, None, "right_hand")], states=20, progress=False,
+                   worked=False)
+    assert sorted(e.name.split("[")[0] for e in run.engines) == ["mujoco", "pinocchio", "zrp"]
+    assert run.passed

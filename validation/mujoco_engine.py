@@ -286,8 +286,14 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
         notes.append(f"{name}: removed (locked at zero): " + ", ".join(
             j.name or f"the unnamed {j.type.name[6:].lower()} joint of body {j.parent.name!r}"
             for j in locked))
+        gone = {j.name for j in locked}
         for j in locked:
             spec.delete(j)
+        # what drives or measures a removed joint would name a joint that is not there
+        for a in [a for a in spec.actuators if a.target in gone]:
+            spec.delete(a)
+        for x in [x for x in spec.sensors if x.objname in gone]:
+            spec.delete(x)
         if not urdf:
             for e in list(spec.equalities):
                 spec.delete(e)

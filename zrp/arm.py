@@ -185,7 +185,9 @@ class Arm:
             raise ModelError(f"{src}: joint names: expected {n}, got {len(names)}")
         set_(self, "joint_names", names)
         links = self.link_names
-        links = tuple(f"link{j + 2}" for j in range(n)) if links is None else tuple(links)
+        default = tuple(f"link{j + 2}" for j in range(n))
+        if links is None or tuple(links) == tuple(f"link{j + 2}" for j in range(len(links))):
+            links = default  # the default names of any length: e.g. replace() of the axes
         if len(links) != n:
             raise ModelError(f"{src}: link names: expected {n}, got {len(links)}")
         set_(self, "link_names", links)
