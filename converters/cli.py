@@ -43,9 +43,10 @@ def convert(src: Path, dst: Path, *, base_link: str | None = None,
     """
     from . import import_model, split_chain
 
-    formats.of(split_chain(src)[0])  # an unknown input suffix is named before the output's
+    path = split_chain(src)[0]
+    formats.of(path)  # an unknown input suffix is named before the output's
     out_fmt = formats.of(dst)
-    check_output_file(dst, [src])  # before reading: never onto the input, nor into nowhere
+    check_output_file(dst, [path])  # before reading: never onto the input, nor into nowhere
     notes: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

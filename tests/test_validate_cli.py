@@ -186,7 +186,7 @@ def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path,
     assert code == 0, out
     assert ("note: massless.urdf: mujoco[massless.urdf]: MuJoCo refuses massless.urdf as it is "
             "(Error: mass and inertia of moving bodies must be larger than mjMINVAL") in err
-    assert "l1: below the compiler's minimum mass or inertia for a moving body" in err
+    assert "l1: mass properties the compiler refuses for a moving body (massless" in err
     assert "warning: massless.urdf: link 2 (joint 1 'j1'): moving link with mass 0 kg" in err
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert [e.name for e in run.engines] == [f"{k}[massless.urdf]" for k in INSTALLED]

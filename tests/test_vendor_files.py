@@ -103,6 +103,11 @@ CHAINS = [  # file, base, tip, what the engines had to do
     ("human_description/robots/human.urdf", None, "left_foot", "compiled with a placeholder"),
     ("alex_description/urdf/alex_psyonic_hands.urdf", None, "RightGripperYawLink",
      "lumped into it"),
+    # a chain link beyond the triangle inequality, one not positive definite (-5e-20)
+    ("allegro_hand_description/urdf/allegro_right_hand.urdf", None, "link_3.0_tip",
+     "lumped into it ('link_3.0' was refused)"),
+    ("icub_description/robots/icub.urdf", None, "l_sole",
+     "lumped into it ('l_ankle_2' was refused)"),
 ]
 
 

@@ -37,11 +37,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from zrp.cli import BadInput
-<<<<<<< HEAD
 from zrp.errors import printable
-from zrp.formats import BY_SUFFIX
-=======
->>>>>>> dc6896b (Names and chains kept: link, body and tool frame names through URDF, ZRP and MJCF; one chain rule for every command; PATH::BASE..TIP per model)
 
 from .compare import QUANTITIES, QuantityComparison, ValidationRun, _jsonable
 

@@ -360,13 +360,13 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
     - a body in a branch of the chain (locked at zero): the branches of the chain body they
       hang from are lumped into it (mass, mass centre and inertia combined exactly) and
       removed;
-    - a moving body below the compiler's minimum mass or inertia (a link without
-      ``<inertial>``): compiled with :mod:`converters.mjcf`'s placeholder, its exact mass
-      properties set in the compiled model afterwards.
+    - a chain body whose own mass properties the compiler refuses (a link without
+      ``<inertial>``, an inertia not positive definite or violating the triangle inequality,
+      which zrp reads as written and its model checks warn about): compiled with a
+      placeholder, the file's exact values set in the compiled model afterwards, as
+      :func:`converters.mujoco_model` does for zrp's own files.
 
-    An inertia on the chain violating the triangle inequality is compiled with
-    ``balanceinertia`` (and said to be NOT the file's); anything else is refused as MuJoCo
-    refused it.
+    Anything else is refused as MuJoCo refused it.
 
     Returns:
         (compiled model, body name -> exact (mass, mass centre, inertia) in the body's frame
@@ -425,8 +425,10 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
                 _set_inertial(spec.body(b), 0.0, np.zeros(3), np.zeros((3, 3)))
             notes.append(f"the mass of the {len(dropped)} bodies the chain does not move "
                          f"dropped ({body!r} was refused)")
-        elif body in link_of and body != link_of[body] and link_of[body] not in lumped:
-            # zrp's link: the joint's body, the bodies fixed to it and the branches off them
+        elif body in link_of and link_of[body] not in lumped and \
+                (body != link_of[body] or any(v == body != k for k, v in link_of.items())):
+            # zrp's link: the joint's body, the bodies fixed to it and the branches off them,
+            # whose combined mass properties zrp's import reads
             owner = link_of[body]
             group = [k for k, v in link_of.items() if v == owner and k != owner]
             parts = [by_name[k].inertial for k in [owner, *group]
@@ -445,12 +447,14 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
             lumped.append(owner)
             notes.append(f"the bodies moving with {owner!r} lumped into it ({body!r} was "
                          f"refused): {', '.join(group)}")
-            if mass < PLACEHOLDER_MASS or np.linalg.eigvalsh(local[2])[0] < PLACEHOLDER_MOMENT:
+            moments = np.linalg.eigvalsh(local[2])
+            if mass < PLACEHOLDER_MASS or moments[0] < PLACEHOLDER_MOMENT or \
+                    moments[0] + moments[1] < moments[2]:
                 exact[owner] = local
-                _set_inertial(spec.body(owner), max(mass, PLACEHOLDER_MASS), local[1],
-                              local[2] + PLACEHOLDER_MOMENT * np.eye(3))
-        elif body in link_of and body not in lumped and "mjMINVAL" in message and \
-                body not in exact:
+                _placeholder(spec.body(owner), local)
+        elif body in link_of and body not in lumped and body not in exact:
+            # a chain body's own mass properties: massless, not positive definite, or beyond
+            # the triangle inequality, which zrp's import reads as they are
             t = by_name[body]
             R, p = t.frame[:3, :3], t.frame[:3, 3]
             if t.inertial is None:
@@ -459,13 +463,8 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
                 i = t.inertial
                 local = (i.mass, R.T @ (i.com - p), R.T @ i.inertia @ R)
             exact[body] = local
-            _set_inertial(spec.body(body), max(local[0], PLACEHOLDER_MASS), local[1],
-                          local[2] + PLACEHOLDER_MOMENT * np.eye(3))
+            _placeholder(spec.body(body), local)
             placeholders.append(body)
-        elif "balanceinertia" in message and not spec.compiler.balanceinertia:
-            spec.compiler.balanceinertia = True  # on the chain: said, and compared as it is
-            notes.append(f"MuJoCo refuses the inertia of {body!r} on the chain; compiled with "
-                         f"balanceinertia, so MuJoCo's model is NOT the file's")
         else:
             raise refusal
         try:
@@ -476,11 +475,23 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
     else:  # pragma: no cover - every step changes a body that was refused
         raise refusal
     if placeholders:
-        notes.append(f"{', '.join(placeholders)}: below the compiler's minimum mass or "
-                     f"inertia for a moving body; compiled with a placeholder (mass "
-                     f"{PLACEHOLDER_MASS:g} kg, {PLACEHOLDER_MOMENT:g} kg m^2 added to each "
-                     f"moment), the exact values set in the compiled model")
+        notes.append(f"{', '.join(placeholders)}: mass properties the compiler refuses for a "
+                     f"moving body (massless, not positive definite or violating the triangle "
+                     f"inequality); compiled with a placeholder (mass >= {PLACEHOLDER_MASS:g} "
+                     f"kg, isotropic inertia), the file's exact values set in the compiled "
+                     f"model")
     return model, exact, [notes[0] + " " + "; ".join(notes[1:])]
+
+
+def _placeholder(body, exact: tuple) -> None:
+    """What the compiler accepts in place of a body's exact mass properties (set afterwards
+    with :func:`converters.mjcf.set_mass_properties`): at least its minimum mass, and an
+    isotropic inertia of the exact one's mean moment."""
+    from converters.mjcf import PLACEHOLDER_MASS, PLACEHOLDER_MOMENT
+
+    mass, com, inertia = exact
+    moment = max(float(np.trace(inertia)) / 3.0, 0.0) + PLACEHOLDER_MOMENT
+    _set_inertial(body, max(mass, PLACEHOLDER_MASS), com, moment * np.eye(3))
 
 
 def _set_inertial(body, mass: float, com: np.ndarray, inertia: np.ndarray) -> None:
