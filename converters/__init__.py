@@ -33,7 +33,6 @@ from pathlib import Path
 
 from zrp import formats
 from zrp.arm import Arm
-from zrp.errors import ModelError
 
 _LAZY = {
     "to_urdf": "urdf",
@@ -80,67 +79,10 @@ def _format(path: Path) -> str:
     return formats.of(path).name
 
 
-#: separates a model file from its chain on the command line: ``arm.urdf::base_link..tool0``
-CHAIN_SEPARATOR = "::"
-
-
-def split_chain(argument: str | os.PathLike) -> tuple[Path, str | None, str | None]:
-    """A model argument ``PATH`` or ``PATH::BASE..TIP`` -> (path, base, tip).
-
-    Either end may be left out (``PATH::..tool0``, ``PATH::base_link..``): the importer's
-    default, or the command's ``--base-link``/``--tip-link``.
-
-    >>> split_chain("ur10_robot.urdf::base_link..tool0")
-    (PosixPath('ur10_robot.urdf'), 'base_link', 'tool0')
-    >>> split_chain("panda.xml::..hand")
-    (PosixPath('panda.xml'), None, 'hand')
-
-    Raises:
-        ModelError: a chain without ``..``.
-    """
-    text = os.fspath(argument)
-    if CHAIN_SEPARATOR not in text:
-        return Path(text), None, None
-    path, chain = text.rsplit(CHAIN_SEPARATOR, 1)
-    if ".." not in chain:
-        raise ModelError(f"{text}: a model's chain is written PATH::BASE..TIP (either end may "
-                         f"be left out), got {chain!r}")
-    base, tip = chain.split("..", 1)
-    return Path(path), base or None, tip or None
-
-
-def import_model(path: str | os.PathLike, *, base_link: str | None = None,
-                 tip_link: str | None = None):
-    """The arm of a file and the chain it is, by the one rule every command uses (show,
-    convert, diff, validate):
-
-    1. the ends a ``PATH::BASE..TIP`` argument gives (:func:`split_chain`), else
-    2. ``base_link``/``tip_link`` (the command's ``--base-link``/``--tip-link``), else
-    3. the file's own: a URDF's root link, an MJCF's world body, and the only leaf below.
-
-    No built-in table is consulted (a known robot's ends are defaults of ``--robot NAME``
-    only), so a file means the same chain wherever it lies. A ZRP file is one chain: ends
-    given for it must be its own (``base_link``, ``tip_link`` of the file, by default
-    ``base`` and ``hand``).
-
-    Returns:
-        ``(arm, chain)``; ``chain`` (:class:`Chain`) is None for a ZRP file.
-
-    Raises:
-        ModelError: unknown extension (listing the valid ones), a missing file, ends a ZRP
-            file does not have, or whatever the reader refuses.
-    """
-    path, base, tip = split_chain(path)
-    base = base if base is not None else base_link
-    tip = tip if tip is not None else tip_link
-    if formats.of(path).chains:
-        return formats.read(path, base_link=base, tip_link=tip)
-    arm, chain = formats.read(path)
-    for what, given, own in (("base", base, arm.base_link), ("tip", tip, arm.tip_link)):
-        if given is not None and given != own:
-            raise ModelError(f"{path}: a ZRP file is one chain, from {arm.base_link!r} to "
-                             f"{arm.tip_link!r}; it has no {what} link {given!r}")
-    return arm, chain
+CHAIN_SEPARATOR = formats.CHAIN_SEPARATOR
+split_chain = formats.split_chain
+#: ``(arm, chain)`` of a file by the one chain rule of every command (:func:`zrp.formats.read`)
+import_model = formats.read
 
 
 def load_model(path: str | os.PathLike, *, base_link: str | None = None,

@@ -63,6 +63,15 @@ def test_links_without_inertial_are_massless():
                "left_foot_virtual" in n for n in chain.notes)
 
 
+def test_massless_links_convert_to_a_zrp_file_that_reads_back(tmp_path):
+    out = tmp_path / "leg.toml"
+    source = f"{erd('human_description/robots/human.urdf')}::..left_foot"
+    assert main(["convert", source, str(out)]) == 0
+    back, arm = zrp.load(out), converters.load_model(source)
+    assert back.isclose(arm, rtol=1e-12) and back.tip_link == "left_foot"
+    np.testing.assert_array_equal(back.mass[[0, 1, 4]], 0.0)
+
+
 def test_defect_off_the_chain_is_a_warning():
     # alex_psyonic_hands: the fingers' <mimic> name joints the file does not have
     path = erd("alex_description/urdf/alex_psyonic_hands.urdf")

@@ -357,10 +357,11 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
 
     - a body the chain does not move (the base, what is above it or hangs off it): its mass
       is dropped (it cannot change the chain's dynamics);
-    - a body in a branch of the chain (locked at zero): the branches of the chain body they
-      hang from are lumped into it (mass, mass centre and inertia combined exactly) and
-      removed;
-    - a chain body whose own mass properties the compiler refuses (a link without
+    - a body moving with a chain link (fixed to it, or in a branch locked at zero), or a
+      chain link's own body that others move with: every body of that ZRP link is lumped
+      into the body of its joint (mass, mass centre and inertia combined exactly, as the
+      import does), the branches removed, the bodies on the way to the tip kept massless;
+    - a lone chain body whose own mass properties the compiler refuses (a link without
       ``<inertial>``, an inertia not positive definite or violating the triangle inequality,
       which zrp reads as written and its model checks warn about): compiled with a
       placeholder, the file's exact values set in the compiled model afterwards, as

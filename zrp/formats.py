@@ -53,11 +53,18 @@ class FileFormat:
     chains: bool
 
     def read(self, path: Path, base_link: str | None = None, tip_link: str | None = None):
-        """``(arm, chain)`` from ``path`` (chain None for a format without chains)."""
-        if not self.chains and (base_link is not None or tip_link is not None):
-            raise ModelError(f"{path}: base and tip links (--base-link, --tip-link) apply to "
-                             f"URDF and MJCF files only")
-        return _call(self.reader)(path, base_link=base_link, tip_link=tip_link)
+        """``(arm, chain)`` from ``path`` (chain None for a format without chains, whose one
+        chain's ends, if given, must be the file's own names)."""
+        if self.chains:
+            return _call(self.reader)(path, base_link=base_link, tip_link=tip_link)
+        arm, chain = _call(self.reader)(path)
+        for what, given, own in (("base", base_link, arm.base_link),
+                                 ("tip", tip_link, arm.tip_link)):
+            if given is not None and given != own:
+                raise ModelError(f"{path}: a {self.title} file is one chain, from "
+                                 f"{arm.base_link!r} to {arm.tip_link!r}; it has no {what} "
+                                 f"link {given!r}")
+        return arm, chain
 
     def dumps(self, arm: Arm) -> str:
         """The arm as text of this format."""
@@ -116,21 +123,62 @@ def named(name: str) -> FileFormat:
     raise ModelError(f"unknown format {name!r}; valid: {', '.join(f.name for f in FORMATS)}")
 
 
+#: separates a model file from its chain on the command line: ``arm.urdf::base_link..tool0``
+CHAIN_SEPARATOR = "::"
+
+
+def split_chain(argument: str | os.PathLike) -> tuple[Path, str | None, str | None]:
+    """A model argument ``PATH`` or ``PATH::BASE..TIP`` -> (path, base, tip).
+
+    Either end may be left out (``PATH::..tool0``, ``PATH::base_link..``): the importer's
+    default, or the command's ``--base-link``/``--tip-link``.
+
+    >>> split_chain("ur10_robot.urdf::base_link..tool0")
+    (PosixPath('ur10_robot.urdf'), 'base_link', 'tool0')
+    >>> split_chain("panda.xml::..hand")
+    (PosixPath('panda.xml'), None, 'hand')
+
+    Raises:
+        ModelError: a chain without ``..``.
+    """
+    text = os.fspath(argument)
+    if CHAIN_SEPARATOR not in text:
+        return Path(text), None, None
+    path, chain = text.rsplit(CHAIN_SEPARATOR, 1)
+    if ".." not in chain:
+        raise ModelError(f"{text}: a model's chain is written PATH::BASE..TIP (either end may "
+                         f"be left out), got {chain!r}")
+    base, tip = chain.split("..", 1)
+    return Path(path), base or None, tip or None
+
+
 def read(path: str | os.PathLike, *, base_link: str | None = None,
          tip_link: str | None = None, strict: bool = False):
     """``(arm, chain)`` from a file of any format (chain: the ``converters.Chain`` a URDF or
-    MJCF import took, None for ZRP files).
+    MJCF import took, None for ZRP files), by the one chain rule of every command:
+
+    1. the ends a ``PATH::BASE..TIP`` argument gives (:func:`split_chain`), else
+    2. ``base_link``/``tip_link`` (a command's ``--base-link``/``--tip-link``), else
+    3. the file's own: a URDF's root link, an MJCF's world body, and the only leaf below.
+
+    No built-in table is consulted (a known robot's ends are defaults of ``--robot NAME``
+    only), so a file means the same chain wherever it lies. A ZRP file is one chain: ends
+    given for it must be its own names (``base_link``, ``tip_link``).
 
     Args:
-        path: the file; its suffix says the format.
-        base_link, tip_link: URDF/MJCF: the chain's first and last link (body).
+        path: the file (``PATH::BASE..TIP``: with its chain); its suffix says the format.
+        base_link, tip_link: the chain's first and last link (body), unless ``path`` gives
+            them.
         strict: refuse an inertia violating the triangle inequality (ModelError) instead of
             warning (:class:`zrp.NonPhysicalInertiaWarning`).
 
     Raises:
-        ModelError: unknown suffix, missing file, or whatever the reader refuses.
+        ModelError: unknown suffix, missing file, ends a ZRP file does not have, or whatever
+            the reader refuses.
     """
-    path = Path(path)
+    path, base, tip = split_chain(path)
+    base_link = base if base is not None else base_link
+    tip_link = tip if tip is not None else tip_link
     fmt = of(path)
     if fmt.chains and not path.is_file():
         raise ModelError(f"{path}: no such file")

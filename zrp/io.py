@@ -162,12 +162,7 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
     if not isinstance(joints, list) or not joints:
         raise ModelError(f"{source}: joint: expected one or more [[joint]] tables")
     cols: dict[str, list] = {k: [] for k in ("axes", "c", "d", "mass", "inertia", "prismatic",
-<<<<<<< HEAD
                                              "distal", "limits", "names")}
-=======
-                                             "distal", "limits", "names", "links")}
-    size = 0.0
->>>>>>> dc6896b (Names and chains kept: link, body and tool frame names through URDF, ZRP and MJCF; one chain rule for every command; PATH::BASE..TIP per model)
     for j, jd in enumerate(joints):
         jname = jd.get("name") if isinstance(jd, dict) else None
         w = lambda fld, j=j, jname=jname: _where(source, j, jname, fld)  # noqa: E731
@@ -212,17 +207,7 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
                                                w("collar"), "collar")])
         cols["limits"].append(limits)
         cols["names"].append(jname if jname is not None else f"joint{j + 1}")
-<<<<<<< HEAD
     # the physical checks (unit axes, inertias, limits, collars, names) are Arm's
-=======
-        link = jd.get("link", f"link{j + 2}")
-        if not isinstance(link, str) or not link:
-            raise ModelError(f"{w('link')}: expected a name, got {link!r}")
-        cols["links"].append(link)
-    if len(set(cols["names"])) != len(cols["names"]):
-        dup = next(x for x in cols["names"] if cols["names"].count(x) > 1)
-        raise ModelError(f"{source}: joint name {dup!r} is used twice")
->>>>>>> dc6896b (Names and chains kept: link, body and tool frame names through URDF, ZRP and MJCF; one chain rule for every command; PATH::BASE..TIP per model)
     arm = Arm(
         axes=np.array(cols["axes"]),
         c=np.array(cols["c"]),
