@@ -149,8 +149,10 @@ def test_load_and_save_every_format_by_suffix(tmp_path):
     with pytest.raises(zrp.ModelError, match="unknown file type"):
         zrp.save(ur5, tmp_path / "arm.step")
     assert not (tmp_path / "arm.step").exists()
-    with pytest.raises(zrp.ModelError, match="apply to URDF and MJCF files only"):
-        zrp.load(tmp_path / "ur5.toml", tip_link="tool0")
+    assert zrp.load(tmp_path / "ur5.toml", tip_link="tool0").tip_link == "tool0"  # its own
+    with pytest.raises(zrp.ModelError, match="a ZRP file is one chain, from 'base_link' to "
+                                             "'tool0'; it has no tip link 'flange'"):
+        zrp.load(tmp_path / "ur5.toml", tip_link="flange")
     with pytest.raises(zrp.ModelError, match="no such file"):
         zrp.load(tmp_path / "nowhere.urdf")
 

@@ -61,12 +61,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     p = sub.add_parser("show", help="print an arm as the paper's Tables 1 and 2")
-    p.add_argument("arm", nargs="?", help="ZRP, URDF or MJCF file (default: the paper's arm)")
+    p.add_argument("arm", nargs="?", help="ZRP, URDF or MJCF file, PATH::BASE..TIP with its "
+                   "chain (default: the paper's arm)")
 
     _chain_arguments(p)
 
     p = sub.add_parser("convert", help="convert between ZRP (.toml), URDF and MJCF (.xml)")
-    p.add_argument("input", help="input file: .toml, .urdf, .xml or .mjcf")
+    p.add_argument("input", help="input file: .toml, .urdf, .xml or .mjcf (PATH::BASE..TIP: "
+                   "with its chain)")
     p.add_argument("output", help="output file: .toml, .urdf, .xml or .mjcf")
     _chain_arguments(p)
 
