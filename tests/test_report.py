@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import re
 import warnings
+from pathlib import Path
 
 import browser
 import numpy as np
@@ -316,14 +317,13 @@ WARN_BG = np.array([0xFF, 0xF4, 0xD6]) / 255
 
 
 def test_incomplete_report_says_incomplete_never_ok(tmp_path):
-    """MuJoCo refuses a body of finger_edu's chain: zrp and Pinocchio agree, the page says
+    """MuJoCo refuses the file's <mujoco> extension element: zrp and Pinocchio agree, the page says
     INCOMPLETE (in words and in colour, above any green cell) and names the engine left out and
     why."""
-    from converters.robots import robots_dir
     from validation.run import validate
 
     _require_chromium()
-    path = robots_dir() / "finger_edu_description/robots/finger_edu.urdf"
+    path = Path(__file__).parent / "data" / "mujoco_extension.urdf"
     run = validate([path], states=50, progress=False, engines=["zrp", "pinocchio", "mujoco"])
     assert run.verdict == "incomplete" and not run.failures and run.comparisons
     index = write_report(run, tmp_path / "report")
@@ -334,12 +334,12 @@ def test_incomplete_report_says_incomplete_never_ok(tmp_path):
     assert banner.attrs["class"] == "banner incomplete" and "INCOMPLETE" in banner.text()
     assert "AGREE" not in banner.text().replace("agree", "")
     gap = verdict.find("li", class_="gap").text()
-    assert gap.startswith("INCOMPLETE: mujoco[finger_edu.urdf] was not compared on any "
-                          "quantity: MuJoCo refuses finger_edu.urdf: ")
+    assert gap.startswith("INCOMPLETE: mujoco[mujoco_extension.urdf] was not compared on any "
+                          "quantity: MuJoCo refuses mujoco_extension.urdf: ")
     table = verdict.find("table", class_="coverage")
     heads = [th.text() for th in table.find("thead").find_all("th")]
-    assert heads == ["quantity", "zrp[finger_edu.urdf]", "pinocchio[finger_edu.urdf]",
-                     "mujoco[finger_edu.urdf]", "engines"]
+    assert heads == ["quantity", "zrp[mujoco_extension.urdf]", "pinocchio[mujoco_extension.urdf]",
+                     "mujoco[mujoco_extension.urdf]", "engines"]
     rows = table.find("tbody").find_all("tr")
     assert [r.find("code").text() for r in rows] == list(QUANTITIES)
     for r in rows:

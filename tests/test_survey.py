@@ -20,8 +20,8 @@ STATES = 30
 WORKERS = 2
 # The engines of the survey tests (the rows below name them; every installed one is the default)
 ENGINES = "zrp,pinocchio,mujoco"
-# MuJoCo refuses a moving body of this chain (its inertia is not positive definite)
-FINGER = robots_dir() / "finger_edu_description/robots/finger_edu.urdf"
+# MuJoCo's URDF importer refuses this file's <mujoco> extension element
+FINGER = Path(__file__).parent / "data" / "mujoco_extension.urdf"
 
 
 def _inertial(mass: float = 1.0) -> str:
@@ -107,9 +107,9 @@ def test_survey_verdict_precedence():
 
 @pytest.fixture(scope="module")
 def surveyed(tmp_path_factory):
-    """A survey of a folder (the hand and a malformed file), the UR5 and finger_edu of
-    example-robot-data (MuJoCo refuses a body of its chain), on a LocalCluster of two worker
-    processes."""
+    """A survey of a folder (the hand and a malformed file), example-robot-data's UR5 and
+    tests/data/mujoco_extension.urdf (MuJoCo refuses its <mujoco> element), on a LocalCluster
+    of two worker processes."""
     import contextlib
     import io
 
@@ -128,12 +128,12 @@ def surveyed(tmp_path_factory):
 
 def test_survey_rows_verdicts_links_and_exit_code(surveyed):
     code, text, out, folder = surveyed
-    # incomplete (MuJoCo refuses finger_edu) and refused (the broken file): exit 3
+    # incomplete (MuJoCo refuses mujoco_extension.urdf) and refused (the broken file): exit 3
     assert code == 3, text
     lines = text.strip().splitlines()
     assert lines[-2].startswith("survey: 6 chains in 4 files: 4 agree, 1 INCOMPLETE, "
                                 "1 refused (")
-    gap = ("INCOMPLETE: finger_edu.urdf: base_link -> finger_tip_link: mujoco[finger_edu.urdf] "
+    gap = ("INCOMPLETE: mujoco_extension.urdf: base -> tip: mujoco[mujoco_extension.urdf] "
            "was not compared")
     assert any(x.startswith(gap) for x in lines), text
     assert any(x.startswith("refused: broken.urdf: ") for x in lines), text
@@ -156,7 +156,7 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
         ("hand.urdf", "base \u2192 palm 3 joints"): "\u2713 agree",
         ("hand.urdf", "palm \u2192 f1_tip 2 joints"): "\u2713 agree",
         ("hand.urdf", "palm \u2192 f2_tip 2 joints"): "\u2713 agree",
-        ("finger_edu.urdf", "base_link \u2192 finger_tip_link 3 joints"): "? INCOMPLETE",
+        ("mujoco_extension.urdf", "base \u2192 tip 2 joints"): "? INCOMPLETE",
         ("ur5_robot.urdf", "world \u2192 tool0 6 joints"): "\u2713 agree",
     }
     for key, r in got.items():
@@ -167,7 +167,7 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
             assert engines == "none" and links == []
             assert "broken.urdf" in cells[6].text()
             continue
-        assert engines == ("zrp, pinocchio" if key[0] == "finger_edu.urdf"
+        assert engines == ("zrp, pinocchio" if key[0] == "mujoco_extension.urdf"
                            else "zrp, pinocchio, mujoco"), key
         # the worst error is a number, the link leads to the chain's own report and run.json
         assert cells[3].text() != "\u2014"
@@ -175,12 +175,12 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
         page = out / link
         assert page.is_file(), link
         run = ValidationRun.from_json((page.parent / "run.json").read_text())
-        assert run.verdict == ("incomplete" if key[0] == "finger_edu.urdf" else "agree")
+        assert run.verdict == ("incomplete" if key[0] == "mujoco_extension.urdf" else "agree")
         assert run.states == STATES
         for w in run.models[0].warnings:
             assert w in cells[5].text()
-        if key[0] == "finger_edu.urdf":
-            assert "mujoco[finger_edu.urdf] was not compared" in cells[6].text()
+        if key[0] == "mujoco_extension.urdf":
+            assert "mujoco[mujoco_extension.urdf] was not compared" in cells[6].text()
     # a chain's page renders too, with the verdict the index gave it
     ur5 = next(r for k, r in got.items() if k[0] == "ur5_robot.urdf")
     page = browser.parse(browser.dump_dom(out / ur5.find("a").attrs["href"]))

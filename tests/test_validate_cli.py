@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -194,31 +195,32 @@ def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path,
 
 
 def test_engine_left_out_makes_the_run_incomplete(tmp_path, capsys):
-    # finger_edu: MuJoCo refuses a moving body of the chain (its inertia is not positive
-    # definite; zrp's import lumps it with its fixed neighbours): zrp and Pinocchio agree, but a
-    # requested engine was not compared, so the run is incomplete, never "agree"
-    finger = robots_dir() / "finger_edu_description/robots/finger_edu.urdf"
+    # MuJoCo's URDF importer refuses the file's <mujoco> extension element (Pinocchio and zrp
+    # ignore it): zrp and Pinocchio agree, but a requested engine was not compared, so the run
+    # is incomplete, never "agree"
+    finger = Path(__file__).parent / "data" / "mujoco_extension.urdf"
     report = tmp_path / "report"
     code = main(["validate", str(finger), "--states", "100", "--report", str(report),
                  "--no-progress", "--engines", "zrp,pinocchio,mujoco"])
     out = capsys.readouterr().out
-    refusal = ("MuJoCo refuses finger_edu.urdf: Error: error 'inertia must have positive "
-               "eigenvalues' in fullinertia; Element name 'finger_lower_link'")
+    refusal = ("MuJoCo refuses mujoco_extension.urdf: XML Error: invalid keyword: 'gradians'; "
+               "Element 'compiler'")
     assert code == 3, out
     last = out.strip().splitlines()[-2:]
-    assert last[0].startswith("incomplete: mujoco[finger_edu.urdf] was not compared on any "
+    assert last[0].startswith("incomplete: mujoco[mujoco_extension.urdf] was not compared on any "
                               f"quantity: {refusal}"), last
     assert last[1].startswith(f"INCOMPLETE: the {len(QUANTITIES)} comparisons made agree")
-    assert "compared on every quantity: zrp[finger_edu.urdf], pinocchio[finger_edu.urdf]" in out
+    assert ("compared on every quantity: zrp[mujoco_extension.urdf], "
+            "pinocchio[mujoco_extension.urdf]") in out
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert len(run.comparisons) == len(QUANTITIES) and not run.failures
     assert run.verdict == "incomplete" and not run.passed and run.exit_code == 3
     d = json.loads((report / "run.json").read_text())
     assert d["verdict"] == "incomplete" and d["passed"] is False
     assert d["coverage"]["compared"] == {
-        q: ["zrp[finger_edu.urdf]", "pinocchio[finger_edu.urdf]"] for q in QUANTITIES}
+        q: ["zrp[mujoco_extension.urdf]", "pinocchio[mujoco_extension.urdf]"] for q in QUANTITIES}
     assert [(g["engine"], g["allowed"]) for g in d["coverage"]["gaps"]] == [
-        ("mujoco[finger_edu.urdf]", False)]
+        ("mujoco[mujoco_extension.urdf]", False)]
 
     # the gap accepted explicitly: exit 0, and still stated in the last lines and run.json
     code = main(["validate", str(finger), "--states", "100", "--report", str(report),
@@ -227,7 +229,7 @@ def test_engine_left_out_makes_the_run_incomplete(tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 0, out
     last = out.strip().splitlines()[-2:]
-    assert last[0].startswith("missing: mujoco[finger_edu.urdf] was not compared on any "
+    assert last[0].startswith("missing: mujoco[mujoco_extension.urdf] was not compared on any "
                               f"quantity: {refusal}")
     assert last[0].endswith(" (accepted: --allow-missing)")
     assert last[1].startswith(f"all {len(QUANTITIES)} comparisons agree")

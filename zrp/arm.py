@@ -177,13 +177,6 @@ class Arm:
         arr(np.where(np.isinf(lim), 0.0, lim), (n, 2), "limits")  # finite ones: in range
         lim.setflags(write=False)
         set_(self, "limits", lim)
-<<<<<<< HEAD
-=======
-        names = self.joint_names
-        names = tuple(f"joint{j + 1}" for j in range(n)) if names is None else tuple(names)
-        if len(names) != n:
-            raise ModelError(f"{src}: joint names: expected {n}, got {len(names)}")
-        set_(self, "joint_names", names)
         links = self.link_names
         default = tuple(f"link{j + 2}" for j in range(n))
         if links is None or tuple(links) == tuple(f"link{j + 2}" for j in range(len(links))):
@@ -191,7 +184,6 @@ class Arm:
         if len(links) != n:
             raise ModelError(f"{src}: link names: expected {n}, got {len(links)}")
         set_(self, "link_names", links)
->>>>>>> dc6896b (Names and chains kept: link, body and tool frame names through URDF, ZRP and MJCF; one chain rule for every command; PATH::BASE..TIP per model)
         if not isinstance(self.units, Units):
             raise ModelError(f"{src}: units: expected zrp.Units, got {self.units!r}")
         set_(self, "origin", arr(self.origin, (3,), "origin"))

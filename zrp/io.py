@@ -162,7 +162,7 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
     if not isinstance(joints, list) or not joints:
         raise ModelError(f"{source}: joint: expected one or more [[joint]] tables")
     cols: dict[str, list] = {k: [] for k in ("axes", "c", "d", "mass", "inertia", "prismatic",
-                                             "distal", "limits", "names")}
+                                             "distal", "limits", "names", "links")}
     for j, jd in enumerate(joints):
         jname = jd.get("name") if isinstance(jd, dict) else None
         w = lambda fld, j=j, jname=jname: _where(source, j, jname, fld)  # noqa: E731
@@ -207,6 +207,10 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
                                                w("collar"), "collar")])
         cols["limits"].append(limits)
         cols["names"].append(jname if jname is not None else f"joint{j + 1}")
+        link = jd.get("link", f"link{j + 2}")
+        if not isinstance(link, str) or not link:
+            raise ModelError(f"{w('link')}: expected a name, got {link!r}")
+        cols["links"].append(link)
     # the physical checks (unit axes, inertias, limits, collars, names) are Arm's
     arm = Arm(
         axes=np.array(cols["axes"]),
