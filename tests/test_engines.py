@@ -67,8 +67,8 @@ def _ur5_mjcf(tmp_path_factory) -> Path:
     return path
 
 
-#: MJCF of the UR5 by zrp: its joints keep their names, the tool frame is body ``hand``
-MJCF_KW = {"joint_names": UR5_JOINTS, "tip_link": "hand"}
+#: MJCF of the UR5 by zrp: its joints and links keep their names, the tool frame too
+MJCF_KW = {"joint_names": UR5_JOINTS, "tip_link": "ee_link"}
 
 
 def _builders(ur5, mjcf) -> dict:

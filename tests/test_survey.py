@@ -107,9 +107,9 @@ def test_survey_verdict_precedence():
 
 @pytest.fixture(scope="module")
 def surveyed(tmp_path_factory):
-    """A survey of a folder (the hand and a malformed file), example-robot-data's UR5 and
-    tests/data/mujoco_extension.urdf (MuJoCo refuses its <mujoco> element), on a LocalCluster
-    of two worker processes."""
+    """A survey of a folder (the hand and a malformed file), the UR5 of
+    example-robot-data (MuJoCo refuses a body of its chain), on a LocalCluster of two worker
+    processes."""
     import contextlib
     import io
 

@@ -27,6 +27,8 @@ def erd(path: str):
     return robots.robots_dir() / path
 
 
+#: the engines these tests are about (the others have their own tests)
+THREE = ["zrp", "pinocchio", "mujoco"]
 DOUBLE_PENDULUM = "double_pendulum_description/urdf/double_pendulum.urdf"
 
 
@@ -134,7 +136,8 @@ def test_every_engine_compares_the_chain_of_a_file_it_refuses_as_a_whole(path, b
 
 def test_mujoco_warnings_go_into_the_notes(tmp_path, monkeypatch, capfd):
     monkeypatch.chdir(tmp_path)
-    run = validate([erd(DOUBLE_PENDULUM)], states=10, progress=False, worked=False)
+    run = validate([erd(DOUBLE_PENDULUM)], states=10, progress=False, worked=False,
+                   engines=THREE)
     out, err = capfd.readouterr()
     assert "WARNING" not in out + err
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
@@ -182,7 +185,7 @@ def test_converted_file_validates_against_its_source_with_the_same_tip(tmp_path,
     assert main(["convert", str(urdf), str(xml), "--tip-link", "tool0"]) == 0
     report = tmp_path / "report"
     code = main(["validate", str(urdf), str(xml), "--tip-link", "tool0", "--states", "200",
-                 "--report", str(report), "--no-progress"])
+                 "--report", str(report), "--no-progress", "--engines", ",".join(THREE)])
     out = capsys.readouterr().out
     assert code == 0, out
     assert "chain from 'world' to 'tool0'" in out
@@ -243,6 +246,6 @@ def test_mujoco_keeps_a_file_whose_actuators_drive_joints_off_the_chain(tmp_path
     path = tmp_path / "two.xml"
     path.write_text(TWO_ARMS)
     run = validate([ModelFile(path, None, "right_hand")], states=20, progress=False,
-                   worked=False)
+                   worked=False, engines=THREE)
     assert sorted(e.name.split("[")[0] for e in run.engines) == ["mujoco", "pinocchio", "zrp"]
     assert run.passed

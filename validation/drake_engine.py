@@ -240,14 +240,14 @@ def _plant(text: str, fmt: str, name: str, source: str) -> tuple[MultibodyPlant,
 
 
 def from_arm(arm, *, name: str = "drake", model_name: str | None = None) -> DrakeEngine:
-    """Drake parsing ``converters.to_urdf(arm)``; the tool frame is link ``hand``."""
+    """Drake parsing ``converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
     from converters.urdf import to_urdf
 
     text = to_urdf(arm)
     plant, notes = _plant(text, "urdf", name, f"{arm.name} (converters.to_urdf)")
     plant_gravity(plant, arm.to_si().gravity)
     joints = urdf_root_and_joints(text)[1]
-    engine = DrakeEngine(plant, joints, "hand", name=name,
+    engine = DrakeEngine(plant, joints, arm.tip_link, name=name,
                          model_name=arm.name if model_name is None else model_name,
                          notes=[f"{name}: the arm written as URDF by converters.to_urdf, "
                                 "parsed by Drake's URDF parser"] + notes)

@@ -183,13 +183,13 @@ _NOTES = ("reduced to the chain's joints (the others fixed at zero, their links 
 
 
 def from_arm(arm, *, name: str = "idyntree", model_name: str | None = None) -> IDynTreeEngine:
-    """iDynTree parsing ``converters.to_urdf(arm)``; the tool frame is link ``hand``."""
+    """iDynTree parsing ``converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
     from converters.urdf import to_urdf
 
     text = to_urdf(arm)
     base, joints = urdf_root_and_joints(text)
     return IDynTreeEngine(
-        text, joints, base_link=base, tip_link="hand", gravity=arm.to_si().gravity,
+        text, joints, base_link=base, tip_link=arm.tip_link, gravity=arm.to_si().gravity,
         source=f"{arm.name} (converters.to_urdf)", name=name,
         model_name=arm.name if model_name is None else model_name,
         notes=[f"{name}: the arm written as URDF by converters.to_urdf, parsed by iDynTree's "

@@ -272,12 +272,12 @@ _NOTES = ("URDF_USE_INERTIA_FROM_FILE, fixed base; forward dynamics by one stepS
 
 
 def from_arm(arm, *, name: str = "pybullet", model_name: str | None = None) -> PyBulletEngine:
-    """PyBullet loading ``converters.to_urdf(arm)``; the tool frame is link ``hand``."""
+    """PyBullet loading ``converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
     from converters.urdf import to_urdf
 
     text = to_urdf(arm)
     return PyBulletEngine(
-        text, urdf_root_and_joints(text)[1], tip_link="hand", gravity=arm.to_si().gravity,
+        text, urdf_root_and_joints(text)[1], tip_link=arm.tip_link, gravity=arm.to_si().gravity,
         source=f"{arm.name} (converters.to_urdf)", name=name,
         model_name=arm.name if model_name is None else model_name,
         notes=[f"{name}: the arm written as URDF by converters.to_urdf, loaded by "
