@@ -362,10 +362,11 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
       into the body of its joint (mass, mass centre and inertia combined exactly, as the
       import does), the branches removed, the bodies on the way to the tip kept massless;
     - a lone chain body whose own mass properties the compiler refuses (a link without
-      ``<inertial>``, an inertia not positive definite or violating the triangle inequality,
-      which zrp reads as written and its model checks warn about): compiled with a
-      placeholder, the file's exact values set in the compiled model afterwards, as
-      :func:`converters.mujoco_model` does for zrp's own files.
+      ``<inertial>``, an inertia not positive definite, which zrp reads as written and its
+      model checks warn about): compiled with a placeholder, the file's exact values set in
+      the compiled model afterwards, as :func:`converters.mujoco_model` does for zrp's own
+      files; one violating the triangle inequality is compiled with MuJoCo's
+      ``balanceinertia`` instead, and the notes say MuJoCo's model is NOT the file's.
 
     Anything else is refused as MuJoCo refused it.
 
@@ -453,6 +454,13 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
                     moments[0] + moments[1] < moments[2]:
                 exact[owner] = local
                 _placeholder(spec.body(owner), local)
+        elif "balanceinertia" in message and body in link_of and body == link_of[body] \
+                and not spec.compiler.balanceinertia:
+            # a lone chain link beyond the triangle inequality: MuJoCo's own fix, said (the
+            # engines then disagree on that link, as MuJoCo would simulate it)
+            spec.compiler.balanceinertia = True
+            notes.append(f"MuJoCo refuses the inertia of {body!r} on the chain; compiled with "
+                         f"balanceinertia, so MuJoCo's model is NOT the file's")
         elif body in link_of and body not in lumped and body not in exact:
             # a chain body's own mass properties: massless, not positive definite, or beyond
             # the triangle inequality, which zrp's import reads as they are
@@ -477,10 +485,9 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
         raise refusal
     if placeholders:
         notes.append(f"{', '.join(placeholders)}: mass properties the compiler refuses for a "
-                     f"moving body (massless, not positive definite or violating the triangle "
-                     f"inequality); compiled with a placeholder (mass >= {PLACEHOLDER_MASS:g} "
-                     f"kg, isotropic inertia), the file's exact values set in the compiled "
-                     f"model")
+                     f"moving body (massless or not positive definite); compiled with a "
+                     f"placeholder (mass >= {PLACEHOLDER_MASS:g} kg, isotropic inertia), the "
+                     f"file's exact values set in the compiled model")
     return model, exact, [notes[0] + " " + "; ".join(notes[1:])]
 
 
