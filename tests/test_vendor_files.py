@@ -186,7 +186,8 @@ def test_converted_file_validates_against_its_source_with_the_same_tip(tmp_path,
     report = tmp_path / "report"
     code = main(["validate", str(urdf), str(xml), "--tip-link", "tool0", "--states", "200",
                  "--report", str(report), "--no-progress", "--engines", ",".join(THREE)])
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out + captured.err  # the notes are on stderr
     assert code == 0, out
     assert "chain from 'world' to 'tool0'" in out
     run = ValidationRun.from_json((report / "run.json").read_text())
