@@ -33,7 +33,9 @@ parse, so malformed XML is refused rather than recovered; :mod:`converters.tree`
 from __future__ import annotations
 
 import io
+import warnings
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 
@@ -43,6 +45,7 @@ from zrp.errors import ModelError
 from .tree import (
     UNLIMITED,
     Chain,
+    ConversionWarning,
     Inertial,
     TreeBody,
     TreeJoint,
@@ -192,8 +195,17 @@ def _check_document(root, src: str) -> tuple[dict, dict, dict]:
     defects: dict = {}
     if root.tag != "robot":
         raise ModelError(f"{src}: not a URDF: the root element is <{root.tag}>, not <robot>")
+    if root.find("link") is None:  # before the name: an empty <robot> lacks both
+        raise ModelError(f"{src}: <robot> (line {root.sourceline}): no <link>: the file "
+                         f"describes no robot")
     if not root.get("name"):
-        raise ModelError(f"{src}: <robot> (line {root.sourceline}): no name attribute")
+        # URDF requires it and urdfdom (Pinocchio) refuses the file without it, but MuJoCo
+        # reads it and the name carries no physics: named after the file, and said
+        name = Path(src).stem if src != "<string>" else "robot"
+        warnings.warn(f"{src}: <robot> (line {root.sourceline}): no name attribute (URDF "
+                      f"requires one); named {name!r} after the file", ConversionWarning,
+                      stacklevel=4)
+        root.set("name", name)
     links: dict = {}
     for el in root.findall("link"):
         _register(el, links, src)
@@ -297,7 +309,12 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
 
     data, src, _ = read_source(source)
     root = _parse_xml(data, src)
+    named = bool(root.get("name"))
     link_el, joint_el, defects = _check_document(root, src)
+    if not named:  # yourdfpy needs the name _check_document gave it
+        from lxml import etree
+
+        data = etree.tostring(root)
     try:
         robot = yourdfpy.URDF.load(
             io.BytesIO(data), build_scene_graph=False, load_meshes=False,

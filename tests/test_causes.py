@@ -131,3 +131,21 @@ def test_causes_in_terminal_report_and_run_json(panda, tmp_path, capsys):
     assert "Why they differ" in html and "panda_joint" in html
     run = ValidationRun.from_json((tmp_path / "report" / "run.json").read_text())
     assert run.causes == causes
+
+
+@pytest.mark.parametrize("chain, said", [
+    # icub's neck: point masses, the condition number of M ~1e11
+    (("icub_description/robots/icub.urdf", "chest", "imu_frame"), "ill-conditioned"),
+    # romeo_laas_small's gripper: a massless last link, M singular (Pinocchio: NaN)
+    (("romeo_description/urdf/romeo_laas_small.urdf", "torso", "r_gripper"), "singular"),
+], ids=["icub-neck", "romeo-gripper"])
+def test_forward_dynamics_of_an_ill_conditioned_mass_matrix_is_named(chain, said):
+    from converters.robots import robots_dir
+    from validation.run import ModelFile
+
+    path, base, tip = chain
+    run = validate([ModelFile(robots_dir() / path, base, tip)], states=50, progress=False,
+                   worked=False, engines=["zrp", "pinocchio", "mujoco"])
+    assert {c.quantity for c in run.failures} == {"forward_dynamics"}
+    assert any(f"the mass matrix is {said}" in c for c in run.causes), run.causes
+    assert not any("not found" in c for c in run.causes), run.causes

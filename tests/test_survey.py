@@ -88,9 +88,10 @@ def test_chains_of_real_robots():
     assert _chains(home / "simple_humanoid_description/urdf/simple_humanoid.urdf") == [
         ("BODY", "torso", 3), ("BODY", "r_ankle", 6), ("BODY", "l_ankle", 6),
         ("torso", "r_wrist", 7), ("torso", "l_wrist", 7)]
-    # a file zrp cannot read is one chain, refused with the reader's message
+    # a file zrp cannot read (ur3.urdf: an empty <robot>) is one chain, refused with the
+    # reader's message
     (bad,) = file_chains(home / "ur_description/urdf/ur3.urdf")
-    assert bad.base is None and "no name attribute" in bad.error
+    assert bad.base is None and "no <link>" in bad.error
 
 
 def test_survey_verdict_precedence():

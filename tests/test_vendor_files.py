@@ -119,6 +119,9 @@ CHAINS = [  # file, base, tip, what the engines had to do
      "lumped into it ('link_3.0' was refused)"),
     ("icub_description/robots/icub.urdf", None, "l_sole",
      "lumped into it ('l_ankle_2' was refused)"),
+    # point masses written as inertias of -5e-20: PSD within round-off, so zrp reads them too
+    ("icub_description/robots/icub.urdf", "root_link", "r_foot_dh_frame",
+     "reduced to the chain"),
 ]
 
 
@@ -250,3 +253,13 @@ def test_mujoco_keeps_a_file_whose_actuators_drive_joints_off_the_chain(tmp_path
                    worked=False, engines=THREE)
     assert sorted(e.name.split("[")[0] for e in run.engines) == ["mujoco", "pinocchio", "zrp"]
     assert run.passed
+
+
+def test_an_empty_urdf_is_refused_as_empty_and_a_nameless_one_read_with_a_warning(tmp_path):
+    with pytest.raises(zrp.ModelError, match=r"no <link>: the file describes no robot"):
+        import_urdf(erd("ur_description/urdf/ur3.urdf"))  # an unexpanded xacro wrapper
+    nameless = tmp_path / "nameless.urdf"
+    nameless.write_text(erd(DOUBLE_PENDULUM).read_text().replace('name="2dof_planar"', ""))
+    with pytest.warns(ConversionWarning, match="no name attribute .* named 'nameless'"):
+        arm, _ = import_urdf(nameless)
+    assert arm.n == 2 and arm.name == "nameless"

@@ -80,12 +80,23 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
                 named_engines.add(e.name)
                 out += lines
 
+    ill = set()  # models whose mass matrix turns round-off into their forward dynamics' errors
+    for m in models:
+        if any(c.quantity == "forward_dynamics" and m.name in c.model.split(" vs ")
+               for c in failed):
+            line = conditioning_cause(m.name, m.arm.to_si(), states, tolerance)
+            if line:
+                out.append(line)
+                ill.add(m.name)
+
     unexplained = []
     for c in failed:
         # a comparison's model is "A" (one model's engines) or "A vs B"
         ma, _, mb = c.model.partition(" vs ")
         mb = mb or ma
         if (ma, mb) in explained_pairs or {c.engine_a, c.engine_b} & named_engines:
+            continue
+        if c.quantity == "forward_dynamics" and {ma, mb} & ill:
             continue
         unexplained.append(c)
     if unexplained:
@@ -96,6 +107,36 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
                    f"{worst.max_rel:.2e}) are explained neither by the descriptions nor by "
                    "the parameters identified from the engines' torques")
     return out
+
+
+def conditioning_cause(name: str, arm: Arm, states, tolerance: float) -> str | None:
+    """A ``cause:`` line when ``arm``'s mass matrix at the run's states is so ill-conditioned
+    (or singular) that forward dynamics, which solves with it, turns the engines' round-off
+    into relative differences above ``tolerance``; None otherwise."""
+    from zrp.direct_dynamics import mass_matrix
+
+    count = min(FIT_STATES, states.count)
+    H = mass_matrix(arm, states.q[:count])
+    eig = np.linalg.eigvalsh(H)  # ascending, per state
+    top = eig[:, -1]
+    low = eig[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.where(low > 0, top / low, np.inf)
+    worst = float(cond.max())
+    eps = np.finfo(float).eps
+    if worst * eps <= tolerance:
+        return None
+    light = [f"{j + 1} {arm.joint_names[j]!r}" for j in range(arm.n)
+             if arm.mass[j] <= 1e-6 * max(float(arm.mass.sum()), 1e-300)
+             or np.linalg.eigvalsh(arm.inertia[j])[-1] <= 1e-12 * arm.moment_scale()]
+    what = (f"singular (smallest eigenvalue {float(low.min()):.3g})" if not np.isfinite(worst)
+            else f"ill-conditioned (condition number up to {worst:.3g})")
+    return (f"cause: {name}: the mass matrix is {what} at the run's states, so forward "
+            f"dynamics, which solves with it, turns round-off ({eps:.1e}) into relative "
+            f"differences up to {min(worst * eps, 1.0):.2g}"
+            + (f"; links without mass or inertia: joint {', '.join(light)}" if light else "")
+            + ("; the engines' forward dynamics are not defined there" if not
+               np.isfinite(worst) else ""))
 
 
 def _passive(model) -> dict:

@@ -93,6 +93,7 @@ def check_arm(arm: Arm) -> list[ModelWarning]:
     ends = np.vstack([si.joint_centres, si.hand_point])
     far = _segment_distance(si.mass_centres, ends[:-1], ends[1:]).min(axis=1)
     out: list[ModelWarning] = []
+    floor = 1e-3 * si.moment_scale()  # round-off of a point mass's zero moments is no violation
     for j in range(n):
         link = f"link {j + 2} (joint {j + 1} '{si.joint_names[j]}')"
         m = float(si.mass[j])
@@ -100,7 +101,7 @@ def check_arm(arm: Arm) -> list[ModelWarning]:
         A, B, C = moments
         size = max(np.linalg.norm(si.c[j]), np.linalg.norm(si.d[j]),
                    MIN_LINK_SIZE_FRACTION * reach)
-        if A + B < C - _TRIANGLE_RTOL * max(moments.sum(), 1e-300):
+        if A + B < C - _TRIANGLE_RTOL * max(moments.sum(), floor):
             out.append(ModelWarning(link, "triangle", (
                 f"principal moments {A:.4g} + {B:.4g} < {C:.4g} kg m^2 violate the triangle "
                 f"inequality; no rigid body has this inertia")))

@@ -214,7 +214,7 @@ class Arm:
             if np.abs(inertia - inertia.T).max() > 1e-12 * scale:
                 raise ModelError(f"{where('inertia')}: not symmetric: {inertia.tolist()}")
             moments = np.linalg.eigvalsh(inertia)
-            if moments[0] < -1e-12 * scale:
+            if moments[0] < -1e-12 * max(scale, self.moment_scale()):
                 raise ModelError(
                     f"{where('inertia')}: not positive semi-definite, principal moments "
                     f"{moments.tolist()}"
@@ -235,13 +235,25 @@ class Arm:
                 f"{self.hand_transverse.tolist()} are not orthogonal"
             )
 
+    def moment_scale(self) -> float:
+        """The arm's largest moment of inertia, or its heaviest link's mass times its reach
+        squared if larger: what round-off in an inertia is judged against (a point mass
+        written as entries of 1e-20, icub's hips and head, has no moments of its own to
+        compare with)."""
+        if self.n == 0:
+            return 1e-300
+        reach = float(np.linalg.norm(self.b, axis=-1).max())
+        return max(float(np.abs(self.inertia).max()), float(self.mass.max()) * reach**2,
+                   1e-300)
+
     def triangle_violations(self) -> list[str]:
         """Links whose principal moments violate A + B >= C (no rigid body has them)."""
         out = []
+        floor = self.moment_scale()
         for j in range(self.n):
             moments = np.linalg.eigvalsh(self.inertia[j])
             a, b, c = moments
-            if a + b < c - _TRIANGLE_RTOL * max(moments.sum(), 1e-300):
+            if a + b < c - _TRIANGLE_RTOL * max(moments.sum(), 1e-3 * floor):
                 out.append(
                     f"{self.source}: joint {j + 1} ({self.joint_names[j]}): inertia of link "
                     f"{j + 2} violates the triangle inequality: principal moments "
