@@ -22,13 +22,13 @@ calls, and how closely the engines agree on these states (a timing of wrong answ
 worthless). Every number is the best of ``--repeat`` runs. Run it on a quiet machine: the
 load average is printed because other processes on the cores slow every column.
 
-Models: the paper's arm in SI; Pinocchio's model of it from ``converters.pinocchio_model``
-(its URDF), MuJoCo's from ``converters.mujoco_model`` (its MJCF, exact inertias restored;
+Models: the paper's arm in SI; Pinocchio's model of it from ``zrp.converters.pinocchio_model``
+(its URDF), MuJoCo's from ``zrp.converters.mujoco_model`` (its MJCF, exact inertias restored;
 Table 2's link 4 violates the triangle inequality, which MuJoCo's compiler refuses as
-written). The UR5: zrp's arm from ``converters.load_robot("ur5")`` (``from_urdf``, base_link
+written). The UR5: zrp's arm from ``zrp.converters.load_robot("ur5")`` (``from_urdf``, base_link
 to tool0), Pinocchio's from ``pinocchio.buildModelFromUrdf`` and MuJoCo's from its URDF
 importer, both reading the vendor URDF. MuJoCo runs rigid-body dynamics only (contacts,
-limits, damping, armature off: ``validation.mujoco_engine.rigid_body_only``).
+limits, damping, armature off: ``zrp.validation.mujoco_engine.rigid_body_only``).
 
 Usage: ``python benchmarks/bench_dynamics.py [--states 100000] [--repeat 3] [--seed 0]``.
 """
@@ -48,8 +48,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from zrp.validation.states import random_states  # noqa: E402
+
 import zrp  # noqa: E402
-from validation.states import random_states  # noqa: E402
 from zrp.derivatives import (  # noqa: E402
     forward_dynamics_derivatives,
     inverse_dynamics_derivatives,
@@ -214,33 +215,31 @@ def paper_arm():
     """(name, zrp arm, Pinocchio, MuJoCo or None, notes) for the paper's arm, SI."""
     arm = zrp.examples.puma_type().to_si()
     notes = []
-    import converters
-    from converters.urdf import pinocchio_configuration
+    from zrp.converters.urdf import pinocchio_configuration
 
-    model, _ = converters.pinocchio_model(arm)
+    model, _ = zrp.converters.pinocchio_model(arm)
     pinocchio = Pinocchio(model, lambda q: pinocchio_configuration(model, q))
     try:
-        from validation.mujoco_engine import rigid_body_only
+        from zrp.validation.mujoco_engine import rigid_body_only
 
-        mj_model = converters.mujoco_model(arm).model
+        mj_model = zrp.converters.mujoco_model(arm).model
         rigid_body_only(mj_model)
         mujoco = Mujoco(mj_model)
     except (ImportError, AttributeError) as exc:
         mujoco = None
-        notes.append(f"MuJoCo skipped: converters.mujoco_model unavailable ({exc})")
+        notes.append(f"MuJoCo skipped: zrp.converters.mujoco_model unavailable ({exc})")
     return "paper's arm (Tables 1, 2)", arm, pinocchio, mujoco, notes
 
 
 def ur5():
     """(name, zrp arm, Pinocchio, MuJoCo, notes) for the UR5 of example-robot-data."""
     import pinocchio as pin
+    from zrp.converters.robots import robot
+    from zrp.validation.mujoco_engine import from_file
 
-    import converters
-    from converters.robots import robot
-    from validation.mujoco_engine import from_file
 
-    path = converters.robot_path("ur5")
-    arm = converters.load_robot("ur5")
+    path = zrp.converters.robot_path("ur5")
+    arm = zrp.converters.load_robot("ur5")
     model = pin.buildModelFromUrdf(str(path))
     r = robot("ur5")
     mj_model = from_file(path, joint_names=arm.joint_names, tip_link=r.tip_link,

@@ -14,10 +14,10 @@ import argparse
 import os
 import sys
 
-from converters.robots import robot, robot_path
-from validation.registry import engines
-from validation.run import ModelFile, build_engines, evaluate, load_model
-from validation.states import state_set
+from zrp.converters.robots import robot, robot_path
+from zrp.validation.registry import engines
+from zrp.validation.run import ModelFile, build_engines, evaluate, load_model
+from zrp.validation.states import state_set
 
 
 def main() -> int:

@@ -13,7 +13,7 @@ zrp (one batched call, both cores)         Pinocchio
 =========================================  ==============================================
 
 ``*InParallel`` is Pinocchio's own threaded batch (C++, 2 threads, no Python per state).
-Pinocchio's model is the arm's URDF (``converters.pinocchio_model``: unaligned revolute
+Pinocchio's model is the arm's URDF (``zrp.converters.pinocchio_model``: unaligned revolute
 joints). Costs are CPU time per state (all threads of the process, see :class:`Timer`), the
 best of ``--repeat`` rounds in which the engines take turns; the throughput ratios of the
 targets divide each cost by the threads it runs on (zrp's batches of 4096 states or more and
@@ -45,10 +45,10 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 from bench_dynamics import latency, machine  # noqa: E402
+from zrp.validation.compare import relative_errors  # noqa: E402
+from zrp.validation.states import random_states  # noqa: E402
 
 import zrp  # noqa: E402
-from validation.compare import relative_errors  # noqa: E402
-from validation.states import random_states  # noqa: E402
 from zrp.examples import random_chain  # noqa: E402
 
 SIZES = (1, 2, 4, 8, 16, 32, 64, 128, 192)
@@ -107,11 +107,9 @@ def subset(fn, states: int) -> int:
 def bench_size(n: int, states: int, repeat: int, seed: int) -> tuple[dict, dict, list[str]]:
     """Timings (us per state) and agreement for random chains of n joints."""
     import pinocchio as pin
-
-    import converters
-
+    import zrp.converters
     arm = random_chain(n, seed=seed + n)
-    model, _ = converters.pinocchio_model(arm)
+    model, _ = zrp.converters.pinocchio_model(arm)
     data = model.createData()
     q, qd, qdd = random_states(arm, states, seed)
     tau = zrp.inverse_dynamics(arm, q, qd, qdd)
@@ -208,12 +206,11 @@ def cores(states: int) -> int:
 def single_state() -> dict[str, float]:
     """Median single-state call times (us) on the paper's arm (6 joints), zrp and Pinocchio."""
     import pinocchio as pin
-
-    import converters
-    from converters.urdf import pinocchio_configuration
+    import zrp.converters
+    from zrp.converters.urdf import pinocchio_configuration
 
     arm = zrp.examples.puma_type().to_si()
-    model, _ = converters.pinocchio_model(arm)
+    model, _ = zrp.converters.pinocchio_model(arm)
     data = model.createData()
     q, qd, qdd = (x[0] for x in random_states(arm, 1, seed=1))
     tau = zrp.inverse_dynamics(arm, q, qd, qdd)

@@ -3,13 +3,13 @@
 =============================  ==========================================================
 function                       what
 =============================  ==========================================================
-``to_urdf(arm)``               URDF text, SI (:mod:`converters.urdf`)
+``to_urdf(arm)``               URDF text, SI (:mod:`zrp.converters.urdf`)
 ``from_urdf(src, ...)``        the serial chain of a URDF (yourdfpy parses it)
-``to_mjcf(arm)``               MJCF text, SI (:mod:`converters.mjcf`)
+``to_mjcf(arm)``               MJCF text, SI (:mod:`zrp.converters.mjcf`)
 ``from_mjcf(src, ...)``        the serial chain of an MJCF model (MuJoCo compiles it)
 ``pinocchio_model(arm)``       Pinocchio's model of ``to_urdf(arm)`` and the hand frame id
 ``mujoco_model(arm)``          MuJoCo's model of ``to_mjcf(arm)``, exact inertias restored
-``from_dh(table)``             an arm from Denavit-Hartenberg parameters (:mod:`converters.dh`)
+``from_dh(table)``             an arm from Denavit-Hartenberg parameters (:mod:`zrp.converters.dh`)
 ``to_dh(arm)``                 DH parameters of an arm (warns when ill-conditioned)
 ``load_model(path)``           any of ``.toml``, ``.urdf``, ``.xml``/``.mjcf`` by suffix
                                (:func:`zrp.load`; the table: :mod:`zrp.formats`)
@@ -17,11 +17,11 @@ function                       what
 ``split_chain(arg)``           ``PATH::BASE..TIP`` -> (path, base, tip)
 ``save_model(arm, path)``      the same, writing (:func:`zrp.save`)
 ``chain(path)``                which chain an import takes (base, tip, joints, lumped links)
-``load_robot(name)``           a robot of example-robot-data (:mod:`converters.robots`)
+``load_robot(name)``           a robot of example-robot-data (:mod:`zrp.converters.robots`)
 =============================  ==========================================================
 
->>> import converters, zrp
->>> converters.to_urdf(zrp.examples.puma_type()).splitlines()[1]
+>>> import zrp, zrp.converters
+>>> zrp.converters.to_urdf(zrp.examples.puma_type()).splitlines()[1]
 '<robot name="puma-type">'
 """
 
@@ -68,7 +68,7 @@ def __getattr__(name: str):
         value = getattr(module, name)
         globals()[name] = value
         return value
-    raise AttributeError(f"module 'converters' has no attribute {name!r}")
+    raise AttributeError(f"module 'zrp.converters' has no attribute {name!r}")
 
 
 def __dir__():

@@ -1,7 +1,7 @@
 """``zrp convert IN OUT [--base-link L] [--tip-link L]``: formats by extension.
 
-``IN`` may carry its chain, ``IN::BASE..TIP`` (:func:`converters.split_chain`); the chain rule
-is :func:`converters.import_model`'s, the same for every command. Link, joint and tool frame
+``IN`` may carry its chain, ``IN::BASE..TIP`` (:func:`zrp.converters.split_chain`); the chain rule
+is :func:`zrp.converters.import_model`'s, the same for every command. Link, joint and tool frame
 names are kept, so the chain's ends have the same names in ``OUT``.
 
 ``.toml`` (ZRP), ``.urdf``, ``.xml``/``.mjcf`` (MJCF). The output is written to a temporary file

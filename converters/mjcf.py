@@ -35,7 +35,7 @@ A prismatic joint's collar on the moved link (``distal``) is recorded as
 
 Reading (:func:`from_mjcf`): MuJoCo's own compiler (``MjSpec``) compiles the file and the
 compiled model is read at ``qpos0``: the zero position is the model as written, and q is
-``qpos - qpos0`` (zero unless a joint has ``ref``). Then :mod:`converters.tree` walks the chain.
+``qpos - qpos0`` (zero unless a joint has ``ref``). Then :mod:`zrp.converters.tree` walks the chain.
 """
 
 from __future__ import annotations
@@ -181,13 +181,13 @@ def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
             " MuJoCo's compiler refuses such an inertia, so it is asked to balance it "
             "(balanceinertia): a model compiled from this file has the balanced inertia of "
             + ", ".join(repr(b.name) for b in balanced)
-            + ". converters.mujoco_model(arm) compiles it and restores the exact inertia "
+            + ". zrp.converters.mujoco_model(arm) compiles it and restores the exact inertia "
             "written here in the compiled model. "
         ))
     for b in plan:
         if b.placeholder:
             root.append(ET.Comment(
-                f" {b.notes[0]}. converters.mujoco_model(arm) restores the exact values in the "
+                f" {b.notes[0]}. zrp.converters.mujoco_model(arm) restores the exact values in the "
                 f"compiled model. "
             ))
     compiler = {"angle": "radian", "inertiafromgeom": "false", "autolimits": "false"}
@@ -653,7 +653,7 @@ def from_mjcf(source, *, base_body: str | None = None, tip_body: str | None = No
     written): joint anchors (``jnt_pos``, the joint centres) and axes, body mass centres and
     inertias, limits (``jnt_range - qpos0`` where ``jnt_limited``), gravity (``opt.gravity``, or
     zero when disabled), all expressed in the base body's frame. The locking rules are
-    :func:`converters.from_urdf`'s: bodies fixed to the chain are folded into their links,
+    :func:`zrp.converters.from_urdf`'s: bodies fixed to the chain are folded into their links,
     branches are locked at ``qpos0`` and lumped; a body with several hinge/slide joints is a
     chain with massless links between its joints. The hand frame is the tip body's frame, or
     a site's frame when ``tip_body`` names a site.
@@ -684,5 +684,5 @@ def file_notes(arm: Arm) -> list[str]:
     plan = _plan(arm.to_si())
     notes = [note for b in plan for note in b.notes]
     if any(b.balanced or b.placeholder for b in plan):
-        notes.append("converters.mujoco_model restores the exact values in the compiled model")
+        notes.append("zrp.converters.mujoco_model restores the exact values in the compiled model")
     return notes

@@ -119,7 +119,7 @@ def robot_path(name: str) -> Path:
 
 
 def load_robot(name: str) -> Arm:
-    """A known robot as a ZRP arm (SI), imported with :func:`converters.from_urdf` from its
+    """A known robot as a ZRP arm (SI), imported with :func:`zrp.converters.from_urdf` from its
     base link to its tip link (see the module docstring)."""
     from .urdf import from_urdf
 

@@ -1,8 +1,9 @@
 """A URDF or MJCF model as a tree of rigid bodies at its zero position, and the serial chain in it.
 
-Both importers (:mod:`converters.urdf`, :mod:`converters.mjcf`) first describe the model as a
-list of :class:`TreeBody`, every quantity already in the model's world (root) coordinates at the
-zero position; :func:`arm_from_tree` then does what the two formats have in common:
+Both importers (:mod:`zrp.converters.urdf`, :mod:`zrp.converters.mjcf`) first describe the
+model as a list of :class:`TreeBody`, every quantity already in the model's world (root)
+coordinates at the zero position; :func:`arm_from_tree` then does what the two formats have in
+common:
 
 1. the chain is the path from the base body to the tip body (the tip must hang below the base);
 2. every moving joint on the path becomes a ZRP joint k, its anchor the joint centre, its axis
@@ -21,7 +22,7 @@ zero position; :func:`arm_from_tree` then does what the two formats have in comm
    the hand frame (point h, u_0a = z axis, u_0t = x axis) is the tip's frame.
 
 The chain found is reported as a :class:`Chain` (base, tip, joints, the model links lumped into
-each ZRP link, the locked joints), returned by :func:`converters.chain`.
+each ZRP link, the locked joints), returned by :func:`zrp.converters.chain`.
 """
 
 from __future__ import annotations

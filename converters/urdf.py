@@ -27,7 +27,8 @@ URDF parsers ignore elements they do not know (urdfdom, hence Pinocchio, yourdfp
 they do ``<gazebo>`` and ``<transmission>``.
 
 Reading (:func:`from_urdf`): yourdfpy parses the file (no meshes loaded) after a strict XML
-parse, so malformed XML is refused rather than recovered; :mod:`converters.tree` walks the chain.
+parse, so malformed XML is refused rather than recovered; :mod:`zrp.converters.tree` walks the
+chain.
 """
 
 from __future__ import annotations
@@ -189,7 +190,7 @@ def _check_document(root, src: str) -> tuple[dict, dict, dict]:
 
     Returns the ``<link>`` and ``<joint>`` elements by name, and the defects that matter only
     where the chain uses the element (a negative mass, a zero axis, a ``<mimic>`` of a joint
-    the file lacks), by link or joint name: :func:`converters.tree.find_chain` refuses them on
+    the file lacks), by link or joint name: :func:`zrp.converters.tree.find_chain` refuses them on
     the chain and warns about them off it.
     """
     defects: dict = {}
@@ -289,7 +290,7 @@ def _limits(limit) -> tuple[float, float]:
     A missing ``lower`` or ``upper`` is unknown, not 0 (urdfdom's default), and so is a range
     with ``lower == upper`` (a range of one point, which is what a ``<limit>`` giving only
     ``effort`` and ``velocity`` reads as): MuJoCo's URDF importer ignores such a limit too.
-    The :data:`~converters.tree.UNLIMITED` stand-ins are read back as unknown.
+    The :data:`~zrp.converters.tree.UNLIMITED` stand-ins are read back as unknown.
     """
     lower, upper = (limit.get(a) for a in ("lower", "upper"))
     lo = -np.inf if lower is None else float(lower)

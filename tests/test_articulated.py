@@ -14,11 +14,11 @@ import pinocchio as pin
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from zrp.validation.compare import relative_errors
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
 import zrp
-from validation.compare import relative_errors
-from validation.states import random_states
-from validation.strategies import arms
 from zrp.examples import random_chain
 from zrp.inverse_dynamics import inverse_dynamics
 

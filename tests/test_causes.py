@@ -15,14 +15,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zrp.converters
 from hypothesis import given, settings
 from perturbations import TABLE, TINY, generic, named, round_file
+from zrp.converters.robots import load_robot
+from zrp.validation.compare import ValidationRun
+from zrp.validation.run import validate
+from zrp.validation.strategies import arms
 
-import converters
-from converters.robots import load_robot
-from validation.compare import ValidationRun
-from validation.run import validate
-from validation.strategies import arms
 from zrp.cli import main
 from zrp.diff import diff_arms
 
@@ -36,9 +36,9 @@ def panda():
 
 
 def run_pair(arm, perturbation, directory: Path) -> tuple[ValidationRun, set, set]:
-    converters.save_model(arm, directory / "a.urdf")
+    zrp.converters.save_model(arm, directory / "a.urdf")
     changed = perturbation.apply(arm, perturbation.joint(arm))
-    converters.save_model(changed, directory / "b.xml")
+    zrp.converters.save_model(changed, directory / "b.xml")
     run = validate([directory / "a.urdf", directory / "b.xml"], states=STATES, progress=False,
                    engines=ENGINES)
     # a change that moves neither torque nor pose (a mass centre of an arm that only
@@ -77,8 +77,8 @@ def test_validate_names_each_perturbation_of_many_random_arms(arm, perturbation)
 
 
 def test_rounded_file_is_one_cause(panda, tmp_path):
-    converters.save_model(panda, tmp_path / "a.urdf")
-    converters.save_model(panda, tmp_path / "a.xml")
+    zrp.converters.save_model(panda, tmp_path / "a.urdf")
+    zrp.converters.save_model(panda, tmp_path / "a.xml")
     run = validate([tmp_path / "a.urdf", round_file(tmp_path / "a.xml")], states=STATES,
                    progress=False, engines=ENGINES)
     assert not run.passed
@@ -94,7 +94,7 @@ def test_an_inertia_mujoco_balances_is_found_from_its_torques(panda, tmp_path):
     inertia = panda.inertia.copy()
     inertia[j] = axes @ np.diag(moments) @ axes.T
     bad = panda.replace(inertia=0.5 * (inertia + inertia.transpose(0, 2, 1)))
-    converters.save_model(bad, tmp_path / "bad.urdf")
+    zrp.converters.save_model(bad, tmp_path / "bad.urdf")
     run = validate([tmp_path / "bad.urdf"], states=STATES, progress=False, engines=ENGINES)
     assert not run.passed
     fitted = [c for c in run.causes if c.startswith("cause: mujoco[bad.urdf]: joint ")]
@@ -106,7 +106,7 @@ def test_an_inertia_mujoco_balances_is_found_from_its_torques(panda, tmp_path):
 
 def test_unexplained_disagreement_says_not_found(panda, tmp_path):
     """At tolerance 0 the engines' round-off (1e-15) disagrees, and nothing explains it."""
-    converters.save_model(panda, tmp_path / "a.urdf")
+    zrp.converters.save_model(panda, tmp_path / "a.urdf")
     run = validate([tmp_path / "a.urdf"], states=4, progress=False, engines=ENGINES,
                    tolerance=0.0)
     assert not run.passed
@@ -115,8 +115,8 @@ def test_unexplained_disagreement_says_not_found(panda, tmp_path):
 
 def test_causes_in_terminal_report_and_run_json(panda, tmp_path, capsys):
     mass = TABLE[0]
-    converters.save_model(panda, tmp_path / "a.urdf")
-    converters.save_model(mass.apply(panda, mass.joint(panda)), tmp_path / "b.xml")
+    zrp.converters.save_model(panda, tmp_path / "a.urdf")
+    zrp.converters.save_model(mass.apply(panda, mass.joint(panda)), tmp_path / "b.xml")
     rc = main(["validate", str(tmp_path / "a.urdf"), str(tmp_path / "b.xml"), "--states",
                str(STATES), "--report", str(tmp_path / "report"), "--no-progress",
                "--engines", ",".join(ENGINES)])
@@ -140,8 +140,8 @@ def test_causes_in_terminal_report_and_run_json(panda, tmp_path, capsys):
     (("romeo_description/urdf/romeo_laas_small.urdf", "torso", "r_gripper"), "singular"),
 ], ids=["icub-neck", "romeo-gripper"])
 def test_forward_dynamics_of_an_ill_conditioned_mass_matrix_is_named(chain, said):
-    from converters.robots import robots_dir
-    from validation.run import ModelFile
+    from zrp.converters.robots import robots_dir
+    from zrp.validation.run import ModelFile
 
     path, base, tip = chain
     run = validate([ModelFile(robots_dir() / path, base, tip)], states=50, progress=False,

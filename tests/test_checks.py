@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from validation.checks import (
+from zrp.validation.checks import (
     FAR_FRACTION,
     GYRATION_FACTOR,
     MAX_DENSITY,

@@ -9,8 +9,7 @@ import numpy as np
 import pin_direct
 import pinocchio as pin
 import pytest
-
-from validation.compare import (
+from zrp.validation.compare import (
     ABS_FLOOR,
     ERROR_BINS,
     FLOOR_FRACTION,
@@ -28,7 +27,15 @@ from validation.compare import (
     relative_errors,
     unit_acceleration_effort,
 )
-from validation.states import CHUNK, effort_scale, random_states, state_at, state_chunks, state_set
+from zrp.validation.states import (
+    CHUNK,
+    effort_scale,
+    random_states,
+    state_at,
+    state_chunks,
+    state_set,
+)
+
 from zrp.errors import StateError
 
 # The error measure is a few float operations on given numbers: exact up to one rounding.

@@ -1,4 +1,4 @@
-"""``zrp convert`` and converters.load_model / save_model."""
+"""``zrp convert`` and zrp.converters.load_model / save_model."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zrp.converters
+from zrp.converters import robots
 
-import converters
 import zrp
-from converters import robots
 from zrp.cli import main
 
 DATA = Path(__file__).parent / "data"
@@ -34,14 +34,14 @@ def test_good_conversion_writes_the_file_and_one_line(tmp_path, capsys, suffix):
     assert "triangle inequality" in stdout  # the paper's link 4, noted
     assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]  # no temporary left
     with pytest.warns(zrp.NonPhysicalInertiaWarning, match="link 4"):
-        back = converters.load_model(out)
+        back = zrp.converters.load_model(out)
     assert back.to_si().isclose(zrp.examples.puma_type().to_si(), rtol=ROUND_TRIP_RTOL)
 
 
 def test_mjcf_output_notes_the_balanced_inertia(tmp_path, capsys):
     code, stdout, _ = run(capsys, PUMA, tmp_path / "puma.xml")
     assert code == 0
-    assert "balanceinertia" in stdout and "converters.mujoco_model restores" in stdout
+    assert "balanceinertia" in stdout and "zrp.converters.mujoco_model restores" in stdout
 
 
 def test_vendor_urdf_with_links_given(tmp_path, capsys):
@@ -119,11 +119,11 @@ def test_load_and_save_model_by_extension(tmp_path):
     arm = robots.load_robot("ur5")
     for suffix in (".toml", ".urdf", ".xml", ".mjcf"):
         path = tmp_path / f"arm{suffix}"
-        converters.save_model(arm, path)
-        back = converters.load_model(path)
+        zrp.converters.save_model(arm, path)
+        back = zrp.converters.load_model(path)
         assert back.isclose(arm, rtol=ROUND_TRIP_RTOL)
         np.testing.assert_array_equal(back.limits, arm.limits)
     with pytest.raises(zrp.ModelError, match="unknown file type '.sdf'; valid: .toml, .urdf"):
-        converters.save_model(arm, tmp_path / "arm.sdf")
+        zrp.converters.save_model(arm, tmp_path / "arm.sdf")
     with pytest.raises(zrp.ModelError, match="unknown file type"):
-        converters.load_model(tmp_path / "arm.sdf")
+        zrp.converters.load_model(tmp_path / "arm.sdf")

@@ -1,4 +1,4 @@
-"""converters.from_dh / to_dh, and the conditioning argument for the ZRP description."""
+"""zrp.converters.from_dh / to_dh, and the conditioning argument for the ZRP description."""
 
 from __future__ import annotations
 
@@ -8,14 +8,14 @@ import numpy as np
 import pin_direct
 import pinocchio as pin
 import pytest
+import zrp.converters
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from zrp.converters.dh import DHConditioningWarning, DHRow, DHTable, dh_transform, from_dh, to_dh
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
-import converters
 import zrp
-from converters.dh import DHConditioningWarning, DHRow, DHTable, dh_transform, from_dh, to_dh
-from validation.states import random_states
-from validation.strategies import arms
 
 # Kinematics and dynamics of from_dh(to_dh(arm)) against the arm, through Pinocchio: the DH
 # parameters of a well-conditioned arm are computed to round-off, ~1e-14 seen.
@@ -75,7 +75,7 @@ def test_from_dh_uses_the_given_mass_properties():
     T1 = dh_transform(DHRow(0.3, 0.5, 0.1, 0.2))
     np.testing.assert_allclose(arm.mass_centres[0], T1[:3, :3] @ [0.1, 0, 0.05] + T1[:3, 3])
     np.testing.assert_allclose(arm.inertia[0], T1[:3, :3] @ inertia @ T1[:3, :3].T)
-    assert arm.mass.tolist() == [2.0, converters.dh.DEFAULT_MASS]
+    assert arm.mass.tolist() == [2.0, zrp.converters.dh.DEFAULT_MASS]
 
 
 @pytest.mark.parametrize("table, message", [

@@ -1,4 +1,4 @@
-"""converters.to_mjcf / mujoco_model / from_mjcf against MuJoCo, Pinocchio and zrp."""
+"""zrp.converters.to_mjcf / mujoco_model / from_mjcf against MuJoCo, Pinocchio and zrp."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import numpy as np
 import pin_direct
 import pinocchio as pin
 import pytest
+import zrp.converters
 from assertions import (
     DYNAMICS_RTOL,
     ROUND_TRIP_RTOL,
@@ -19,12 +20,11 @@ from assertions import (
 )
 from hypothesis import given
 from hypothesis import strategies as st
+from zrp.converters.mjcf import import_mjcf, mujoco_warnings
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
-import converters
 import zrp
-from converters.mjcf import import_mjcf, mujoco_warnings
-from validation.states import random_states
-from validation.strategies import arms
 
 DATA = Path(__file__).parent / "data"
 
@@ -64,7 +64,7 @@ def pinocchio_direct(arm, q, qd, qdd, tau):
 def test_mujoco_model_agrees_with_pinocchio_and_zrp(arm, seed):
     q, qd, qdd = random_states(arm, STATES, seed)
     tau_in = np.random.default_rng(seed).standard_normal(q.shape)
-    model, notes = converters.mujoco_model(arm)
+    model, notes = zrp.converters.mujoco_model(arm)
     assert model.nv == arm.n and not (model.dof_armature.any() or model.dof_damping.any())
     tau_m, acc_m, H_m = mujoco_dynamics(model, q, qd, qdd, tau_in)
     tau_p, acc_p = pinocchio_direct(arm, q, qd, qdd, tau_in)
@@ -80,7 +80,7 @@ def test_mujoco_model_agrees_with_pinocchio_and_zrp(arm, seed):
 @given(arm=arms(max_joints=5), seed=st.integers(0, 2**32 - 1))
 def test_hand_site_is_the_tool_frame(arm, seed):
     q = random_states(arm, 4, seed)[0]
-    model, _ = converters.mujoco_model(arm)
+    model, _ = zrp.converters.mujoco_model(arm)
     d = mujoco.MjData(model)
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "hand")
     R, p = zrp.forward_kinematics(arm, q)
@@ -94,12 +94,12 @@ def test_hand_site_is_the_tool_frame(arm, seed):
 
 def test_paper_arm_is_balanced_for_the_compiler_and_restored_exactly(puma):
     """Table 2's link 4 violates the triangle inequality, which MuJoCo's compiler refuses."""
-    text = converters.to_mjcf(puma)
+    text = zrp.converters.to_mjcf(puma)
     assert 'balanceinertia="true"' in text
-    assert "converters.mujoco_model(arm) compiles it and restores the exact inertia" in text
+    assert "zrp.converters.mujoco_model(arm) compiles it and restores the exact inertia" in text
     with pytest.raises(ValueError, match="A \\+ B >= C"):
         mujoco.MjModel.from_xml_string(text.replace(' balanceinertia="true"', ""))
-    model, notes = converters.mujoco_model(puma)
+    model, notes = zrp.converters.mujoco_model(puma)
     assert any("link 4" in n and "balanceinertia" in n and "restored to the exact" in n
                for n in notes)
     si = puma.to_si()
@@ -127,8 +127,8 @@ def test_restored_inertia_needs_body_sameframe_cleared(puma):
     (body_sameframe = BODYROT: its diagonal inertia needs no rotation); mujoco_model restores
     the principal moments in ascending order with the matching body_iquat, and with the stale
     flag MuJoCo's kinematics ignores that body_iquat: the torques are wrong."""
-    model, _ = converters.mujoco_model(puma)
-    compiled = mujoco.MjModel.from_xml_string(converters.to_mjcf(puma))
+    model, _ = zrp.converters.mujoco_model(puma)
+    compiled = mujoco.MjModel.from_xml_string(zrp.converters.to_mjcf(puma))
     body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "link5")
     assert compiled.body_sameframe[body] == int(mujoco.mjtSameFrame.mjSAMEFRAME_BODYROT)
     assert model.body_sameframe[body] == 0 and not np.allclose(model.body_iquat[body],
@@ -150,10 +150,10 @@ def test_compiled_model_drops_small_products_of_inertia_which_mujoco_model_resto
     arm = zrp.Arm(axes=[[0, 0, 1.0], [0, 1.0, 0]], c=[[0.1, 0, 0], [0.2, 0, 0.1]],
                   d=[[0.2, 0, 0], [0.1, 0, 0]], mass=[1.0, 2.0], inertia=[inertia, inertia],
                   prismatic=[False, False])
-    compiled = mujoco.MjModel.from_xml_string(converters.to_mjcf(arm))
+    compiled = mujoco.MjModel.from_xml_string(zrp.converters.to_mjcf(arm))
     assert compiled.body_sameframe[2:4].all()  # body 1 is the base
     assert _torque_error(compiled, arm) > 10 * DYNAMICS_RTOL
-    assert _torque_error(converters.mujoco_model(arm).model, arm) < 1e-13
+    assert _torque_error(zrp.converters.mujoco_model(arm).model, arm) < 1e-13
 
 
 def test_mj_set_const_does_not_bring_the_sameframe_shortcut_back():
@@ -166,7 +166,7 @@ def test_mj_set_const_does_not_bring_the_sameframe_shortcut_back():
                   d=np.zeros((3, 3)), mass=[1.0, 1.0, 1.0],
                   inertia=[5e-3 * np.eye(3), 5e-3 * np.eye(3), inertia],
                   prismatic=[False, False, True], gravity=[0.0, 0.0, 0.0])
-    model, _ = converters.mujoco_model(arm)
+    model, _ = zrp.converters.mujoco_model(arm)
     assert not model.body_sameframe[2:5].any()  # body 1 is the base
     assert _torque_error(model, arm) < 1e-13
 
@@ -189,19 +189,19 @@ def test_massless_links_are_written_exactly(arm, seed, data):
     a body's joints in order), so the file itself is exact and needs no placeholder."""
     j = data.draw(st.integers(0, arm.n - 2))
     arm = _with(arm, **{f"j{j}": (0.0, np.zeros((3, 3)))})
-    text = converters.to_mjcf(arm)
+    text = zrp.converters.to_mjcf(arm)
     assert "placeholder" not in text and "balanceinertia" not in text
     with mujoco_warnings():  # a nearly singular mass matrix at qpos0: the arm's, not the file's
         compiled = mujoco.MjModel.from_xml_string(text)  # compiles as written
     assert compiled.body_jntnum[1:].max() == 2
-    model, notes = converters.mujoco_model(arm)
+    model, notes = zrp.converters.mujoco_model(arm)
     assert any(f"link {j + 2} (joint {arm.joint_names[j]!r}) is massless" in n for n in notes)
     q, qd, qdd = random_states(arm, STATES, seed)
     tau_m, _, _ = mujoco_dynamics(model, q, qd, qdd, np.zeros_like(q))
     tau_p, _ = pinocchio_direct(arm, q, qd, qdd, np.zeros_like(q))
     for i in range(STATES):
         assert rel(tau_m[i], tau_p[i]) < DYNAMICS_RTOL
-    back = converters.from_mjcf(text)
+    back = zrp.converters.from_mjcf(text)
     assert back.mass[j] == 0.0 and not back.inertia[j].any()
     np.testing.assert_allclose(back.c[j], 0.0)  # a massless link's mass centre: its joint centre
     np.testing.assert_allclose(back.joint_centres, arm.joint_centres, atol=1e-15)
@@ -212,8 +212,8 @@ def test_point_mass_and_massless_last_link_use_a_placeholder_restored_exactly():
     arm = _with(arm, j1=(arm.mass[1], np.zeros((3, 3))), j5=(0.0, np.zeros((3, 3))))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", zrp.NonPhysicalInertiaWarning)
-        text = converters.to_mjcf(arm)
-        model, notes = converters.mujoco_model(arm)
+        text = zrp.converters.to_mjcf(arm)
+        model, notes = zrp.converters.mujoco_model(arm)
     assert text.count("placeholder") >= 2
     assert sum("placeholder" in n and "restored" in n for n in notes) == 2
     i3, i7 = (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in ("link3", "link7"))
@@ -235,9 +235,9 @@ def test_point_mass_and_massless_last_link_use_a_placeholder_restored_exactly():
 
 def test_limits_are_optional_in_the_mjcf(puma):
     arm = puma.replace(limits=np.tile([-1.0, 2.0], (puma.n, 1)))
-    assert 'limited="true" range="-1.0 2.0"' in converters.to_mjcf(arm)
-    assert 'limited="true"' not in converters.to_mjcf(arm, limits=False)
-    model, _ = converters.mujoco_model(arm, limits=False)
+    assert 'limited="true" range="-1.0 2.0"' in zrp.converters.to_mjcf(arm)
+    assert 'limited="true"' not in zrp.converters.to_mjcf(arm, limits=False)
+    model, _ = zrp.converters.mujoco_model(arm, limits=False)
     assert not model.jnt_limited.any()
 
 
@@ -250,7 +250,7 @@ def test_round_trip_zrp_mjcf_zrp(arm, data):
     known = np.array(data.draw(st.lists(st.booleans(), min_size=arm.n, max_size=arm.n)))
     limits = np.column_stack([np.where(known, lo, -np.inf), np.where(known, lo + 1.0, np.inf)])
     arm = arm.replace(limits=limits)
-    back = converters.from_mjcf(converters.to_mjcf(arm))
+    back = zrp.converters.from_mjcf(zrp.converters.to_mjcf(arm))
     assert_same_arm(back, arm)
     np.testing.assert_array_equal(back.limits, arm.limits)
     np.testing.assert_array_equal(back.distal, arm.distal)
@@ -259,7 +259,7 @@ def test_round_trip_zrp_mjcf_zrp(arm, data):
 
 def test_round_trip_of_the_paper_arm_keeps_its_inertia(puma):
     with pytest.warns(zrp.NonPhysicalInertiaWarning, match="link 4"):
-        arm, chain = import_mjcf(converters.to_mjcf(puma))
+        arm, chain = import_mjcf(zrp.converters.to_mjcf(puma))
     assert arm.isclose(puma.to_si(), rtol=ROUND_TRIP_RTOL)
     assert any("balanced" in n and "exact fullinertia" in n for n in chain.notes)
 
@@ -352,12 +352,13 @@ def test_bad_mjcf_gives_model_error_naming_the_element(label, text, base, tip, m
                                                        tmp_path, monkeypatch, capfd):
     monkeypatch.chdir(tmp_path)
     with pytest.raises(zrp.ModelError, match=message):
-        converters.from_mjcf(text, base_body=base, tip_body=tip)
+        zrp.converters.from_mjcf(text, base_body=base, tip_body=tip)
     # MuJoCo's warnings are kept from the terminal and from MUJOCO_LOG.TXT
     assert capfd.readouterr().out == "" and list(tmp_path.iterdir()) == []
 
 
 def test_what_zrp_cannot_hold_is_dropped_with_a_warning():
     text = _edit('name="j1" type="hinge"', 'name="j1" type="hinge" armature="0.1" damping="2"')
-    with pytest.warns(converters.ConversionWarning, match="armature 0.1 of joint 'j1'.*damping 2"):
-        converters.from_mjcf(text, base_body="base", tip_body="tool")
+    with pytest.warns(zrp.converters.ConversionWarning,
+                      match="armature 0.1 of joint 'j1'.*damping 2"):
+        zrp.converters.from_mjcf(text, base_body="base", tip_body="tool")

@@ -1,4 +1,4 @@
-"""converters.to_urdf / from_urdf against Pinocchio, yourdfpy and zrp's own algorithms."""
+"""zrp.converters.to_urdf / from_urdf against Pinocchio, yourdfpy and zrp's own algorithms."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import pin_direct
 import pinocchio as pin
 import pytest
 import yourdfpy
+import zrp.converters
 from assertions import (
     DYNAMICS_RTOL,
     ROUND_TRIP_RTOL,
@@ -20,13 +21,12 @@ from assertions import (
 )
 from hypothesis import given
 from hypothesis import strategies as st
+from zrp.converters.tree import matrix_rpy, rpy_matrix
+from zrp.converters.urdf import import_urdf
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms, rotations
 
-import converters
 import zrp
-from converters.tree import matrix_rpy, rpy_matrix
-from converters.urdf import import_urdf
-from validation.states import random_states
-from validation.strategies import arms, rotations
 
 DATA = Path(__file__).parent / "data"
 
@@ -42,7 +42,7 @@ def symmetric(M: np.ndarray) -> np.ndarray:
 
 def pin_states(model, data, q, qd, qdd, tau):
     """rnea, aba and crba of a model whose joints are the arm's, per state."""
-    Q = converters.pinocchio_configuration(model, q)
+    Q = zrp.converters.pinocchio_configuration(model, q)
     out_tau = np.array([pin.rnea(model, data, Q[i], qd[i], qdd[i]).copy() for i in range(len(q))])
     out_acc = np.array([pin.aba(model, data, Q[i], qd[i], tau[i]).copy() for i in range(len(q))])
     H = np.array([symmetric(pin.crba(model, data, Q[i])) for i in range(len(q))])
@@ -56,7 +56,7 @@ def pin_states(model, data, q, qd, qdd, tau):
 def test_pinocchio_loading_to_urdf_agrees_with_direct_model_and_zrp(arm, seed, continuous):
     q, qd, qdd = random_states(arm, STATES, seed)
     tau_in = np.random.default_rng(seed).standard_normal(q.shape)
-    model, hand = converters.pinocchio_model(arm, continuous=continuous)
+    model, hand = zrp.converters.pinocchio_model(arm, continuous=continuous)
     assert model.nv == arm.n
     tau_u, acc_u, H_u = pin_states(model, model.createData(), q, qd, qdd, tau_in)
     direct, ddata, _ = pin_direct.build(arm)
@@ -74,11 +74,12 @@ def test_pinocchio_loading_to_urdf_agrees_with_direct_model_and_zrp(arm, seed, c
 @given(arm=arms(max_joints=5), seed=st.integers(0, 2**32 - 1))
 def test_pinocchio_hand_frame_is_the_tool_frame(arm, seed):
     q = random_states(arm, 4, seed)[0]
-    model, hand = converters.pinocchio_model(arm)
+    model, hand = zrp.converters.pinocchio_model(arm)
     data = model.createData()
     R, p = zrp.forward_kinematics(arm, q)
     for i in range(len(q)):
-        pin.framesForwardKinematics(model, data, converters.pinocchio_configuration(model, q[i]))
+        Q = zrp.converters.pinocchio_configuration(model, q[i])
+        pin.framesForwardKinematics(model, data, Q)
         np.testing.assert_allclose(data.oMf[hand].translation, p[i], atol=POSE_ATOL)
         np.testing.assert_allclose(data.oMf[hand].rotation, R[i] @ arm.hand_rotation,
                                    atol=POSE_ATOL)
@@ -88,7 +89,7 @@ def test_pinocchio_hand_frame_is_the_tool_frame(arm, seed):
 def test_yourdfpy_reports_the_same_kinematics(arm, seed):
     """yourdfpy's link frames: link k+1 is at R_k Q_0k + t_k with rotation R_k (all frames
     base-aligned at the zero position), the hand at the tool pose."""
-    text = converters.to_urdf(arm)
+    text = zrp.converters.to_urdf(arm)
     urdf = yourdfpy.URDF.load(io.StringIO(text), build_scene_graph=True, load_meshes=False)
     assert urdf.validate()
     assert [j.name for j in urdf.actuated_joints] == list(arm.joint_names)
@@ -107,16 +108,16 @@ def test_yourdfpy_reports_the_same_kinematics(arm, seed):
 
 
 def test_paper_arm_urdf_keeps_the_non_physical_inertia_and_says_so(puma):
-    text = converters.to_urdf(puma)
+    text = zrp.converters.to_urdf(puma)
     assert "violates the triangle inequality" in text
-    model, _ = converters.pinocchio_model(puma)
+    model, _ = zrp.converters.pinocchio_model(puma)
     si = puma.to_si()
     np.testing.assert_allclose(model.inertias[3].inertia, si.inertia[2], rtol=0, atol=1e-15)
     assert model.inertias[3].mass == pytest.approx(si.mass[2], rel=1e-15)
 
 
 def test_urdf_text_is_si_with_lossless_floats(puma):
-    text = converters.to_urdf(puma)
+    text = zrp.converters.to_urdf(puma)
     si = puma.to_si()
     assert f'value="{float(si.mass[1])!r}"' in text  # mass of link 3, repr
     assert 'name="puma-type"' in text
@@ -135,7 +136,7 @@ def test_round_trip_zrp_urdf_zrp(arm, data):
                               np.where(known == "none", np.inf, lo + 1.0)])
     arm = arm.replace(limits=limits)
     for continuous in (True, False):
-        back = converters.from_urdf(converters.to_urdf(arm, continuous=continuous))
+        back = zrp.converters.from_urdf(zrp.converters.to_urdf(arm, continuous=continuous))
         assert_same_arm(back, arm)
         np.testing.assert_array_equal(back.limits, arm.limits)
         np.testing.assert_array_equal(back.distal, arm.distal)  # the <zrp collar> element
@@ -151,7 +152,7 @@ def test_round_trip_keeps_massless_links_and_their_mass_centres():
     arm = arm.replace(mass=mass, inertia=inertia)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", zrp.NonPhysicalInertiaWarning)
-        back = converters.from_urdf(converters.to_urdf(arm))
+        back = zrp.converters.from_urdf(zrp.converters.to_urdf(arm))
     assert back.mass[3] == 0.0
     assert back.isclose(arm, rtol=ROUND_TRIP_RTOL)
 
@@ -198,7 +199,7 @@ def test_skewed_urdf_agrees_with_pinocchio_loading_it(base):
     model, data, tip, base_pose = _vendor_model(path, arm, "tcp", base)
     direct, ddata, hand = pin_direct.build(arm)
     q, qd, qdd = random_states(arm, 50, seed=3)
-    Q = converters.pinocchio_configuration(model, q)
+    Q = zrp.converters.pinocchio_configuration(model, q)
     tau_z = zrp.inverse_dynamics(arm, q, qd, qdd)
     for i in range(len(q)):
         tau = pin.rnea(model, data, Q[i], qd[i], qdd[i])
@@ -214,7 +215,7 @@ def test_skewed_urdf_agrees_with_pinocchio_loading_it(base):
 
 
 def test_chain_reports_what_the_import_did():
-    chain = converters.chain(DATA / "skewed_arm.urdf", tip_link="tcp")
+    chain = zrp.converters.chain(DATA / "skewed_arm.urdf", tip_link="tcp")
     assert chain.base == "world" and chain.tip == "tcp"
     assert chain.ignored == ("base_link",)
 
@@ -283,7 +284,7 @@ ERRORS = [
 def test_bad_urdf_gives_model_error_naming_the_element(label, text, tip, message):
     base = "l3" if label == "tip above base" else None
     with pytest.raises(zrp.ModelError, match=message):
-        converters.from_urdf(text, base_link=base, tip_link=tip)
+        zrp.converters.from_urdf(text, base_link=base, tip_link=tip)
 
 
 def test_link_without_inertial_is_massless():
@@ -300,19 +301,19 @@ def test_link_without_inertial_is_massless():
      "joint 'j3': <axis>.*zero axis"),
 ])
 def test_defect_is_refused_on_the_chain_and_a_warning_off_it(label, text, message):
-    with pytest.warns(converters.ConversionWarning, match="not used by the chain.*" + message):
-        converters.from_urdf(text, base_link="l3" if label == "zero axis" else None,
+    with pytest.warns(zrp.converters.ConversionWarning, match="not used by the chain.*" + message):
+        zrp.converters.from_urdf(text, base_link="l3" if label == "zero axis" else None,
                              tip_link="tcp" if label == "zero axis" else "l2")
     if label == "zero axis":
         with pytest.raises(zrp.ModelError, match=message):
-            converters.from_urdf(text, tip_link="tcp")
+            zrp.converters.from_urdf(text, tip_link="tcp")
 
 
 def test_missing_file_gives_model_error(tmp_path):
     with pytest.raises(zrp.ModelError, match="cannot read"):
-        converters.from_urdf(tmp_path / "absent.urdf")
+        zrp.converters.from_urdf(tmp_path / "absent.urdf")
 
 
 def test_duplicate_joint_names_cannot_be_written(puma):
     with pytest.raises(zrp.ModelError, match="joint name 'a' is used twice"):  # nor built
-        converters.to_urdf(puma.replace(joint_names=("a",) * puma.n))
+        zrp.converters.to_urdf(puma.replace(joint_names=("a",) * puma.n))

@@ -3,7 +3,7 @@
 Pinocchio: ``computeRNEADerivatives`` and ``computeABADerivatives`` on the model built from
 the arm's own numbers (``pin_direct.build``, no converter) and on the vendor UR5 and Panda.
 MuJoCo: its finite differences ``mjd_inverseFD`` and ``mjd_transitionFD`` on the MJCF model the
-harness builds (``validation.mujoco_engine.from_arm``).
+harness builds (``zrp.validation.mujoco_engine.from_arm``).
 
 Error measure, everywhere in this file, per state: max |ours - ref| / max(1, max |ref|) over
 the n x n entries (the issue's measure), worst over the states.
@@ -20,12 +20,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_inverse_dynamics import random_wrenches
 from test_vendor_robots import pinocchio_vendor
+from zrp.converters import robots
+from zrp.validation.mujoco_engine import from_arm
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
 import zrp
-from converters import robots
-from validation.mujoco_engine import from_arm
-from validation.states import random_states
-from validation.strategies import arms
 from zrp import _jit
 
 # zrp and Pinocchio evaluate equivalent analytical recursions in double precision; over 150

@@ -14,12 +14,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+import zrp.converters
 from hypothesis import given, settings
 from perturbations import TABLE, TINY, generic, named, round_file
+from zrp.converters.robots import load_robot
+from zrp.validation.strategies import arms
 
-import converters
-from converters.robots import load_robot
-from validation.strategies import arms
 from zrp.cli import main
 from zrp.diff import ROUNDING_RTOL, diff_arms, diff_files, passive_terms
 
@@ -39,12 +39,12 @@ def zrp_diff(capsys, a, b, *extra) -> tuple[int, list[str]]:
 
 def check_named(arm, perturbation, directory: Path) -> None:
     a = directory / "a.urdf"
-    converters.save_model(arm, a)
+    zrp.converters.save_model(arm, a)
     changed = perturbation.apply(arm, perturbation.joint(arm))
     want = {(perturbation.where(arm), perturbation.quantity)} if perturbation.quantity else set()
     for fmt in FORMATS:
         b = directory / f"b.{fmt}"
-        converters.save_model(changed, b)
+        zrp.converters.save_model(changed, b)
         result = diff_files(a, b)
         assert named(result.lines()) == want, (perturbation.name, fmt, result.lines())
         assert result.same == (not want)
@@ -75,8 +75,8 @@ def test_each_perturbation_of_many_random_arms_is_named(arm, perturbation):
 def test_the_first_line_is_the_largest_effect(panda, capsys, tmp_path):
     mass, _, _, _, axis = TABLE[:5]
     changed = axis.apply(mass.apply(panda, mass.joint(panda)), axis.joint(panda))
-    converters.save_model(panda, tmp_path / "a.urdf")
-    converters.save_model(changed, tmp_path / "b.xml")
+    zrp.converters.save_model(panda, tmp_path / "a.urdf")
+    zrp.converters.save_model(changed, tmp_path / "b.xml")
     rc, lines = zrp_diff(capsys, tmp_path / "a.urdf", tmp_path / "b.xml")
     assert rc == 1
     # a flipped axis moves tau by ~10%, 1% of one link's mass by ~0.1%
@@ -89,7 +89,7 @@ def test_the_first_line_is_the_largest_effect(panda, capsys, tmp_path):
 def test_rounding_is_one_line(panda, capsys, tmp_path):
     for fmt in FORMATS:
         a = tmp_path / f"a.{fmt}"
-        converters.save_model(panda, a)
+        zrp.converters.save_model(panda, a)
         rc, lines = zrp_diff(capsys, tmp_path / "a.urdf" if fmt == "xml" else a, round_file(a))
         assert rc == 1
         assert len(lines) == 2 and lines[0].startswith("rounding: ")
@@ -101,7 +101,7 @@ def test_rounding_is_one_line(panda, capsys, tmp_path):
 def test_rounding_of_random_arms(arm):
     with tempfile.TemporaryDirectory() as d:
         a = Path(d) / "a.xml"
-        converters.save_model(arm, a)
+        zrp.converters.save_model(arm, a)
         result = diff_files(a, round_file(a))
     assert all(x.relative <= ROUNDING_RTOL for x in result.differences)
     if len(result.differences) >= 3:
@@ -118,8 +118,8 @@ def test_an_inertia_mujoco_balances(panda, tmp_path):
     inertia = panda.inertia.copy()
     inertia[j] = axes @ np.diag(moments) @ axes.T
     bad = panda.replace(inertia=0.5 * (inertia + inertia.transpose(0, 2, 1)))
-    converters.save_model(bad, tmp_path / "a.urdf")
-    converters.save_model(bad, tmp_path / "a.xml")  # written with balanceinertia
+    zrp.converters.save_model(bad, tmp_path / "a.urdf")
+    zrp.converters.save_model(bad, tmp_path / "a.xml")  # written with balanceinertia
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "a.xml"))
     mujoco.mj_saveLastXML(str(tmp_path / "saved.xml"), model)
     result = diff_files(tmp_path / "a.urdf", tmp_path / "saved.xml")
@@ -129,11 +129,11 @@ def test_an_inertia_mujoco_balances(panda, tmp_path):
 
 
 def test_passive_terms_from_urdf_and_mjcf(panda, tmp_path):
-    urdf = converters.to_urdf(panda).replace(
+    urdf = zrp.converters.to_urdf(panda).replace(
         '<joint name="panda_joint2" type="revolute">',
         '<joint name="panda_joint2" type="revolute"><dynamics damping="0.5" friction="0.1"/>')
     (tmp_path / "a.urdf").write_text(urdf)
-    mjcf = converters.to_mjcf(panda).replace('<joint armature="0"', '<joint armature="0.2"', 1)
+    mjcf = zrp.converters.to_mjcf(panda).replace('<joint armature="0"', '<joint armature="0.2"', 1)
     assert 'armature="0.2"' in mjcf  # a default class: every joint has it
     (tmp_path / "b.xml").write_text(mjcf)
     assert passive_terms(tmp_path / "a.urdf")["panda_joint2"] == {"damping": 0.5,
@@ -146,8 +146,8 @@ def test_passive_terms_from_urdf_and_mjcf(panda, tmp_path):
 
 
 def test_exit_status(panda, capsys, tmp_path):
-    converters.save_model(panda, tmp_path / "a.urdf")
-    converters.save_model(panda, tmp_path / "a.xml")
+    zrp.converters.save_model(panda, tmp_path / "a.urdf")
+    zrp.converters.save_model(panda, tmp_path / "a.xml")
     rc, lines = zrp_diff(capsys, tmp_path / "a.urdf", tmp_path / "a.xml")
     assert rc == 0 and lines[0].startswith("same: ")
     rc, lines = zrp_diff(capsys, tmp_path / "a.urdf", tmp_path / "missing.xml")

@@ -9,7 +9,7 @@ import warnings
 
 import pytest
 
-PACKAGES = ("zrp", "converters", "validation")
+PACKAGES = ("zrp", "zrp.converters", "zrp.validation")
 
 
 def _modules() -> list[str]:
@@ -42,5 +42,5 @@ def test_docstring_examples(name):
 
 def test_the_public_algorithms_have_examples():
     for name in ("zrp", "zrp.kinematics", "zrp.jacobian", "zrp.ik", "zrp.inverse_dynamics",
-                 "zrp.direct_dynamics", "zrp.simulate", "zrp.trajectory", "converters"):
+                 "zrp.direct_dynamics", "zrp.simulate", "zrp.trajectory", "zrp.converters"):
         assert name in WITH_EXAMPLES, name

@@ -1,8 +1,8 @@
 """zrp, Pinocchio and MuJoCo agree on random physically valid arms, quantity by quantity.
 
 The engines are built as ``zrp validate`` builds them: zrp on the arm, Pinocchio on
-``converters.to_urdf(arm)``, MuJoCo on ``converters.to_mjcf(arm)``; the error measure is the
-harness's own (:func:`validation.compare.compare_values`).
+``zrp.converters.to_urdf(arm)``, MuJoCo on ``zrp.converters.to_mjcf(arm)``; the error measure is the
+harness's own (:func:`zrp.validation.compare.compare_values`).
 """
 
 from __future__ import annotations
@@ -11,17 +11,17 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from zrp.validation import mujoco_engine, pinocchio_engine
+from zrp.validation.compare import QUANTITIES
+from zrp.validation.run import arm_effort_scale, compare_pair, evaluate
+from zrp.validation.states import state_set
+from zrp.validation.strategies import arms
+from zrp.validation.zrp_engine import ZrpEngine
 
-from validation import mujoco_engine, pinocchio_engine
-from validation.compare import QUANTITIES
-from validation.run import arm_effort_scale, compare_pair, evaluate
-from validation.states import state_set
-from validation.strategies import arms
-from validation.zrp_engine import ZrpEngine
 from zrp.arm import Arm
 
 # The required agreement tolerance; double-precision engines on random arms differ by 1e-13 at
-# worst (forward dynamics compared through the mass matrix, see validation.compare).
+# worst (forward dynamics compared through the mass matrix, see zrp.validation.compare).
 TOLERANCE = 1e-9
 STATES = 50
 
@@ -61,7 +61,7 @@ def test_coincident_joints_with_nearly_parallel_axes():
     # apart, no gravity, no lengths: every effort is small by cancellation (omega x I omega of
     # nearly isotropic bodies) and MuJoCo's round-off is 1e-15 N m, so efforts (and
     # accelerations, compared through M) are judged against the effort of a unit acceleration
-    # of the whole arm (validation.run.arm_effort_scale)
+    # of the whole arm (zrp.validation.run.arm_effort_scale)
     arm = Arm(
         axes=[[1.0, 0.0, 0.0], [0.9999997777685692, 0.0, 0.0006666804423575058]],
         c=np.zeros((2, 3)), d=np.zeros((2, 3)), mass=[1.0, 1.0],

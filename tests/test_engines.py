@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 import pin_direct
 import pytest
+from zrp.converters.robots import robots_dir
+from zrp.validation import mujoco_engine, pinocchio_engine, registry
+from zrp.validation.compare import QUANTITIES, QUANTITY_INPUTS
+from zrp.validation.engine import Engine
+from zrp.validation.pinocchio_engine import PinocchioEngine
+from zrp.validation.zrp_engine import ZrpEngine
 
-from converters.robots import robots_dir
-from validation import mujoco_engine, pinocchio_engine, registry
-from validation.compare import QUANTITIES, QUANTITY_INPUTS
-from validation.engine import Engine
-from validation.pinocchio_engine import PinocchioEngine
-from validation.zrp_engine import ZrpEngine
 from zrp.examples import puma_type
 
 # Central differences with step 1e-6: truncation ~ h^2 = 1e-12, round-off ~ eps / h = 2e-10
@@ -59,10 +59,9 @@ def ur5():
 
 def _ur5_mjcf(tmp_path_factory) -> Path:
     """The UR5's chain written as MJCF by zrp's converter (read back by each MJCF parser)."""
-    import converters
-
+    import zrp.converters
     path = tmp_path_factory.mktemp("ur5") / "ur5.xml"
-    converters.save_model(converters.load_model(_robot("ur5"), base_link="base_link",
+    zrp.converters.save_model(zrp.converters.load_model(_robot("ur5"), base_link="base_link",
                                                 tip_link="ee_link"), path)
     return path
 
@@ -74,7 +73,7 @@ MJCF_KW = {"joint_names": UR5_JOINTS, "tip_link": "ee_link"}
 def _builders(ur5, mjcf) -> dict:
     """Engine name -> builder: every adapter, on the paper's arm (through zrp's converters),
     on the UR5's URDF and on an MJCF of it, each read by the library's own parser."""
-    from validation.registry import get
+    from zrp.validation.registry import get
 
     def arm(kind):
         return lambda: get(kind).from_arm(puma_type(), name=kind, model_name="puma-type")
@@ -340,7 +339,7 @@ def test_mujoco_non_rigid_body_forces_are_switched_off(tmp_path):
 
 def test_mujoco_warnings_are_kept_not_printed_or_logged(tmp_path, monkeypatch, capfd):
     """A massless last link makes MuJoCo's mass matrix singular, and MuJoCo warns; the engine
-    keeps the warning (validation.run reports it with the model's notes) instead of printing
+    keeps the warning (zrp.validation.run reports it with the model's notes) instead of printing
     it and appending it to MUJOCO_LOG.TXT in the working directory."""
     arm = puma_type().to_si()
     mass, inertia = arm.mass.copy(), arm.inertia.copy()

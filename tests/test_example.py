@@ -224,15 +224,14 @@ def test_show_prints_the_paper_tables(capsys):
 
 
 def test_show_reads_toml_and_urdf(tmp_path, capsys, puma):
-    import converters
-
+    import zrp.converters
     toml = tmp_path / "arm.toml"
     zrp.dump(puma, toml)
     assert main(["show", str(toml)]) == 0
     text = capsys.readouterr().out
     assert "point h (17, 10, -22) in" in text and "note:" in text
     urdf = tmp_path / "arm.urdf"
-    urdf.write_text(converters.to_urdf(puma))
+    urdf.write_text(zrp.converters.to_urdf(puma))
     assert main(["show", str(urdf)]) == 0
     text = capsys.readouterr().out
     assert "Table 1: joints and links at the zero position (m)" in text

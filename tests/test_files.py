@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 import pytest
+import zrp.converters
 
-import converters
 import zrp
 from zrp import files
 from zrp.cli import main
@@ -78,7 +78,8 @@ def test_too_long_a_name_is_reported_under_its_own_name(tmp_path, capsys):
 def test_convert_onto_its_input_is_refused_and_the_input_unchanged(tmp_path, capsys, how,
                                                                    suffix):
     src = tmp_path / f"arm{suffix}"
-    text = PUMA.read_text() if suffix == ".toml" else converters.to_urdf(zrp.examples.puma_type())
+    puma = zrp.examples.puma_type()
+    text = PUMA.read_text() if suffix == ".toml" else zrp.converters.to_urdf(puma)
     src.write_text("# vendor comment\n" + text if suffix == ".toml" else text + "<!-- c -->")
     before = src.read_bytes()
     dst = {"same": src, "symlink": tmp_path / f"link{suffix}",

@@ -13,14 +13,14 @@ import re
 
 import numpy as np
 import pytest
+from zrp.converters.mjcf import to_mjcf
+from zrp.converters.urdf import to_urdf
+from zrp.validation.compare import QUANTITIES, ValidationRun
+from zrp.validation.run import arm_difference, validate, worked_example_checks
+from zrp.validation.states import state_set
+from zrp.validation.zrp_engine import ZrpEngine
 
 import zrp
-from converters.mjcf import to_mjcf
-from converters.urdf import to_urdf
-from validation.compare import QUANTITIES, ValidationRun
-from validation.run import arm_difference, validate, worked_example_checks
-from validation.states import state_set
-from validation.zrp_engine import ZrpEngine
 from zrp.cli import main
 from zrp.rotation import rotation_matrix
 
@@ -36,9 +36,9 @@ KINEMATICS = {"hand_pose", "hand_jacobian"}
 def _no_html(monkeypatch):
     """Skip rendering the HTML report (rendered and checked in test_report.py; for two models
     it would add 5 to 10 s to each of these runs); run.json is still written beside it."""
-    import validation.report
+    import zrp.validation.report
 
-    monkeypatch.setattr(validation.report, "render_pages", lambda run: {"index.html": ""})
+    monkeypatch.setattr(zrp.validation.report, "render_pages", lambda run: {"index.html": ""})
 
 
 def _validate(tmp_path, capsys, a_name, a_text, b_name, b_text):

@@ -15,10 +15,10 @@ import pinocchio as pin
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
 import zrp
-from validation.states import random_states
-from validation.strategies import arms
 from zrp.ik import (
     follow_path,
     inverse_kinematics,
@@ -386,7 +386,7 @@ def test_limits_keep_panda_solutions_within_its_urdf_limits():
     # From the zero position (outside the Panda's range: joint 4 stops at -0.07 rad) most
     # solutions leave the URDF's limits; with limits=True every one is within them, as
     # Pinocchio reads them from the file, and reaches its pose.
-    from converters import robots
+    from zrp.converters import robots
 
     arm = robots.load_robot("panda")
     model = pin.buildModelFromUrdf(str(robots.robot_path("panda")))

@@ -14,10 +14,10 @@ import pinocchio as pin
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
 import zrp
-from validation.states import random_states
-from validation.strategies import arms
 from zrp.inverse_dynamics import hand_driven_inverse_dynamics, inverse_dynamics, joint_reactions
 
 FUNCTIONS = {"inverse_dynamics": inverse_dynamics, "joint_reactions": joint_reactions}

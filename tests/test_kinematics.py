@@ -10,11 +10,11 @@ import pinocchio as pin
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
 import zrp
 import zrp.kinematics
-from validation.states import random_states
-from validation.strategies import arms
 from zrp.kinematics import forward_kinematics, joint_frames, link_poses, tool_pose
 
 # The requirement for agreement with Pinocchio, relative to the largest entry; the

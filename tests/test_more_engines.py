@@ -9,17 +9,17 @@ import html
 import itertools
 
 import numpy as np
+import zrp.converters
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from zrp.converters.robots import robot, robot_path
+from zrp.validation import registry
+from zrp.validation.compare import QUANTITIES, ValidationRun
+from zrp.validation.run import arm_effort_scale, compare_pair, evaluate
+from zrp.validation.states import state_set
+from zrp.validation.strategies import arms
+from zrp.validation.zrp_engine import ZrpEngine
 
-import converters
-from converters.robots import robot, robot_path
-from validation import registry
-from validation.compare import QUANTITIES, ValidationRun
-from validation.run import arm_effort_scale, compare_pair, evaluate
-from validation.states import state_set
-from validation.strategies import arms
-from validation.zrp_engine import ZrpEngine
 from zrp.cli import main
 
 SIX = ["zrp", "pinocchio", "mujoco", "drake", "idyntree", "pybullet"]
@@ -64,7 +64,7 @@ def test_six_engines_on_the_papers_arm(tmp_path, capsys):
     _all_pairs_agree(run, SIX)
     _readers_shown(run, page)
     readers = {e.kind: e.reader for e in run.engines}
-    assert readers["drake"].startswith("converters.to_urdf, then Drake's URDF parser")
+    assert readers["drake"].startswith("zrp.converters.to_urdf, then Drake's URDF parser")
     notes = " ".join(run.models[0].notes)
     # the conventions, stated: Drake's floating root and the inertia its parser replaced,
     # Bullet's zeroed inertia written back, iDynTree's floating base held still
@@ -101,14 +101,14 @@ def test_mjcf_of_the_ur5_and_panda_read_by_three_mjcf_parsers(tmp_path, capsys):
     for name in ("ur5", "panda"):
         r = robot(name)
         path = tmp_path / f"{name}.xml"
-        converters.save_model(converters.load_model(robot_path(name), base_link=r.base_link,
+        zrp.converters.save_model(zrp.converters.load_model(robot_path(name), base_link=r.base_link,
                                                     tip_link=r.tip_link), path)
         kinds = ["zrp", "mujoco", "drake", "pinocchio"]
         run, _ = _run(tmp_path / name, capsys, str(path), "--engines", ",".join(kinds))
         _all_pairs_agree(run, kinds)
         readers = {e.kind: e.reader for e in run.engines}
         assert readers == {
-            "zrp": "converters.from_mjcf import, then zrp's own algorithms on the arm, "
+            "zrp": "zrp.converters.from_mjcf import, then zrp's own algorithms on the arm, "
                    "converted to SI",
             "mujoco": f"MuJoCo's MJCF compiler on {name}.xml",
             "drake": f"Drake's MJCF parser on {name}.xml",
@@ -171,8 +171,8 @@ def test_tip_with_its_mass_centre_off_its_frame():
     # so100's gripper link: its mass centre is 3 cm off its frame; PyBullet's Jacobian point is
     # in the link's URDF frame (a point taken in its mass-centre frame, as documented, misses
     # by 3 cm: 3e-2 relative); iDynTree and Drake locate the frame through their own parsers
-    from converters.robots import robots_dir
-    from validation import ModelFile, validate
+    from zrp.converters.robots import robots_dir
+    from zrp.validation import ModelFile, validate
 
     path = robots_dir() / "so_arm_description/urdf/so100.urdf"
     run = validate([ModelFile(path, "base", "gripper")], states=STATES, progress=False,

@@ -21,10 +21,10 @@ import pinocchio as pin
 from hypothesis import given
 from hypothesis import strategies as st
 from test_inverse_dynamics import pin_hand_motion, random_wrenches
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
 import zrp
-from validation.states import random_states
-from validation.strategies import arms
 from zrp.inverse_dynamics import hand_driven_inverse_dynamics, inverse_dynamics, joint_reactions
 
 # zrp's star-form reactions and Pinocchio's transmitted forces are equivalent recursions in

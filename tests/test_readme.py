@@ -31,7 +31,7 @@ def test_python_api_block_runs_and_its_comments_hold():
 
 def test_third_party_engine_example_is_a_working_engine():
     """The README's third-party engine module, as written, compared with zrp in a run."""
-    from validation import validate
+    from zrp.validation import validate
 
     (block,) = re.findall(r"<!-- engine-example -->\n```python\n(.*?)```", README, flags=re.S)
     env: dict = {}

@@ -7,19 +7,19 @@ import importlib
 
 import numpy as np
 import pytest
+from zrp.converters.robots import robot_path
+from zrp.validation import registry, validate
+from zrp.validation.compare import QUANTITIES
+from zrp.validation.report import render_pages
 
 import zrp
-from converters.robots import robot_path
-from validation import registry, validate
-from validation.compare import QUANTITIES
-from validation.report import render_pages
 from zrp.cli import main
 
 # A third-party engine: Pinocchio under another name, registered by an installed distribution's
 # entry point. Its values are Pinocchio's, computed for real; only the registry knows its name.
 TWIN = '''
-from validation import pinocchio_engine
-from validation.registry import EngineSpec
+from zrp.validation import pinocchio_engine
+from zrp.validation.registry import EngineSpec
 
 
 def from_arm(arm, *, name, model_name):
@@ -27,7 +27,7 @@ def from_arm(arm, *, name, model_name):
 
 
 SPEC = EngineSpec(name="twin", library="Twin", distribution="zrp-twin", from_arm=from_arm,
-                  arm_reader="converters.to_urdf, then Pinocchio (under another name)",
+                  arm_reader="zrp.converters.to_urdf, then Pinocchio (under another name)",
                   tolerances={"forward_dynamics": 1e-8}, tolerance_note="for the test")
 '''
 
@@ -96,7 +96,7 @@ def test_entry_point_engine_appears_in_the_run_and_the_report(twin):
 
 def test_engine_passed_through_the_python_api():
     spec = registry.EngineSpec(
-        "pin2", "Pinocchio", "pin", registry.get("pinocchio").from_arm, "converters.to_urdf")
+        "pin2", "Pinocchio", "pin", registry.get("pinocchio").from_arm, "zrp.converters.to_urdf")
     run = validate([], states=5, progress=False, worked=False, engines=["zrp", spec])
     assert [e.name for e in run.engines] == ["zrp[puma-type]", "pin2[puma-type]"]
     assert run.passed and len(run.comparisons) == len(QUANTITIES)

@@ -15,10 +15,10 @@ import pinocchio as pin
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from zrp.validation.states import random_states
+from zrp.validation.strategies import arms
 
 import zrp
-from validation.states import random_states
-from validation.strategies import arms
 from zrp.errors import StateError
 from zrp.regressor import base_parameters, inertial_parameters, regressor
 

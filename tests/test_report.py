@@ -16,9 +16,8 @@ from pathlib import Path
 import browser
 import numpy as np
 import pytest
-
-from validation.compare import QUANTITIES, ValidationRun
-from validation.report import (
+from zrp.validation.compare import QUANTITIES, ValidationRun
+from zrp.validation.report import (
     fmt_error,
     fmt_exact,
     fmt_tolerance,
@@ -46,7 +45,7 @@ COLOUR_TOL = 0.02
 # The mass of link 3 (row 1: the upper arm, moved by joint 2) is changed by this factor.
 MASS_FACTOR = 1.01
 
-# The verdict banners' background colours (validation.report CSS: --ok-bg, --bad-bg).
+# The verdict banners' background colours (zrp.validation.report CSS: --ok-bg, --bad-bg).
 OK_BG = np.array([0xDC, 0xF5, 0xE3]) / 255
 BAD_BG = np.array([0xFF, 0xE3, 0xE3]) / 255
 # Every figure draws at least this many SVG paths (axes, ticks, glyphs, lines).
@@ -62,7 +61,7 @@ MIN_COLOURED_FRACTION = 1e-3
 @pytest.fixture(scope="module")
 def default_run() -> ValidationRun:
     """The default `zrp validate`: the paper's arm, 10,000 states, seed 0, tolerance 1e-9."""
-    from validation.run import validate
+    from zrp.validation.run import validate
 
     return validate([], states=DEFAULT_STATES, progress=False)
 
@@ -70,8 +69,9 @@ def default_run() -> ValidationRun:
 @pytest.fixture(scope="module")
 def disagreeing_run(tmp_path_factory) -> ValidationRun:
     """Two descriptions of the paper's arm whose link 3 masses differ by 1%."""
+    from zrp.validation.run import validate
+
     import zrp
-    from validation.run import validate
 
     arm = zrp.examples.puma_type()
     heavier = arm.mass.copy()
@@ -312,7 +312,8 @@ def test_disagreeing_report_shows_the_disagreement_at_the_top(
 
 # -- an incomplete run -----------------------------------------------------------------------------
 
-# The verdict banner's background colour of an incomplete run (validation.report CSS: --warn-bg).
+# The verdict banner's background colour of an incomplete run (zrp.validation.report CSS:
+# --warn-bg).
 WARN_BG = np.array([0xFF, 0xF4, 0xD6]) / 255
 
 
@@ -320,7 +321,7 @@ def test_incomplete_report_says_incomplete_never_ok(tmp_path):
     """MuJoCo refuses the file's <mujoco> extension element: zrp and Pinocchio agree, the page says
     INCOMPLETE (in words and in colour, above any green cell) and names the engine left out and
     why."""
-    from validation.run import validate
+    from zrp.validation.run import validate
 
     _require_chromium()
     path = Path(__file__).parent / "data" / "mujoco_extension.urdf"

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zrp.converters
+from zrp.converters import robots
 
-import converters
 import zrp
-from converters import robots
 from zrp import cli
 from zrp.cli import main
 
@@ -149,7 +149,7 @@ def test_convert_refuses_an_mjcf_mujoco_cannot_read(tmp_path, capsys):
     assert "nesting is too deep" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]
     assert main(["convert", str(src), str(tmp_path / "long.urdf")]) == 0  # URDF is flat
-    assert converters.load_model(tmp_path / "long.urdf").isclose(arm, rtol=1e-12)
+    assert zrp.converters.load_model(tmp_path / "long.urdf").isclose(arm, rtol=1e-12)
     capsys.readouterr()
 
 
@@ -159,7 +159,7 @@ def test_convert_writes_massless_links_and_one_sided_limits_it_reads_back(tmp_pa
     for suffix in (".toml", ".xml", ".urdf"):
         out = tmp_path / f"out{suffix}"
         assert main(["convert", str(src), str(out)]) == 0, capsys.readouterr().err
-        back = converters.load_model(out)
+        back = zrp.converters.load_model(out)
         assert back.mass[0] == 0.0
         np.testing.assert_array_equal(back.limits[0], [-np.inf, 0.25])
     capsys.readouterr()
@@ -167,7 +167,7 @@ def test_convert_writes_massless_links_and_one_sided_limits_it_reads_back(tmp_pa
 
 def test_read_back_refuses_a_writer_that_loses_a_value(tmp_path, monkeypatch):
     """The check itself: a TOML writer that dropped the limits is caught before writing."""
-    from converters.cli import read_back
+    from zrp.converters.cli import read_back
 
     arm = zrp.examples.puma_type().replace(limits=np.tile([-1.0, 1.0], (6, 1)))
     text = zrp.dumps(arm.replace(limits=None))

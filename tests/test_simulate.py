@@ -11,10 +11,10 @@ import pinocchio as pin
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from zrp.validation.mujoco_engine import rigid_body_only
+from zrp.validation.strategies import arms
 
 import zrp
-from validation.mujoco_engine import rigid_body_only
-from validation.strategies import arms
 from zrp.cli import main
 from zrp.simulate import SimulationResult, sampled_torque, step_count
 
@@ -180,9 +180,9 @@ def test_worked_example_torques_reproduce_its_trajectory(worked, method):
 
 @pytest.mark.parametrize("method", ["abm4", "rk4"])
 def test_paper_arm_agrees_with_mujoco_rk4(puma, method):
-    """The paper's arm through ``converters.mujoco_model`` (SI, exact inertias, link 4's
+    """The paper's arm through ``zrp.converters.mujoco_model`` (SI, exact inertias, link 4's
     included), contacts and limits off, against MuJoCo's RK4 at the same step."""
-    from converters import mujoco_model
+    from zrp.converters import mujoco_model
 
     dt, t_end = 1e-3, 0.5
     q0 = Q_HANGING + np.array([0.1, 0.3, -0.2, 0.2, 0.4, -0.1])

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from zrp.validation.states import random_states
 
 import zrp
-from validation.states import random_states
 
 # The fast path runs the same compiled recursion as a batch: bit-identical results.
 EXACT = 0.0

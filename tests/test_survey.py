@@ -8,10 +8,10 @@ from pathlib import Path
 
 import browser
 import pytest
+from zrp.converters.robots import robot_path, robots_dir
+from zrp.validation.compare import ValidationRun
+from zrp.validation.survey import ChainResult, ChainSpec, Survey, file_chains
 
-from converters.robots import robot_path, robots_dir
-from validation.compare import ValidationRun
-from validation.survey import ChainResult, ChainSpec, Survey, file_chains
 from zrp.cli import main
 
 # States per chain in the survey test: the verdicts here do not depend on the count.

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from zrp.converters.robots import robot_path, robots_dir
+from zrp.validation.compare import QUANTITIES, ValidationRun
+from zrp.validation.registry import engines
 
-from converters.robots import robot_path, robots_dir
-from validation.compare import QUANTITIES, ValidationRun
-from validation.registry import engines
 from zrp.cli import main
 
 #: every engine installed here (CI installs them all); a run without --engines uses them all
@@ -68,7 +68,7 @@ def test_vendor_urdf_loaded_directly_by_every_engine(tmp_path, capsys):
     notes = " ".join(run.models[0].notes)
     assert "loaded directly by pinocchio.buildModelFromUrdf" in notes
     assert "loaded directly by MuJoCo's URDF importer" in notes
-    assert "imported by converters.from_urdf: chain from 'base_link' to 'tool0'" in notes
+    assert "imported by zrp.converters.from_urdf: chain from 'base_link' to 'tool0'" in notes
     assert len(run.comparisons) == PAIRS * len(QUANTITIES) and run.passed
     # the UR5's wrist inertias are far too large for its links
     assert any("radius of gyration" in w for w in run.models[0].warnings)

@@ -8,17 +8,17 @@ import warnings
 import mujoco
 import numpy as np
 import pytest
+import zrp.converters
+import zrp.validation.run
+from zrp.converters import robots
+from zrp.converters.tree import ConversionWarning
+from zrp.converters.urdf import import_urdf
+from zrp.validation.checks import check_arm
+from zrp.validation.compare import QUANTITIES, ValidationRun
+from zrp.validation.run import ModelFile, validate
+from zrp.validation.states import random_states
 
-import converters
-import validation.run
 import zrp
-from converters import robots
-from converters.tree import ConversionWarning
-from converters.urdf import import_urdf
-from validation.checks import check_arm
-from validation.compare import QUANTITIES, ValidationRun
-from validation.run import ModelFile, validate
-from validation.states import random_states
 from zrp.cli import main
 
 
@@ -36,11 +36,11 @@ def test_limit_without_a_range_is_unknown_and_sampled_over_the_full_turn():
     # double_pendulum: <limit lower="0" upper="0" effort="0" velocity="0"/>, which MuJoCo's
     # importer ignores ("equal lower and upper limits"); quadruped FL_KFE: effort and
     # velocity only
-    arm = converters.from_urdf(erd(DOUBLE_PENDULUM))
+    arm = zrp.converters.from_urdf(erd(DOUBLE_PENDULUM))
     assert np.isinf(arm.limits).all()
     q = random_states(arm, 2000, seed=1)[0]
     assert q.min() < -3.0 and q.max() > 3.0
-    leg = converters.from_urdf(erd("quadruped_description/urdf/quadruped.urdf"),
+    leg = zrp.converters.from_urdf(erd("quadruped_description/urdf/quadruped.urdf"),
                                tip_link="FL_shank")
     np.testing.assert_array_equal(leg.limits, [[-10.0, 10.0], [-np.inf, np.inf]])
 
@@ -50,7 +50,7 @@ def test_converted_double_pendulum_compiles_in_mujoco(tmp_path, capsys):
     assert main(["convert", str(erd(DOUBLE_PENDULUM)), str(out)]) == 0
     model = mujoco.MjModel.from_xml_path(str(out))
     assert model.njnt == 2 and not model.jnt_limited.any()
-    back = converters.from_mjcf(out)
+    back = zrp.converters.from_mjcf(out)
     assert np.isinf(back.limits).all()
 
 
@@ -69,7 +69,7 @@ def test_massless_links_convert_to_a_zrp_file_that_reads_back(tmp_path):
     out = tmp_path / "leg.toml"
     source = f"{erd('human_description/robots/human.urdf')}::..left_foot"
     assert main(["convert", source, str(out)]) == 0
-    back, arm = zrp.load(out), converters.load_model(source)
+    back, arm = zrp.load(out), zrp.converters.load_model(source)
     assert back.isclose(arm, rtol=1e-12) and back.tip_link == "left_foot"
     np.testing.assert_array_equal(back.mass[[0, 1, 4]], 0.0)
 
@@ -92,7 +92,7 @@ def test_defect_off_the_chain_is_a_warning():
 def test_rotor_on_its_joint_is_not_denser_than_tungsten():
     # iris: a rotor whose frame, mass centre and joint coincide; it has a radius (its
     # radius of gyration), not a length
-    arm = converters.from_urdf(erd("iris_description/robots/iris.urdf"),
+    arm = zrp.converters.from_urdf(erd("iris_description/robots/iris.urdf"),
                                tip_link="iris__rotor_0")
     assert arm.n == 1
     assert [w.kind for w in check_arm(arm)] == []
@@ -156,15 +156,15 @@ def _names(arm) -> tuple:
 
 
 def test_names_are_kept_through_urdf_zrp_and_mjcf():
-    arm = converters.from_urdf(robots.robot_path("ur10"), base_link="base_link",
+    arm = zrp.converters.from_urdf(robots.robot_path("ur10"), base_link="base_link",
                                tip_link="tool0")
     assert _names(arm) == (
         ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
          "wrist_2_joint", "wrist_3_joint"),
         ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
          "wrist_3_link"), "base_link", "tool0")
-    urdf = converters.from_urdf(converters.to_urdf(arm))
-    mjcf = converters.from_mjcf(converters.to_mjcf(arm))
+    urdf = zrp.converters.from_urdf(zrp.converters.to_urdf(arm))
+    mjcf = zrp.converters.from_mjcf(zrp.converters.to_mjcf(arm))
     toml = zrp.loads(zrp.dumps(arm))
     for back in (urdf, mjcf, toml):
         assert _names(back) == _names(arm)
@@ -174,10 +174,10 @@ def test_names_are_kept_through_urdf_zrp_and_mjcf():
 def test_tip_named_like_the_link_it_ends_keeps_its_name():
     # so100: the chain ends at the link 'gripper' the last joint moves; the written file's
     # tool frame is 'gripper', the link whose frame is base-aligned 'gripper_link'
-    arm = converters.from_urdf(erd("so_arm_description/urdf/so100.urdf"), base_link="base",
+    arm = zrp.converters.from_urdf(erd("so_arm_description/urdf/so100.urdf"), base_link="base",
                                tip_link="gripper")
-    for back in (converters.from_urdf(converters.to_urdf(arm), tip_link="gripper"),
-                 converters.from_mjcf(converters.to_mjcf(arm), tip_link="gripper")):
+    for back in (zrp.converters.from_urdf(zrp.converters.to_urdf(arm), tip_link="gripper"),
+                 zrp.converters.from_mjcf(zrp.converters.to_mjcf(arm), tip_link="gripper")):
         assert back.tip_link == "gripper" and back.link_names[-1] == "gripper_link"
         assert back.isclose(arm, rtol=1e-12)
 
@@ -204,14 +204,14 @@ def test_one_chain_rule_for_every_command(tmp_path, capsys):
     z1 = robots.robot_path("z1")
     copy = tmp_path / "z1.urdf"
     copy.write_text(z1.read_text())
-    n = converters.load_model(z1).n
-    assert validation.run.load_model(z1).arm.n == n == validation.run.load_model(copy).arm.n
+    n = zrp.converters.load_model(z1).n
+    assert zrp.validation.run.load_model(z1).arm.n == n == zrp.validation.run.load_model(copy).arm.n
     assert main(["show", str(z1)]) == 0
     assert f"{n} joints" in capsys.readouterr().out.splitlines()[0]
     assert main(["convert", str(copy), str(tmp_path / "z1.toml")]) == 0
     assert zrp.load(tmp_path / "z1.toml").n == n
     r = robots.robot("z1")
-    assert converters.load_model(f"{z1}::{r.base_link}..{r.tip_link}").n == 6 != n
+    assert zrp.converters.load_model(f"{z1}::{r.base_link}..{r.tip_link}").n == 6 != n
 
 
 @pytest.mark.parametrize("argument, message", [

@@ -10,12 +10,12 @@ import numpy as np
 import pin_direct
 import pinocchio as pin
 import pytest
+import zrp.converters
 from lxml import etree
+from zrp.converters import robots
+from zrp.validation.states import random_states
 
-import converters
 import zrp
-from converters import robots
-from validation.states import random_states
 
 # The import and the engines read the same numbers; what differs is the order of operations
 # (frames composed by the importer vs inside each engine): round-off, ~1e-14 seen. 1e-9 is the
@@ -188,8 +188,9 @@ def test_every_known_robot_imports_and_agrees_with_pinocchio_and_mujoco(name):
 
 
 def test_panda_fingers_are_locked_and_lumped_into_the_hand():
-    arm, chain = converters.urdf.import_urdf(robots.robot_path("panda"), base_link="panda_link0",
-                                             tip_link="panda_hand_tcp")
+    arm, chain = zrp.converters.urdf.import_urdf(robots.robot_path("panda"),
+                                                 base_link="panda_link0",
+                                                 tip_link="panda_hand_tcp")
     assert chain.locked == ("panda_finger_joint1", "panda_finger_joint2")
     assert {"panda_hand", "panda_leftfinger", "panda_rightfinger"} <= set(chain.links[-1])
     assert arm.mass[-1] == pytest.approx(0.735522 + 0.73 + 2 * 0.015, rel=1e-15)

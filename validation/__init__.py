@@ -1,14 +1,15 @@
 """Cross-validation of zrp against Pinocchio, MuJoCo, Drake, iDynTree and PyBullet.
 
->>> from validation import validate
+>>> from zrp.validation import validate
 >>> run = validate([], states=20, progress=False, worked=False)   # the paper's arm
 >>> run.passed
 True
 
-The pieces, for your own tests: :mod:`validation.strategies` (hypothesis arms),
-:mod:`validation.states` (seeded states), :mod:`validation.engine` (the engine interface and
-its adapters; :mod:`validation.registry` lists them), :mod:`validation.compare` (the records),
-:mod:`validation.checks` (model plausibility), :mod:`validation.report` (the HTML report).
+The pieces, for your own tests: :mod:`zrp.validation.strategies` (hypothesis arms),
+:mod:`zrp.validation.states` (seeded states), :mod:`zrp.validation.engine` (the engine
+interface and its adapters; :mod:`zrp.validation.registry` lists them),
+:mod:`zrp.validation.compare` (the records),
+:mod:`zrp.validation.checks` (model plausibility), :mod:`zrp.validation.report` (the HTML report).
 """
 
 from __future__ import annotations

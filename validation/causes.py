@@ -45,10 +45,10 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
     """The ``cause:`` lines of a run (empty when every comparison agrees).
 
     Args:
-        models: the run's models (:class:`validation.run._Model`: name, arm, path, kind, notes).
+        models: the run's models (:class:`zrp.validation.run._Model`: name, arm, path, kind, notes).
         engines_of: model name -> the engines to identify (black boxes computing torques).
-        states: the run's :class:`validation.states.StateSet` (SI).
-        comparisons: the run's :class:`validation.compare.QuantityComparison` list.
+        states: the run's :class:`zrp.validation.states.StateSet` (SI).
+        comparisons: the run's :class:`zrp.validation.compare.QuantityComparison` list.
         tolerance: relative change of a description's quantity that counts (as ``zrp diff``).
     """
     failed = [c for c in comparisons if not c.passed]

@@ -10,7 +10,7 @@ Exit status (:attr:`ValidationRun.verdict`; every command of ``zrp`` uses the sa
 2     bad input: raised as :class:`zrp.cli.BadInput` or :class:`zrp.ModelError` and printed
       by :mod:`zrp.cli` as one line on stderr; nothing is written
 3     incomplete: an engine was not compared on some quantity, or fewer than two engines
-      were (:mod:`validation.coverage`); the last lines say which engine was left out and
+      were (:mod:`zrp.validation.coverage`); the last lines say which engine was left out and
       why. ``--allow-missing ENGINE`` accepts a known gap (still printed)
 ====  =====================================================================================
 
@@ -181,7 +181,7 @@ def summary_dict(run: ValidationRun) -> dict:
       ``model``, ``passed``, ``max_rel``, ``max_abs`` (SI; null when not finite),
       ``tolerance``, ``worst`` (``index`` and ``state``: the inputs, SI);
     - ``round_trips``: ``name``, ``passed``, ``max_error``;
-    - ``coverage`` (:meth:`validation.coverage.Coverage.to_dict`: the engines compared on
+    - ``coverage`` (:meth:`zrp.validation.coverage.Coverage.to_dict`: the engines compared on
       each quantity, the gaps), ``incomplete`` (why the run is incomplete, one line each)
       and ``causes`` (list of ``"cause: ..."``, why engines disagree, where known).
     """
@@ -298,7 +298,7 @@ def validate_command(args: argparse.Namespace) -> int:
         raise BadInput("--base-link and --tip-link apply to model files only (the paper's "
                        "arm is one chain)")
     if args.robot:
-        from converters.robots import robot, robot_path
+        from zrp.converters.robots import robot, robot_path
 
         r = robot(args.robot)
         models.append(ModelFile(robot_path(args.robot), args.base_link or r.base_link,

@@ -20,7 +20,7 @@ natural size where its own values may all be small by cancellation: for joint ef
 (``inverse_dynamics``, ``bias_forces``, and ``forward_dynamics``, which is compared as efforts,
 below) the effort that gives the arm a unit acceleration (1 rad/s^2 or m/s^2): the larger of
 the median over states of ``||M(q)||_inf`` and a bound of the arm's moment of inertia about its
-base origin (:func:`validation.run.arm_effort_scale`; engines that compute in world coordinates,
+base origin (:func:`zrp.validation.run.arm_effort_scale`; engines that compute in world coordinates,
 as MuJoCo does, carry round-off of that size); otherwise 0. A pair *agrees* on a quantity when
 the largest ``rel`` over all states is at most the tolerance.
 
@@ -59,7 +59,7 @@ from .coverage import EXIT_CODES, Coverage
 from .quantities import TABLE
 
 #: the compared quantities, in report order, and the state arrays each is computed from (the
-#: keys of ``worst_state``): views of the one table, :data:`validation.quantities.TABLE`
+#: keys of ``worst_state``): views of the one table, :data:`zrp.validation.quantities.TABLE`
 QUANTITIES = tuple(TABLE)
 QUANTITY_INPUTS = {q.name: q.inputs for q in TABLE.values()}
 
@@ -158,7 +158,7 @@ class QuantityComparison:
         worst_state: that state's inputs, SI: keys from :data:`QUANTITY_INPUTS`
             (``q``, ``qd``, ``qdd`` or ``tau``), each a list of n floats.
         seed: seed of the state set, so that
-            ``validation.states.state_at(arm, states, seed, worst_index)`` reproduces the state.
+            ``zrp.validation.states.state_at(arm, states, seed, worst_index)`` reproduces the state.
         floor: the floor of the relative error's denominator used (SI units of the quantity).
         worst_values: both engines' values at the worst state (engine name -> flattened list).
         states: number of states compared.
@@ -224,7 +224,7 @@ class ModelInfo:
         n: number of joints.
         joint_types: e.g. ``"RRRRRR"``.
         notes: how each engine got the model (converters, locked joints, restored inertias, ...).
-        warnings: model-check findings (:mod:`validation.checks`), one line each.
+        warnings: model-check findings (:mod:`zrp.validation.checks`), one line each.
     """
 
     name: str
@@ -251,7 +251,7 @@ class EngineInfo:
         name: unique in the run, e.g. ``"mujoco[a.xml]"``.
         version: the library's version.
         model: the model's name.
-        kind: the registry name of its engine (:mod:`validation.registry`), e.g. ``"mujoco"``.
+        kind: the registry name of its engine (:mod:`zrp.validation.registry`), e.g. ``"mujoco"``.
         library: the library's name as it spells it, e.g. ``"MuJoCo"``.
         reader: how the engine got the model (its own parser on the file, or a converter).
         quantities: the quantities it computed values of, in report order.
@@ -340,18 +340,18 @@ class ValidationRun:
         throughput: one per engine and quantity.
         round_trips: converter round trips of the ZRP models.
         worked_example: for the paper's arm, the section-3 example (see
-            :func:`validation.run.worked_example_record`), else None.
+            :func:`zrp.validation.run.worked_example_record`), else None.
         started: ISO 8601 time the run started.
         duration_s: wall time of the run.
-        requested: the registry names of the engines asked for (:mod:`validation.registry`),
+        requested: the registry names of the engines asked for (:mod:`zrp.validation.registry`),
             whether or not each could read every model; which of them computed what is in
             ``engines`` (each one's ``kind`` and ``quantities``).
         unavailable: registered engines that could not be used here (name -> why, e.g. not
             installed), for a run that asked for every engine.
         coverage: which engines were compared on which quantity, and the gaps
-            (:mod:`validation.coverage`); empty for a run recorded without it.
+            (:mod:`zrp.validation.coverage`); empty for a run recorded without it.
         causes: why engines disagree, one line each beginning ``cause: ``
-            (:mod:`validation.causes`); empty when they agree.
+            (:mod:`zrp.validation.causes`); empty when they agree.
     """
 
     command: str
@@ -554,7 +554,7 @@ class Accumulator:
     inputs and both engines' values.
 
     The floor of the relative error (module docstring) is fixed by the first chunk added (a
-    run's first chunk is :data:`validation.states.CHUNK` states: a median over them is
+    run's first chunk is :data:`zrp.validation.states.CHUNK` states: a median over them is
     stable), so that every state of the run is judged by the same measure.
 
     Args:

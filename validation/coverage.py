@@ -6,7 +6,7 @@ engines each quantity was actually compared between (``compared``), and every ga
 that refused the file, or raised computing a quantity, with the reason (``gaps``).
 
 A run is *complete* when every requested engine was compared on every quantity it computes (its
-registry entry, :mod:`validation.registry`) and at least two engines were compared on each.
+registry entry, :mod:`zrp.validation.registry`) and at least two engines were compared on each.
 Otherwise its verdict is ``"incomplete"`` (``zrp validate`` exits 3), whatever the comparisons
 that did run say, unless they disagree (exit 1). A gap the
 user knows of can be accepted with ``--allow-missing ENGINE`` (``allowed``): it is still stated

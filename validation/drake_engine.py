@@ -1,4 +1,4 @@
-"""Drake as an :class:`validation.engine.Engine` (``pip install 'zrp[drake]'``).
+"""Drake as an :class:`zrp.validation.engine.Engine` (``pip install 'zrp[drake]'``).
 
 Drake reads URDF and MJCF with its own parsers into a continuous-time ``MultibodyPlant``
 (float64). Conventions converted here, each stated in the engine's notes:
@@ -79,7 +79,7 @@ class DrakeEngine:
         joint_names: the arm's joints, in order (one dof each).
         tip_frame: name of the frame carrying the tool frame (a body's frame).
         base: pose of zrp's base frame in Drake's world.
-        name, model_name, notes: see :class:`validation.engine.Engine`.
+        name, model_name, notes: see :class:`zrp.validation.engine.Engine`.
     """
 
     def __init__(self, plant: MultibodyPlant, joint_names, tip_frame: str, *,
@@ -240,16 +240,16 @@ def _plant(text: str, fmt: str, name: str, source: str) -> tuple[MultibodyPlant,
 
 
 def from_arm(arm, *, name: str = "drake", model_name: str | None = None) -> DrakeEngine:
-    """Drake parsing ``converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
-    from converters.urdf import to_urdf
+    """Drake parsing ``zrp.converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
+    from zrp.converters.urdf import to_urdf
 
     text = to_urdf(arm)
-    plant, notes = _plant(text, "urdf", name, f"{arm.name} (converters.to_urdf)")
+    plant, notes = _plant(text, "urdf", name, f"{arm.name} (zrp.converters.to_urdf)")
     plant_gravity(plant, arm.to_si().gravity)
     joints = urdf_root_and_joints(text)[1]
     engine = DrakeEngine(plant, joints, arm.tip_link, name=name,
                          model_name=arm.name if model_name is None else model_name,
-                         notes=[f"{name}: the arm written as URDF by converters.to_urdf, "
+                         notes=[f"{name}: the arm written as URDF by zrp.converters.to_urdf, "
                                 "parsed by Drake's URDF parser"] + notes)
     _exact_inertias(engine, arm, joints)
     return engine

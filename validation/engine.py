@@ -40,7 +40,7 @@ class Engine(Protocol):
     Attributes:
         name: unique in a run, e.g. ``"pinocchio[ur5_robot.urdf]"``.
         version: the library's version string.
-        model: name of the model (:class:`validation.compare.ModelInfo`) it computes.
+        model: name of the model (:class:`zrp.validation.compare.ModelInfo`) it computes.
         n: number of joints.
         notes: how the engine got its model (converter, locked joints, changed settings).
     """
@@ -160,7 +160,7 @@ def urdf_for_dynamics(path, movable=None) -> tuple[str, str]:
 
 def urdf_root_and_joints(text: str) -> tuple[str, list[str]]:
     """The root link of URDF text (the link no joint has as child) and its moving joints in
-    file order (for ``converters.to_urdf``'s output: the arm's, base to tip)."""
+    file order (for ``zrp.converters.to_urdf``'s output: the arm's, base to tip)."""
     import xml.etree.ElementTree as ET
 
     root = ET.fromstring(text)

@@ -1,4 +1,4 @@
-"""iDynTree as an :class:`validation.engine.Engine` (``pip install 'zrp[idyntree]'``).
+"""iDynTree as an :class:`zrp.validation.engine.Engine` (``pip install 'zrp[idyntree]'``).
 
 iDynTree reads URDF with its own parser (``ModelLoader``). Conventions converted here, each
 stated in the engine's notes:
@@ -49,7 +49,7 @@ class IDynTreeEngine:
         gravity: base axes, SI.
         base: pose of zrp's base frame in the URDF root's axes (for a tool frame in
             the root's axes; the identity when the base link is the root).
-        name, model_name, notes: see :class:`validation.engine.Engine`.
+        name, model_name, notes: see :class:`zrp.validation.engine.Engine`.
     """
 
     def __init__(self, text: str, joint_names, *, base_link: str, tip_link: str, gravity,
@@ -183,16 +183,16 @@ _NOTES = ("reduced to the chain's joints (the others fixed at zero, their links 
 
 
 def from_arm(arm, *, name: str = "idyntree", model_name: str | None = None) -> IDynTreeEngine:
-    """iDynTree parsing ``converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
-    from converters.urdf import to_urdf
+    """iDynTree parsing ``zrp.converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
+    from zrp.converters.urdf import to_urdf
 
     text = to_urdf(arm)
     base, joints = urdf_root_and_joints(text)
     return IDynTreeEngine(
         text, joints, base_link=base, tip_link=arm.tip_link, gravity=arm.to_si().gravity,
-        source=f"{arm.name} (converters.to_urdf)", name=name,
+        source=f"{arm.name} (zrp.converters.to_urdf)", name=name,
         model_name=arm.name if model_name is None else model_name,
-        notes=[f"{name}: the arm written as URDF by converters.to_urdf, parsed by iDynTree's "
+        notes=[f"{name}: the arm written as URDF by zrp.converters.to_urdf, parsed by iDynTree's "
                "URDF parser: " + _NOTES.format(base=base)])
 
 

@@ -1,4 +1,4 @@
-"""MuJoCo as an :class:`validation.engine.Engine`.
+"""MuJoCo as an :class:`zrp.validation.engine.Engine`.
 
 Conventions converted here: a joint's ``qpos`` is its value plus ``qpos0`` (an MJCF joint's
 ``ref``; the zero position is the model as written), the sparse inertia expanded with
@@ -11,7 +11,7 @@ constraints, equality, limits, friction loss, springs, dampers, actuation) and a
 damping, friction loss, stiffness, gravity compensation and fluid forces are zeroed; a user's
 model that had any of them gets a note saying so. MuJoCo is called once per state. What MuJoCo
 warns about while computing (a nearly singular mass matrix, say) is kept in the engine's
-``warnings`` (:func:`converters.mjcf.mujoco_warnings`) instead of being printed and appended to
+``warnings`` (:func:`zrp.converters.mjcf.mujoco_warnings`) instead of being printed and appended to
 ``MUJOCO_LOG.TXT`` in the working directory.
 """
 
@@ -24,9 +24,9 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from zrp.converters.mjcf import mujoco_warnings, set_mass_properties
+from zrp.converters.tree import one_line
 
-from converters.mjcf import mujoco_warnings, set_mass_properties
-from converters.tree import one_line
 from zrp.errors import ModelError
 
 from .engine import BaseFrame, states_2d
@@ -77,7 +77,7 @@ class MujocoEngine:
         hand_offset: (R, p), the tool frame in that body's frame (default: the body frame).
         joint_ids: MuJoCo joint id of each arm joint, in the arm's order (default: 0..n-1).
         base: pose of zrp's base frame in MuJoCo's world.
-        name, model_name, notes: see :class:`validation.engine.Engine`.
+        name, model_name, notes: see :class:`zrp.validation.engine.Engine`.
     """
 
     def __init__(self, model: mujoco.MjModel, hand_body: int, *,
@@ -215,15 +215,16 @@ class MujocoEngine:
 
 
 def from_arm(arm, *, name: str = "mujoco", model_name: str | None = None) -> MujocoEngine:
-    """MuJoCo compiling ``converters.to_mjcf(arm)`` (through ``converters.mujoco_model``, which
-    restores inertias the compiler would refuse); the tool frame is body ``arm.tip_link``."""
-    from converters.mjcf import mujoco_model
+    """MuJoCo compiling ``zrp.converters.to_mjcf(arm)`` (through
+    ``zrp.converters.mujoco_model``, which restores inertias the compiler would refuse); the tool
+    frame is body ``arm.tip_link``."""
+    from zrp.converters.mjcf import mujoco_model
 
     model, notes = mujoco_model(arm)
     return MujocoEngine(
         model, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, arm.tip_link), name=name,
         model_name=arm.name if model_name is None else model_name,
-        notes=[f"{name}: the arm written as MJCF by converters.to_mjcf, compiled by MuJoCo"]
+        notes=[f"{name}: the arm written as MJCF by zrp.converters.to_mjcf, compiled by MuJoCo"]
         + [f"{name}: {x}" for x in notes],
     )
 
@@ -353,7 +354,7 @@ _ELEMENT = re.compile(r"Element name '([^']*)'")
 def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_link: str,
                      base_link: str | None):
     """Compile a URDF's spec that MuJoCo refused, changed only where the refusal is and only
-    as zrp's import reads the file (:mod:`converters.tree`), until MuJoCo accepts it:
+    as zrp's import reads the file (:mod:`zrp.converters.tree`), until MuJoCo accepts it:
 
     - a body the chain does not move (the base, what is above it or hangs off it): its mass
       is dropped (it cannot change the chain's dynamics);
@@ -364,7 +365,7 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
     - a lone chain body whose own mass properties the compiler refuses (a link without
       ``<inertial>``, an inertia not positive definite, which zrp reads as written and its
       model checks warn about): compiled with a placeholder, the file's exact values set in
-      the compiled model afterwards, as :func:`converters.mujoco_model` does for zrp's own
+      the compiled model afterwards, as :func:`zrp.converters.mujoco_model` does for zrp's own
       files; one violating the triangle inequality is compiled with MuJoCo's
       ``balanceinertia`` instead, and the notes say MuJoCo's model is NOT the file's.
 
@@ -377,9 +378,9 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
     Raises:
         ValueError: MuJoCo's refusal, when it is not of the kinds above.
     """
-    from converters.mjcf import PLACEHOLDER_MASS, PLACEHOLDER_MOMENT
-    from converters.tree import combine
-    from converters.urdf import urdf_tree
+    from zrp.converters.mjcf import PLACEHOLDER_MASS, PLACEHOLDER_MOMENT
+    from zrp.converters.tree import combine
+    from zrp.converters.urdf import urdf_tree
 
     tree, *_ = urdf_tree(path)
     by_name = {b.name: b for b in tree}
@@ -493,9 +494,9 @@ def _reduce_to_chain(spec, path: Path, refusal: ValueError, joint_names, tip_lin
 
 def _placeholder(body, exact: tuple) -> None:
     """What the compiler accepts in place of a body's exact mass properties (set afterwards
-    with :func:`converters.mjcf.set_mass_properties`): at least its minimum mass, and an
+    with :func:`zrp.converters.mjcf.set_mass_properties`): at least its minimum mass, and an
     isotropic inertia of the exact one's mean moment."""
-    from converters.mjcf import PLACEHOLDER_MASS, PLACEHOLDER_MOMENT
+    from zrp.converters.mjcf import PLACEHOLDER_MASS, PLACEHOLDER_MOMENT
 
     mass, com, inertia = exact
     moment = max(float(np.trace(inertia)) / 3.0, 0.0) + PLACEHOLDER_MOMENT
@@ -504,7 +505,7 @@ def _placeholder(body, exact: tuple) -> None:
 
 def _set_inertial(body, mass: float, com: np.ndarray, inertia: np.ndarray) -> None:
     """An explicit inertial for a spec body (SI, body frame)."""
-    from converters.tree import principal_axes
+    from zrp.converters.tree import principal_axes
 
     moments, axes = principal_axes(np.asarray(inertia, dtype=float))
     quat = np.zeros(4)

@@ -1,4 +1,4 @@
-"""Pinocchio as an :class:`validation.engine.Engine`.
+"""Pinocchio as an :class:`zrp.validation.engine.Engine`.
 
 Conventions converted here: Pinocchio's configuration vector (a URDF ``continuous`` joint is
 ``JointModelRUBX`` with q = (cos, sin), two entries for one angle), ``crba``'s upper triangle,
@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from zrp.converters.tree import one_line
+from zrp.converters.urdf import pinocchio_configuration
 
-from converters.tree import one_line
-from converters.urdf import pinocchio_configuration
 from zrp.errors import ModelError
 
 from .engine import BaseFrame, states_2d
@@ -36,7 +36,7 @@ class PinocchioEngine:
         joint_ids: Pinocchio joint id of each arm joint, in the arm's order (default: every
             joint of the model, 1..njoints-1).
         base: pose of zrp's base frame in Pinocchio's world (default: the same).
-        name, model_name, notes: see :class:`validation.engine.Engine`.
+        name, model_name, notes: see :class:`zrp.validation.engine.Engine`.
     """
 
     def __init__(self, model: pin.Model, hand_frame: int, *, joint_ids: list[int] | None = None,
@@ -132,13 +132,14 @@ class PinocchioEngine:
 
 
 def from_arm(arm, *, name: str = "pinocchio", model_name: str | None = None) -> PinocchioEngine:
-    """Pinocchio loading ``converters.to_urdf(arm)`` (through ``converters.pinocchio_model``)."""
-    from converters.urdf import pinocchio_model
+    """Pinocchio loading ``zrp.converters.to_urdf(arm)`` (through
+    ``zrp.converters.pinocchio_model``)."""
+    from zrp.converters.urdf import pinocchio_model
 
     model, hand = pinocchio_model(arm)  # gravity: the arm's
     return PinocchioEngine(
         model, hand, name=name, model_name=arm.name if model_name is None else model_name,
-        notes=[f"{name}: the arm written as URDF by converters.to_urdf, loaded by "
+        notes=[f"{name}: the arm written as URDF by zrp.converters.to_urdf, loaded by "
                f"pinocchio.buildModelFromXML"],
     )
 

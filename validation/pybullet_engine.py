@@ -1,4 +1,4 @@
-"""PyBullet as an :class:`validation.engine.Engine` (``pip install 'zrp[pybullet]'``).
+"""PyBullet as an :class:`zrp.validation.engine.Engine` (``pip install 'zrp[pybullet]'``).
 
 PyBullet reads URDF with its own parser (``loadURDF``), in a ``DIRECT`` physics client of its
 own. Conventions converted here, each stated in the engine's notes:
@@ -73,7 +73,7 @@ class PyBulletEngine:
         tip_link: the link whose frame is the tool frame.
         gravity: world axes (the URDF root's), SI.
         base: pose of zrp's base frame in the URDF root's axes.
-        name, model_name, notes: see :class:`validation.engine.Engine`.
+        name, model_name, notes: see :class:`zrp.validation.engine.Engine`.
     """
 
     def __init__(self, text: str, joint_names, *, tip_link: str, gravity, source: str = "",
@@ -272,15 +272,15 @@ _NOTES = ("URDF_USE_INERTIA_FROM_FILE, fixed base; forward dynamics by one stepS
 
 
 def from_arm(arm, *, name: str = "pybullet", model_name: str | None = None) -> PyBulletEngine:
-    """PyBullet loading ``converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
-    from converters.urdf import to_urdf
+    """PyBullet loading ``zrp.converters.to_urdf(arm)``; the tool frame is link ``arm.tip_link``."""
+    from zrp.converters.urdf import to_urdf
 
     text = to_urdf(arm)
     return PyBulletEngine(
         text, urdf_root_and_joints(text)[1], tip_link=arm.tip_link, gravity=arm.to_si().gravity,
-        source=f"{arm.name} (converters.to_urdf)", name=name,
+        source=f"{arm.name} (zrp.converters.to_urdf)", name=name,
         model_name=arm.name if model_name is None else model_name,
-        notes=[f"{name}: the arm written as URDF by converters.to_urdf, loaded by "
+        notes=[f"{name}: the arm written as URDF by zrp.converters.to_urdf, loaded by "
                f"pybullet.loadURDF: {_NOTES}"])
 
 

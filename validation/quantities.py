@@ -3,7 +3,7 @@
 Each entry says which state arrays the engine method of the same name takes (``q``, ``qd``,
 ``qdd``, ``tau``, each (N, n), SI), how its result becomes one vector per state (``flatten``),
 what the vector's components are called in the report, and how the comparison weighs it
-(:mod:`validation.compare`): ``effort`` quantities are judged also against the effort of a unit
+(:mod:`zrp.validation.compare`): ``effort`` quantities are judged also against the effort of a unit
 acceleration, and a quantity with a ``weight`` is compared after multiplying by the other
 quantity's values (forward dynamics through the mass matrix). Adding a quantity is one entry
 here plus the engine method of its name.

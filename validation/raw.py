@@ -1,16 +1,17 @@
 """The raw arrays of a validation run, streamed to an ``.npz`` file (``--save-states``).
 
-A run keeps only summaries in memory (:class:`validation.compare.Accumulator`); the states and
+A run keeps only summaries in memory (:class:`zrp.validation.compare.Accumulator`); the states and
 the per-state relative errors of every comparison are written chunk by chunk to ``.npy`` files
 in a temporary directory and packed into one ``.npz`` at the end (renamed into place, so a
 failed run leaves no file). Arrays of the file, for N states, n joints and C comparisons:
 
-- ``q``, ``qd``, ``qdd``, ``tau``: (N, n), SI, the states of :func:`validation.states.state_set`;
+- ``q``, ``qd``, ``qdd``, ``tau``: (N, n), SI, the states of
+  :func:`zrp.validation.states.state_set`;
 - ``rel_errors``: (N, C), the relative error of each state and comparison;
 - ``comparisons``: (C,), the comparisons' names, ``"<quantity>: <engine a> vs <engine b>"``.
 
 >>> import tempfile
->>> from validation.run import validate
+>>> from zrp.validation.run import validate
 >>> path = Path(tempfile.mkdtemp()) / "states.npz"
 >>> run = validate([], states=20, progress=False, worked=False, save_states=path,
 ...                engines=["zrp", "pinocchio", "mujoco"])

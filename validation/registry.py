@@ -4,13 +4,13 @@ An entry (:class:`EngineSpec`) says what its adapter needs and gives: the librar
 distribution (whose installed version is the library's), how to build the adapter on an arm
 (``from_arm``: the arm written by zrp's converters) and on a user's file (``from_file``: the
 library's own parser, for the formats in ``readers``), the quantities it computes
-(:mod:`validation.quantities`), and its tolerance class: the least relative tolerance its
+(:mod:`zrp.validation.quantities`), and its tolerance class: the least relative tolerance its
 comparisons are held to where its arithmetic warrants more than the run's, and why.
 
 The runner, the report and ``zrp engines`` read only this table. The built-in engines are below;
 others register through the entry-point group ``zrp.engines`` (the entry point is an
 :class:`EngineSpec`, or a callable returning one), or are passed to
-``validation.validate(..., engines=[spec, "pinocchio", ...])`` directly.
+``zrp.validation.validate(..., engines=[spec, "pinocchio", ...])`` directly.
 
 >>> [s.name for s in builtin()][:3]
 ['zrp', 'pinocchio', 'mujoco']
@@ -111,32 +111,32 @@ def builtin() -> list[EngineSpec]:
         EngineSpec(
             "zrp", "zrp", None, _zrp, "zrp's own algorithms on the arm, converted to SI"),
         EngineSpec(
-            "pinocchio", "Pinocchio", "pin", _lazy("validation.pinocchio_engine:from_arm"),
-            "converters.to_urdf, then pinocchio.buildModelFromXML",
-            from_file=_lazy("validation.pinocchio_engine:from_file"),
+            "pinocchio", "Pinocchio", "pin", _lazy("zrp.validation.pinocchio_engine:from_arm"),
+            "zrp.converters.to_urdf, then pinocchio.buildModelFromXML",
+            from_file=_lazy("zrp.validation.pinocchio_engine:from_file"),
             readers={"urdf": "pinocchio.buildModelFromUrdf",
                      "mjcf": "pinocchio.buildModelFromMJCF"}),
         EngineSpec(
-            "mujoco", "MuJoCo", "mujoco", _lazy("validation.mujoco_engine:from_arm"),
-            "converters.to_mjcf, then MuJoCo's compiler (exact inertias restored)", "mjcf",
-            from_file=_lazy("validation.mujoco_engine:from_file"),
+            "mujoco", "MuJoCo", "mujoco", _lazy("zrp.validation.mujoco_engine:from_arm"),
+            "zrp.converters.to_mjcf, then MuJoCo's compiler (exact inertias restored)", "mjcf",
+            from_file=_lazy("zrp.validation.mujoco_engine:from_file"),
             readers={"urdf": "MuJoCo's URDF importer", "mjcf": "MuJoCo's MJCF compiler"}),
         EngineSpec(
-            "drake", "Drake", "drake", _lazy("validation.drake_engine:from_arm"),
-            "converters.to_urdf, then Drake's URDF parser (exact inertias in its context)",
-            from_file=_lazy("validation.drake_engine:from_file"),
+            "drake", "Drake", "drake", _lazy("zrp.validation.drake_engine:from_arm"),
+            "zrp.converters.to_urdf, then Drake's URDF parser (exact inertias in its context)",
+            from_file=_lazy("zrp.validation.drake_engine:from_file"),
             readers={"urdf": "Drake's URDF parser", "mjcf": "Drake's MJCF parser"},
             extra="drake"),
         EngineSpec(
-            "idyntree", "iDynTree", "idyntree", _lazy("validation.idyntree_engine:from_arm"),
-            "converters.to_urdf, then iDynTree's URDF parser",
-            from_file=_lazy("validation.idyntree_engine:from_file"),
+            "idyntree", "iDynTree", "idyntree", _lazy("zrp.validation.idyntree_engine:from_arm"),
+            "zrp.converters.to_urdf, then iDynTree's URDF parser",
+            from_file=_lazy("zrp.validation.idyntree_engine:from_file"),
             readers={"urdf": "iDynTree's URDF parser (loadReducedModelFromString)"},
             extra="idyntree"),
         EngineSpec(
-            "pybullet", "PyBullet", "pybullet", _lazy("validation.pybullet_engine:from_arm"),
-            "converters.to_urdf, then pybullet.loadURDF",
-            from_file=_lazy("validation.pybullet_engine:from_file"),
+            "pybullet", "PyBullet", "pybullet", _lazy("zrp.validation.pybullet_engine:from_arm"),
+            "zrp.converters.to_urdf, then pybullet.loadURDF",
+            from_file=_lazy("zrp.validation.pybullet_engine:from_file"),
             readers={"urdf": "pybullet.loadURDF (URDF_USE_INERTIA_FROM_FILE)"},
             tolerances={**dict.fromkeys(("inverse_dynamics", "forward_dynamics", "mass_matrix",
                                          "bias_forces"), 1e-8),

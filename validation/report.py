@@ -10,7 +10,7 @@ The page reads top down in the order an engineer asks the questions:
 1. the verdict: do the engines agree, per quantity and engine pair, against which tolerance; a
    disagreement is spelled out right there (quantity, pair, error against tolerance, worst state);
    which engines each quantity was compared between, and each engine left out with the reason
-   (a run that left one out is INCOMPLETE, never "agree": :mod:`validation.coverage`);
+   (a run that left one out is INCOMPLETE, never "agree": :mod:`zrp.validation.coverage`);
 2. what was compared: models, engines and versions, the exact command and seed to rerun;
 3. the distribution of the per-state relative errors of each quantity and engine pair;
 4. the worst state of every comparison;
@@ -21,7 +21,7 @@ The page reads top down in the order an engineer asks the questions:
 
 Data and rendering are kept apart: each ``section_*(run)`` returns a context dict of plain values
 (and arrays for the figures), each ``render_*(context)`` turns one into HTML with f-strings and
-:func:`html.escape`. Figures are drawn in :mod:`validation.report_figures`.
+:func:`html.escape`. Figures are drawn in :mod:`zrp.validation.report_figures`.
 """
 
 from __future__ import annotations
@@ -318,7 +318,7 @@ def _tolerance_text(tolerances: dict[str, float], note: str, run_tolerance: floa
 
 def error_axis(run: ValidationRun) -> tuple[float, float]:
     """The x-axis of every error distribution of a run's report, one for all so that they can
-    be compared by eye (:func:`validation.report_figures.decade_range` of every comparison)."""
+    be compared by eye (:func:`zrp.validation.report_figures.decade_range` of every comparison)."""
     return report_figures.decade_range([c.histogram for c in run.comparisons], run.tolerance)
 
 
@@ -360,7 +360,7 @@ def section_worst_states(run: ValidationRun) -> dict:
 
 
 #: the paper's Figures 5 to 8: key in the worked-example record, title, default y label (the
-#: record's "units" entry overrides it: validation.run gives the torques in the paper's lbf in),
+#: record's "units" entry overrides it: zrp.validation.run gives the torques in the paper's lbf in),
 #: and what the paper says of the figure
 WORKED_FIGURES = (
     ("q", "Figure 5: joint values q", "q (rad)",
@@ -523,7 +523,7 @@ def render_verdict(ctx: dict) -> str:
 #: said of a comparison without a finite error
 _NO_VALUE = ("An engine computed no value or a non-finite one on some state (see the model "
              "notes under What was compared). ")
-#: which arm the states are drawn on (validation.run draws them on the first model)
+#: which arm the states are drawn on (zrp.validation.run draws them on the first model)
 _STATES_ARM = ", with <code>arm</code> the first model validated"
 
 
@@ -544,7 +544,7 @@ def _render_failure(f: dict) -> str:
         f'largest absolute error {esc(fmt_error(f["max_abs"]))} (SI units; the relative '
         f'error\'s denominator is at least {esc(fmt_error(f["floor"]))}).</p>',
         f'<p>Worst state: <b>seed {f["seed"]}, index {f["index"]}</b> of {f["states"]} states '
-        f'({esc(f["model"])}), that is <code>validation.states.state_at(arm.to_si(), '
+        f'({esc(f["model"])}), that is <code>zrp.validation.states.state_at(arm.to_si(), '
         f'{f["states"]}, {f["seed"]}, {f["index"]})</code>{_STATES_ARM}. '
         'Inputs (SI):</p>',
         f'<table class="state">{state_rows}</table>',
@@ -616,7 +616,7 @@ def _render_verdict_table(t: dict, show_model: bool, tolerance: float) -> str:
 
 
 def render_causes(run: ValidationRun) -> str:
-    """"Why they differ": the run's ``cause:`` lines (:mod:`validation.causes`), or nothing."""
+    """"Why they differ": the run's ``cause:`` lines (:mod:`zrp.validation.causes`), or nothing."""
     causes = getattr(run, "causes", [])
     if not causes:
         return ""
@@ -701,7 +701,7 @@ def render_errors(ctx: dict) -> str:
     out = ['<section id="errors"><h2>Error distributions</h2>',
            '<p>Relative error per state, <code>||a - b||<sub>&infin;</sub> / max(||a||'
            '<sub>&infin;</sub>, ||b||<sub>&infin;</sub>, floor)</code> over the flattened '
-           'quantity, SI units (see <code>validation.compare</code>); the same log-spaced '
+           'quantity, SI units (see <code>zrp.validation.compare</code>); the same log-spaced '
            'bins (five per decade) and x-axis for every figure, the dashed red line is the '
            'tolerance.</p>']
     if not ctx["figures"]:
@@ -735,7 +735,7 @@ def render_worst_states(ctx: dict) -> str:
             f'<td class="num">{r["index"]}</td><td class="mono state">{state}</td></tr>')
     return ('<section id="worst-states"><h2>Worst states</h2>'
             '<p>For each comparison, the state with the largest relative error: '
-            f'<code>validation.states.state_at(arm.to_si(), {ctx["states"]}, '
+            f'<code>zrp.validation.states.state_at(arm.to_si(), {ctx["states"]}, '
             f'{ctx["seed"]}, index)</code>{_STATES_ARM}. A disagreement at the '
             'top of the page lists its state in full precision.</p>'
             f'<div class="scroll"><table class="grid worst"><thead><tr>{head}</tr></thead><tbody>'
@@ -929,7 +929,7 @@ PAGE = string.Template("""<!DOCTYPE html>
 <main>
 $body
 </main>
-<footer>Written by <code>validation.report</code> from the run that started $started.
+<footer>Written by <code>zrp.validation.report</code> from the run that started $started.
 Self-contained: no scripts, no network resources.</footer>
 </body>
 </html>

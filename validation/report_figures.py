@@ -84,8 +84,8 @@ def error_histogram(
 ) -> str:
     """Distribution of the per-state relative errors of one quantity, one line per engine pair.
 
-    The counts are already binned (:class:`validation.compare.ErrorHistogram`, log-spaced bins
-    :data:`validation.compare.ERROR_BINS`) and drawn on a log axis; errors that are exactly zero
+    The counts are already binned (:class:`zrp.validation.compare.ErrorHistogram`, log-spaced bins
+    :data:`zrp.validation.compare.ERROR_BINS`) and drawn on a log axis; errors that are exactly zero
     (identical results) cannot be placed on it and are counted in the legend instead, as are
     non-finite ones. The tolerance is drawn as a vertical line.
 

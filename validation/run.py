@@ -1,16 +1,16 @@
 """A validation run: models in, engines built, the same random states through every engine, every
 quantity compared for every engine pair, throughput measured, converter round trips checked.
 
->>> from validation.run import validate
+>>> from zrp.validation.run import validate
 >>> run = validate([], states=50, progress=False, worked=False)
 >>> run.passed, sorted({c.quantity for c in run.comparisons}) == sorted(TABLE)
 (True, True)
 
 How a model reaches an engine (:func:`build_engines`; each engine's ``reader`` in the run and
 the notes of each :class:`ModelInfo` say which way it went): zrp computes on the arm (a URDF or
-MJCF file imported by ``converters.from_urdf`` / ``from_mjcf``); an engine whose library
+MJCF file imported by ``zrp.converters.from_urdf`` / ``from_mjcf``); an engine whose library
 parses the file's format itself (its registry entry's ``readers``,
-:mod:`validation.registry`) reads the user's file directly; otherwise it gets the arm written
+:mod:`zrp.validation.registry`) reads the user's file directly; otherwise it gets the arm written
 by zrp's converters (its ``arm_reader``).
 
 Several models are taken to describe the same arm: every engine of every model is compared with
@@ -28,8 +28,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+from zrp.converters.tree import one_line
 
-from converters.tree import one_line
 from zrp import formats
 from zrp.arm import Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
@@ -107,12 +107,12 @@ def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None
         arg: a path (``PATH::BASE..TIP`` gives its own chain), a :class:`ModelFile`, an Arm,
             or None for the paper's arm.
         base_link, tip_link: the chain's ends, unless ``arg`` names its own; the rule is
-            :func:`converters.import_model`'s, the same for every command.
+            :func:`zrp.converters.import_model`'s, the same for every command.
 
     Raises:
         ModelError: missing file, unknown format, or whatever the reader finds wrong.
     """
-    from converters import import_model, split_chain
+    from zrp.converters import import_model, split_chain
 
     if arg is None:
         return _builtin()
@@ -136,7 +136,7 @@ def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None
     said = [f"zrp[{path.name}]: {w.message}" for w in caught]
     if chain is None:
         return _Model(path.name, str(path), kind, arm, path, notes=said)
-    note = (f"zrp[{path.name}]: imported by converters.from_{kind}: chain from "
+    note = (f"zrp[{path.name}]: imported by zrp.converters.from_{kind}: chain from "
             f"{chain.base!r} to {chain.tip!r}"
             + (f", locked: {', '.join(chain.locked)}" if chain.locked else ""))
     return _Model(path.name, str(path), kind, arm, path, chain=chain,
@@ -197,7 +197,7 @@ def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[
                 continue
         reader = spec.arm_reader
         if model.chain is not None:
-            reader = f"converters.from_{model.kind} import, then {reader}"
+            reader = f"zrp.converters.from_{model.kind} import, then {reader}"
         try:
             engine = spec.from_arm(model.arm, name=name, model_name=model.name)
         except (ValueError, RuntimeError) as exc:
@@ -264,8 +264,8 @@ def arm_difference(a: Arm, b: Arm) -> tuple[float, str]:
 
 def round_trips(model: _Model) -> list[RoundTrip]:
     """ZRP -> URDF -> ZRP and ZRP -> MJCF -> ZRP of the model's arm, through the converters."""
-    from converters.mjcf import from_mjcf, to_mjcf
-    from converters.urdf import from_urdf, to_urdf
+    from zrp.converters.mjcf import from_mjcf, to_mjcf
+    from zrp.converters.urdf import from_urdf, to_urdf
 
     out = []
     for fmt, write, read in (("URDF", to_urdf, from_urdf), ("MJCF", to_mjcf, from_mjcf)):
@@ -356,7 +356,7 @@ def compare_chunk(acc: Accumulator, start: int, va: dict, vb: dict, states: Stat
     """Add one chunk of two engines' :func:`evaluate` values to the comparison ``acc`` of one
     quantity: efforts are also judged against the effort of a unit acceleration (the larger of
     the mass matrices' and ``arm_scale``, :func:`arm_effort_scale` of the arms, fixed on the
-    first chunk), forward dynamics through the mass matrix (:mod:`validation.compare`).
+    first chunk), forward dynamics through the mass matrix (:mod:`zrp.validation.compare`).
 
     Returns:
         The chunk's per-state relative errors.
@@ -405,8 +405,8 @@ def validate(
     """Run the engines on the same random states and compare them, every pair, every quantity.
 
     The states are drawn, evaluated and compared a chunk at a time
-    (:func:`validation.states.state_chunks`): the run keeps only what the report needs (each
-    comparison's histogram, maxima and worst state, :class:`validation.compare.Accumulator`),
+    (:func:`zrp.validation.states.state_chunks`): the run keeps only what the report needs (each
+    comparison's histogram, maxima and worst state, :class:`zrp.validation.compare.Accumulator`),
     so its memory does not grow with ``states``.
 
     Args:
@@ -415,22 +415,22 @@ def validate(
             :class:`zrp.Arm` objects, or None for the paper's arm; empty: the paper's arm.
             Several are descriptions of the same arm and are all compared with each other.
         states: number of random states (>= 1).
-        seed: seed of the states (:func:`validation.states.state_set` on the first model).
-        tolerance: relative tolerance (see :mod:`validation.compare` for the error measure).
+        seed: seed of the states (:func:`zrp.validation.states.state_set` on the first model).
+        tolerance: relative tolerance (see :mod:`zrp.validation.compare` for the error measure).
         progress: show a progress bar on stderr; or a ``tqdm`` bar to advance (left open, so
             that the caller's next phase can follow on it).
         base_link, tip_link: URDF/MJCF: the chain's first and last link (body).
         worked: include the paper's worked example when the paper's arm is validated.
         command: the command line to record (default: rebuilt from the arguments).
-        engines: registry names (:mod:`validation.registry`) or
-            :class:`~validation.registry.EngineSpec` objects, in order; default: every
+        engines: registry names (:mod:`zrp.validation.registry`) or
+            :class:`~zrp.validation.registry.EngineSpec` objects, in order; default: every
             registered engine usable here (those that are not are listed in the run's
             ``unavailable``).
         allow_missing: engines (registry names such as ``"mujoco"``, or names in the run such
             as ``"mujoco[a.urdf]"``) whose absence is accepted: still recorded and stated, but
-            the run is not incomplete for it (:mod:`validation.coverage`).
+            the run is not incomplete for it (:mod:`zrp.validation.coverage`).
         save_states: an ``.npz`` file for the raw arrays (states and per-state relative errors,
-            :mod:`validation.raw`); None: none are kept.
+            :mod:`zrp.validation.raw`); None: none are kept.
 
     Raises:
         ModelError: a model that cannot be read, or models with different joint counts.

@@ -100,7 +100,7 @@ class StateSet:
 
 #: states per chunk: a validation run holds this many at a time (a 7-joint arm's mass matrices
 #: of one chunk are 4 MB per engine), and its first chunk sets the error floors
-#: (:mod:`validation.compare`); a set of at most this many is one chunk, drawn exactly as
+#: (:mod:`zrp.validation.compare`); a set of at most this many is one chunk, drawn exactly as
 #: :func:`random_states`
 CHUNK = 10_000
 

@@ -1,7 +1,7 @@
 """Hypothesis strategies for random, physically valid arms, for zrp's tests and for yours.
 
 >>> from hypothesis import given
->>> from validation.strategies import arms
+>>> from zrp.validation.strategies import arms
 >>> @given(arms(max_joints=3))
 ... def test_something(arm): ...
 

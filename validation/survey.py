@@ -3,8 +3,8 @@
 Which chains
 ------------
 A file's bodies (URDF links, MJCF bodies) form a tree, read by the converters' own tree code
-(:func:`converters.urdf.urdf_tree`, :func:`converters.mjcf.mjcf_tree`). A *moving joint* is a
-revolute, continuous or prismatic joint that mimics no other (a mimic joint is locked with its
+(:func:`zrp.converters.urdf.urdf_tree`, :func:`zrp.converters.mjcf.mjcf_tree`). A *moving joint*
+is a revolute, continuous or prismatic joint that mimics no other (a mimic joint is locked with its
 branch, as every import does). The survey cuts the tree at its *nodes*:
 
 - the root (the world body of an MJCF file; a URDF's root link, the trunk of a legged robot),
@@ -20,13 +20,13 @@ palm. Several leaves fixed to the same moving link (``tool0`` and ``ee_link``, s
 are one chain: its tip is the leaf named most like an end effector (``tcp``, ``tool``,
 ``eef``, ``ee``, ``end_effector``, ``hand``, ``foot``, ``tip``, ``gripper``, in this order), else
 the deepest, else the first. Branches off the chain that are not nodes (a locked gripper jaw)
-are lumped into their link, as :func:`converters.tree.arm_from_tree` does. A ZRP (``.toml``)
+are lumped into their link, as :func:`zrp.converters.tree.arm_from_tree` does. A ZRP (``.toml``)
 file is one chain.
 
 Verdicts and the exit status
 ----------------------------
-Each chain is validated by :func:`validation.run.validate` and gets the run's verdict (agree,
-DISAGREE, INCOMPLETE: :mod:`validation.coverage`) or *refused*: zrp could not import the chain
+Each chain is validated by :func:`zrp.validation.run.validate` and gets the run's verdict (agree,
+DISAGREE, INCOMPLETE: :mod:`zrp.validation.coverage`) or *refused*: zrp could not import the chain
 (the importer's error says why), or the file could not be read at all. A refused chain was not
 compared, so it counts as incomplete: the survey exits 0 when every chain agrees, 1 when any
 disagrees, 3 otherwise when any is incomplete or refused (2: bad input, nothing written).
@@ -112,7 +112,7 @@ class ChainResult:
 
 
 def _moving(joint) -> bool:
-    from converters.tree import MOVING_KINDS
+    from zrp.converters.tree import MOVING_KINDS
 
     return joint.kind in MOVING_KINDS and joint.mimic is None
 
@@ -130,7 +130,7 @@ def _tip_rank(name: str) -> int:
 
 
 def tree_chains(bodies: Sequence) -> list[tuple[str, str, tuple[str, ...]]]:
-    """The chains of a tree of :class:`converters.tree.TreeBody` (module docstring).
+    """The chains of a tree of :class:`zrp.converters.tree.TreeBody` (module docstring).
 
     Returns:
         ``(base, tip, moving joints)`` per chain, in the tree's order.
@@ -189,7 +189,8 @@ def _is_mjcf(path: Path) -> bool:
 
 def file_chains(path: Path) -> list[ChainSpec]:
     """The chains of one file; one spec with ``error`` when the file cannot be read."""
-    from converters import FORMATS
+    from zrp.converters import FORMATS
+
     from zrp.errors import ModelError
 
     kind = FORMATS.get(path.suffix.lower())
@@ -197,11 +198,11 @@ def file_chains(path: Path) -> list[ChainSpec]:
         return [ChainSpec(str(path))]
     try:
         if kind == "urdf":
-            from converters.urdf import urdf_tree
+            from zrp.converters.urdf import urdf_tree
 
             bodies = urdf_tree(path)[0]
         else:
-            from converters.mjcf import mjcf_tree, mujoco_warnings
+            from zrp.converters.mjcf import mjcf_tree, mujoco_warnings
 
             with mujoco_warnings():
                 bodies = mjcf_tree(path)[0]
@@ -220,7 +221,8 @@ def model_files(paths: Iterable[str | Path]) -> list[Path]:
     Raises:
         ModelError: a path that does not exist, or a file of an unknown format.
     """
-    from converters import FORMATS
+    from zrp.converters import FORMATS
+
     from zrp.errors import ModelError
 
     out: list[Path] = []
@@ -248,7 +250,7 @@ def collection_dir(name: str) -> Path:
     from zrp.errors import ModelError
 
     if name == "example-robot-data":
-        from converters.robots import robots_dir
+        from zrp.converters.robots import robots_dir
 
         return robots_dir()
     raise ModelError(f"unknown robot collection {name!r}; valid: {', '.join(COLLECTIONS)}")
@@ -401,7 +403,7 @@ def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT
     Args:
         specs: the chains (:func:`file_chains`).
         out: the survey's directory; each chain's report goes to ``out/chains/<file>/<chain>``.
-        states, seed, tolerance, allow_missing, engines: as :func:`validation.run.validate`.
+        states, seed, tolerance, allow_missing, engines: as :func:`zrp.validation.run.validate`.
         scheduler: address of an existing Dask scheduler; None: an embedded ``LocalCluster``
             of ``workers`` single-threaded processes (default: one per core).
         progress: a progress bar over the chains on stderr.
@@ -544,7 +546,7 @@ not import it; either makes the survey incomplete (exit 3).</p>
 <th>worst rel. error</th><th>engines compared</th><th>model-check warnings</th>
 <th>disagreements, gaps, refusals, causes</th><th>report</th></tr></thead>
 <tbody>{"".join(rows)}</tbody></table></section></main>
-<footer>Written by <code>validation.survey</code>. Self-contained: no scripts, no network
+<footer>Written by <code>zrp.validation.survey</code>. Self-contained: no scripts, no network
 resources.</footer></body></html>
 """
 

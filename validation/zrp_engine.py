@@ -1,4 +1,5 @@
-"""zrp as an :class:`validation.engine.Engine`: the arm converted to SI, zrp's batched functions.
+"""zrp as an :class:`zrp.validation.engine.Engine`: the arm converted to SI, zrp's batched
+functions.
 
 zrp computes in the arm's own units; converting the arm once with :meth:`zrp.Arm.to_si` (all
 factors in :mod:`zrp.units`) makes its results SI like every other engine's, with nothing to
@@ -20,13 +21,13 @@ from zrp.kinematics import tool_pose
 
 
 class ZrpEngine:
-    """zrp's own algorithms on ``arm`` (see :mod:`validation.engine` for the conventions).
+    """zrp's own algorithms on ``arm`` (see :mod:`zrp.validation.engine` for the conventions).
 
     Args:
         arm: the arm, in any units (converted to SI here).
         name: engine name in the run, e.g. ``"zrp[a.toml]"``.
         model: the model's name.
-        notes: how the arm was obtained (e.g. imported from a URDF by ``converters.from_urdf``).
+        notes: how the arm was obtained (e.g. imported from a URDF by ``zrp.converters.from_urdf``).
     """
 
     def __init__(self, arm: Arm, *, name: str = "zrp", model: str | None = None,

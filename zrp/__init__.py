@@ -64,3 +64,11 @@ __all__ = [
     "base_parameters", "inertial_parameters", "regressor",
     "SimulationResult", "sampled_torque", "simulate", "hand_trajectory",
 ]
+
+# A source checkout keeps converters/ and validation/ beside zrp/; installed, pyproject.toml maps
+# them to the subpackages zrp.converters and zrp.validation. Let a checkout import them by the
+# same names (no effect on an installed copy, whose zrp/ holds both).
+_checkout = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if _os.path.isfile(_os.path.join(_checkout, "pyproject.toml")) and _os.path.isfile(
+        _os.path.join(_checkout, "converters", "__init__.py")):
+    __path__.append(_checkout)

@@ -29,13 +29,13 @@ _INTERRUPT_GRACE_S = 2.0
 #: command -> "module:function"; the function takes the parsed arguments, returns the exit code
 _HANDLERS = {
     "show": "zrp.show:show_command",
-    "convert": "converters.cli:convert_command",
-    "validate": "validation.cli:validate_command",
-    "survey": "validation.survey:survey_command",
+    "convert": "zrp.converters.cli:convert_command",
+    "validate": "zrp.validation.cli:validate_command",
+    "survey": "zrp.validation.survey:survey_command",
     "example": "zrp.example:example_command",
     "simulate": "zrp.simulate:simulate_command",
     "opcount": "zrp.opcount:opcount_command",
-    "engines": "validation.cli:engines_command",
+    "engines": "zrp.validation.cli:engines_command",
     "diff": "zrp.diff:diff_command",
 }
 

@@ -492,10 +492,10 @@ def diff_files(path_a, path_b, *, base_link: str | None = None, tip_link: str | 
                tolerance: float = 1e-9) -> ArmDiff:
     """:func:`diff_arms` of two files (any formats zrp reads), passive terms included.
 
-    The files are read as ``zrp validate`` reads them (:func:`validation.run.load_model`: the
+    The files are read as ``zrp validate`` reads them (:func:`zrp.validation.run.load_model`: the
     same chain rule, and example-robot-data's URDFs with their known base and tip).
     """
-    from validation.run import load_model
+    from zrp.validation.run import load_model
 
     models = [load_model(Path(p), base_link=None if Path(p).suffix.lower() == ".toml"
                          else base_link, tip_link=None if Path(p).suffix.lower() == ".toml"

@@ -5,12 +5,12 @@ read.
 format   suffixes                read by / written by
 =======  ======================  ==========================================================
 zrp      ``.toml``               :func:`zrp.io.load` / :func:`zrp.io.dumps`
-urdf     ``.urdf``               ``converters.urdf.import_urdf`` / ``converters.to_urdf``
-mjcf     ``.xml``, ``.mjcf``     ``converters.mjcf.import_mjcf`` / ``converters.to_mjcf``
+urdf     ``.urdf``               ``zrp.converters.urdf.import_urdf`` / ``zrp.converters.to_urdf``
+mjcf     ``.xml``, ``.mjcf``     ``zrp.converters.mjcf.import_mjcf`` / ``zrp.converters.to_mjcf``
 =======  ======================  ==========================================================
 
 URDF and MJCF describe trees of links: their readers take the chain's ``base_link`` and
-``tip_link`` (bodies in MJCF) and say which chain they took (a ``converters.Chain``); they are
+``tip_link`` (bodies in MJCF) and say which chain they took (a ``zrp.converters.Chain``); they are
 written in SI. Adding a format is one entry here and its reader and writer.
 
 >>> import zrp
@@ -86,10 +86,10 @@ def read_toml(path: Path, *, base_link: str | None = None, tip_link: str | None 
 #: every format, in the order they are listed to users
 FORMATS: tuple[FileFormat, ...] = (
     FileFormat("zrp", "ZRP", (".toml",), "zrp.formats:read_toml", "zrp.io:dumps", False),
-    FileFormat("urdf", "URDF", (".urdf",), "converters.urdf:import_urdf",
-               "converters.urdf:to_urdf", True),
-    FileFormat("mjcf", "MJCF", (".xml", ".mjcf"), "converters.mjcf:import_mjcf",
-               "converters.mjcf:to_mjcf", True),
+    FileFormat("urdf", "URDF", (".urdf",), "zrp.converters.urdf:import_urdf",
+               "zrp.converters.urdf:to_urdf", True),
+    FileFormat("mjcf", "MJCF", (".xml", ".mjcf"), "zrp.converters.mjcf:import_mjcf",
+               "zrp.converters.mjcf:to_mjcf", True),
 )
 
 #: suffix -> format
@@ -154,7 +154,7 @@ def split_chain(argument: str | os.PathLike) -> tuple[Path, str | None, str | No
 
 def read(path: str | os.PathLike, *, base_link: str | None = None,
          tip_link: str | None = None, strict: bool = False):
-    """``(arm, chain)`` from a file of any format (chain: the ``converters.Chain`` a URDF or
+    """``(arm, chain)`` from a file of any format (chain: the ``zrp.converters.Chain`` a URDF or
     MJCF import took, None for ZRP files), by the one chain rule of every command:
 
     1. the ends a ``PATH::BASE..TIP`` argument gives (:func:`split_chain`), else

@@ -19,7 +19,7 @@ from .arm import Arm
 def load_any(path: str | Path, *, base_link: str | None = None,
              tip_link: str | None = None) -> tuple[Arm, list[str]]:
     """Load an arm by file suffix, collecting warnings (e.g. a non-physical inertia); the
-    chain chosen by ``converters.import_model``'s rule (``PATH::BASE..TIP``, else
+    chain chosen by ``zrp.converters.import_model``'s rule (``PATH::BASE..TIP``, else
     ``base_link``, ``tip_link``, else the file's root and only leaf).
 
     Returns:
@@ -28,7 +28,7 @@ def load_any(path: str | Path, *, base_link: str | None = None,
     Raises:
         ModelError: an unknown suffix, or a file that is not a valid description.
     """
-    import converters  # its readers (yourdfpy, mujoco) are imported when used
+    from . import converters  # its readers (yourdfpy, mujoco) are imported when used
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -7,7 +7,7 @@ One test file in a repository of URDF, MJCF or ZRP files is enough::
     def test_urdf_and_mjcf_describe_the_same_arm():
         assert_dynamics_agree("arm.urdf", "arm.xml", tip_link="tool0")
 
-It runs :func:`validation.validate` (every engine on every model, the same random states) and
+It runs :func:`zrp.validation.validate` (every engine on every model, the same random states) and
 raises an AssertionError whose message is the digest ``zrp validate`` prints: one line per
 quantity, then each disagreeing quantity with its worst engine pair and state, and the verdict.
 With the pytest plugin (:mod:`zrp.pytest_plugin`, installed with zrp) the fixture ``zrp_agree``
@@ -33,19 +33,19 @@ def assert_dynamics_agree(
     """Assert that zrp, Pinocchio and MuJoCo agree on ``models`` (descriptions of one arm).
 
     Args:
-        models: what :func:`validation.validate` takes: paths to ZRP, URDF or MJCF files,
-            :class:`validation.ModelFile`, :class:`zrp.Arm` objects; none: the paper's arm.
+        models: what :func:`zrp.validation.validate` takes: paths to ZRP, URDF or MJCF files,
+            :class:`zrp.validation.ModelFile`, :class:`zrp.Arm` objects; none: the paper's arm.
         states: random states (the run takes about a second per thousand on a 6-joint arm).
-        tolerance: relative tolerance (:mod:`validation.compare`).
+        tolerance: relative tolerance (:mod:`zrp.validation.compare`).
         engines: the engines to compare, by registry name (``"zrp"``, ``"pinocchio"``,
-            ``"mujoco"``, :mod:`validation.registry`); None: every one installed.
+            ``"mujoco"``, :mod:`zrp.validation.registry`); None: every one installed.
         base_link, tip_link: URDF/MJCF: the chain's ends (default: the importer's).
         seed: seed of the states.
         report: a directory to write the HTML report and ``run.json`` as (replaced whole,
-            :func:`validation.report.write_report`); None: none.
+            :func:`zrp.validation.report.write_report`); None: none.
 
     Returns:
-        The :class:`validation.ValidationRun`, when every comparison agrees and every expected
+        The :class:`zrp.validation.ValidationRun`, when every comparison agrees and every expected
         one was made.
 
     Raises:
@@ -54,9 +54,9 @@ def assert_dynamics_agree(
         zrp.ModelError: a model that cannot be read.
     """
     __tracebackhide__ = True  # pytest shows the caller's line, not this function's
-    from validation.cli import causes, digest, failure_lines, verdict_lines
-    from validation.report import write_report
-    from validation.run import validate
+    from zrp.validation.cli import causes, digest, failure_lines, verdict_lines
+    from zrp.validation.report import write_report
+    from zrp.validation.run import validate
 
     run = validate(list(models), states=states, seed=seed, tolerance=tolerance, progress=False,
                    base_link=base_link, tip_link=tip_link, worked=False, engines=engines)
