@@ -35,7 +35,9 @@ def test_default_run_agrees(tmp_path, capsys):
     assert len(out) == 2 + len(QUANTITIES) + 4, captured.out
     assert out[-4] == "compared on every quantity: " + ", ".join(
         f"{k}[puma-type]" for k in INSTALLED)
-    assert out[-1].startswith(f"all {PAIRS * len(QUANTITIES)} comparisons agree within 1e-09 (")
+    looser = "; pairs with pybullet: 1e-08, 1e-06 on hand_pose" if "pybullet" in INSTALLED else ""
+    assert out[-1].startswith(
+        f"all {PAIRS * len(QUANTITIES)} comparisons agree within 1e-09{looser} ("), out[-1]
     # notes and the model check's findings on stderr, not in the digest
     assert "warning: puma-type: link 4 (joint 3 'elbow'): principal moments" in captured.err
     assert "note: puma-type:" in captured.err and "note:" not in captured.out

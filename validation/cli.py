@@ -77,11 +77,11 @@ def verdict_lines(run: ValidationRun) -> list[str]:
                      + (f", {len(bad_trips)} round trips failed" if bad_trips else "")
                      + ("; the run is also incomplete (above)" if run.incomplete else ""))
     elif run.verdict == "incomplete":
-        made = (f"the {n} comparisons made agree within {run.tolerance:g}, but not every "
+        made = (f"the {n} comparisons made agree within {run.tolerance_text()}, but not every "
                 "engine was compared" if n else "nothing was compared")
         lines.append(f"INCOMPLETE: {made} (above); --allow-missing ENGINE accepts a known gap")
     else:
-        lines.append(f"all {n} comparisons agree within {run.tolerance:g} "
+        lines.append(f"all {n} comparisons agree within {run.tolerance_text()} "
                      f"({run.duration_s:.1f} s)")
     return lines
 

@@ -401,6 +401,23 @@ class ValidationRun:
         """0 agree, 1 disagree, 3 incomplete."""
         return EXIT_CODES[self.verdict]
 
+    def tolerance_text(self) -> str:
+        """The run's tolerance, and the looser ones some engine pairs were held to (an engine's
+        registry tolerance class, e.g. PyBullet's single precision), in words:
+        ``"1e-09; pairs with pybullet: 1e-08, 1e-06 on hand_pose"``."""
+        looser = [c for c in self.comparisons if c.tolerance > self.tolerance]
+        if not looser:
+            return f"{self.tolerance:g}"
+        tols: dict[str, float] = {}
+        for c in looser:
+            tols[c.quantity] = max(tols.get(c.quantity, 0.0), c.tolerance)
+        common = set.intersection(*({_engine_kind(c.engine_a), _engine_kind(c.engine_b)}
+                                    for c in looser))
+        usual = max(set(tols.values()), key=list(tols.values()).count)
+        rest = [f"{t:g} on {q}" for q, t in tols.items() if t != usual]
+        who = f"pairs with {', '.join(sorted(common))}" if common else "some pairs"
+        return f"{self.tolerance:g}; {who}: " + ", ".join([f"{usual:g}", *rest])
+
     @property
     def passed(self) -> bool:
         """The verdict is "agree": every requested engine was compared on every quantity, every
@@ -657,3 +674,8 @@ def compare_values(
     acc = Accumulator(quantity, engine_a, engine_b, model=model, tolerance=tolerance, seed=seed)
     acc.add(0, a, b, states, scale=scale, weight=weight)
     return acc.result()
+
+
+def _engine_kind(name: str) -> str:
+    """``"pybullet[ur5.urdf]"`` -> ``"pybullet"``."""
+    return name.split("[", 1)[0]

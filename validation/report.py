@@ -210,6 +210,7 @@ def section_verdict(run: ValidationRun, pages: dict[str, str] | None = None) -> 
         "comparisons": len(run.comparisons),
         "failed": len(failures),
         "tolerance": run.tolerance,
+        "tolerance_text": run.tolerance_text(),
         "states": run.states,
         "seed": run.seed,
         "engines": _unique(e.kind for e in run.engines),
@@ -467,7 +468,8 @@ def render_verdict(ctx: dict) -> str:
     tol = fmt_tolerance(ctx["tolerance"])
     if ctx["verdict"] == "agree":
         cls, mark, word = "ok", "&#10003;", "AGREE"
-        summary = f"all {n} comparisons agree within the relative tolerance {tol}"
+        within = ctx.get("tolerance_text", tol)
+        summary = f"all {n} comparisons agree within the relative tolerance {within}"
     elif ctx["verdict"] == "incomplete":
         cls, mark, word = "incomplete", "?", "INCOMPLETE"
         summary = ("not every engine was compared on every quantity, so agreement is not shown"
