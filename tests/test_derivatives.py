@@ -342,3 +342,27 @@ def test_massless_chain_is_refused(puma):
                        source="massless.toml")
     with pytest.raises(zrp.StateError, match="massless.toml.*not positive definite"):
         zrp.forward_dynamics_derivatives(arm, np.zeros(6), np.zeros(6), np.zeros(6))
+
+
+# -- the harness -----------------------------------------------------------------------------------
+
+
+def test_validate_compares_the_derivatives_of_every_engine_pair():
+    """zrp validate: zrp and Pinocchio held to the run's tolerance, MuJoCo's finite
+    differences to the registry's looser one."""
+    from zrp.validation import registry, validate
+
+    run = validate(states=40, progress=False, worked=False)
+    for quantity in ("inverse_dynamics_derivatives", "forward_dynamics_derivatives"):
+        got = {(c.engine_a.split("[")[0], c.engine_b.split("[")[0]): c
+               for c in run.comparisons if c.quantity == quantity}
+        assert set(got) == {("zrp", "pinocchio"), ("zrp", "mujoco"), ("pinocchio", "mujoco")}
+        assert got["zrp", "pinocchio"].tolerance == run.tolerance == 1e-9
+        assert got["zrp", "pinocchio"].max_rel < 1e-10  # round-off (4e-12 seen: M^-1)
+        assert got["zrp", "mujoco"].tolerance == registry.MUJOCO_FD_TOLERANCE
+        assert all(c.passed and c.max_rel > 0.0 for c in got.values())
+    # names of the stacked components, for the report
+    from zrp.validation.quantities import component_names
+
+    names = component_names("forward_dynamics_derivatives", 3 * 36)
+    assert names[0] == "dqdd[1]/dq[1]" and names[-1] == "dqdd[6]/dtau[6]"

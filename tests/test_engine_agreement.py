@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from zrp.validation import mujoco_engine, pinocchio_engine
+from zrp.validation import mujoco_engine, pinocchio_engine, registry
 from zrp.validation.compare import QUANTITIES
 from zrp.validation.run import arm_effort_scale, compare_pair, evaluate
 from zrp.validation.states import state_set
@@ -35,8 +35,11 @@ def _disagreements(arm, count: int, seed: int) -> list[str]:
     out = []
     for q in QUANTITIES:
         for a, b in (("zrp", "pinocchio"), ("zrp", "mujoco"), ("pinocchio", "mujoco")):
+            # the registry's tolerance: MuJoCo's derivatives are finite differences
+            tol = max(registry.get(a).tolerance(q, TOLERANCE),
+                      registry.get(b).tolerance(q, TOLERANCE))
             c = compare_pair(q, a, b, values[a], values[b], model=arm.name,
-                             tolerance=TOLERANCE, states=s, arm_scale=arm_effort_scale(arm))
+                             tolerance=tol, states=s, arm_scale=arm_effort_scale(arm))
             if not c.passed:
                 out.append(f"{q} {c.pair}: {c.max_rel:.3g} at state {c.worst_index}: "
                            f"{c.worst_state}")

@@ -20,7 +20,10 @@ from zrp.converters.robots import robots_dir
 from zrp.validation import mujoco_engine, pinocchio_engine, registry
 from zrp.validation.compare import QUANTITIES, QUANTITY_INPUTS
 from zrp.validation.engine import Engine
+from zrp.validation.mujoco_engine import MujocoEngine
 from zrp.validation.pinocchio_engine import PinocchioEngine
+from zrp.validation.quantities import DERIVATIVES, TABLE
+from zrp.validation.registry import MUJOCO_FD_TOLERANCE
 from zrp.validation.zrp_engine import ZrpEngine
 
 from zrp.examples import puma_type
@@ -59,7 +62,7 @@ def ur5():
 
 def _ur5_mjcf(tmp_path_factory) -> Path:
     """The UR5's chain written as MJCF by zrp's converter (read back by each MJCF parser)."""
-    import zrp.converters
+
     path = tmp_path_factory.mktemp("ur5") / "ur5.xml"
     zrp.converters.save_model(zrp.converters.load_model(_robot("ur5"), base_link="base_link",
                                                 tip_link="ee_link"), path)
@@ -204,10 +207,10 @@ def _agree(a: Engine, b: Engine, states: dict, tol: float = AGREE_TOL) -> None:
     for q in QUANTITIES:
         args = [states[k] for k in QUANTITY_INPUTS[q]]
         va, vb = getattr(a, q)(*args), getattr(b, q)(*args)
-        if q == "hand_pose":
-            va, vb = np.concatenate([va[0].reshape(-1, 9), va[1]], 1), \
-                np.concatenate([vb[0].reshape(-1, 9), vb[1]], 1)
-        assert _rel(va, vb) < tol, q
+        va, vb = TABLE[q].flatten(va), TABLE[q].flatten(vb)
+        # MuJoCo's derivatives are finite differences: held to the registry's tolerance
+        fd = any(isinstance(e, MujocoEngine) for e in (a, b)) and q in DERIVATIVES
+        assert _rel(va, vb) < (MUJOCO_FD_TOLERANCE if fd else tol), q
 
 
 def test_ur5_urdf_pinocchio_and_mujoco_agree(ur5):

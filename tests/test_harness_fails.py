@@ -28,7 +28,8 @@ STATES = 200
 # the harness's logic is the same for any engines: these runs use the three core ones (the
 # other engines are run through the same paths in test_more_engines.py)
 CORE = ["zrp", "pinocchio", "mujoco"]
-DYNAMICS = {"inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"}
+DYNAMICS = {"inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces",
+            "inverse_dynamics_derivatives", "forward_dynamics_derivatives"}
 KINEMATICS = {"hand_pose", "hand_jacobian"}
 
 
@@ -75,18 +76,19 @@ def test_one_mass_changed_by_one_percent(tmp_path, capsys, puma):
     assert _failing(run) == DYNAMICS
     assert _cross_model_only(run)
     assert all(c.passed for c in run.comparisons if c.quantity in KINEMATICS)
-    # 3 x 3 cross-model pairs for each of the four dynamics quantities
-    assert len(run.failures) == 4 * 9
+    # 3 x 3 cross-model pairs for each of the six dynamics quantities
+    assert len(run.failures) == 6 * 9
     # one line per disagreeing quantity: its worst pair, the other eight folded
     lines = [x for x in out.splitlines() if x.startswith("disagree: ")]
     assert [x.split(":")[1].strip() for x in lines] == [
-        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"]
+        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces",
+        "inverse_dynamics_derivatives", "forward_dynamics_derivatives"]
     pair = r"\w+\[a\.toml\] vs \w+\[b\.toml\]"
     assert all(re.match(rf"disagree: \w+: {pair} \(and 8 more pairs\) on model a\.toml vs "
                         r"b\.toml: max relative error", x) for x in lines), lines
     assert re.search(r"worst state: seed 0, index \d+: q=\[.*\], qd=\[.*\], qdd=\[.*\]",
                      lines[0])
-    assert "36 of 90 comparisons disagree" in out
+    assert f"54 of {15 * len(QUANTITIES)} comparisons disagree" in out
 
 
 def test_worst_state_can_be_rerun(puma):
@@ -147,7 +149,12 @@ def test_urdf_with_lengths_in_millimetres(tmp_path, capsys, puma):
     assert code == 1
     assert KINEMATICS <= _failing(run)
     assert "mass_matrix" in _failing(run)
-    assert _cross_model_only(run)
+    # within the millimetre model only the forward-dynamics derivatives may disagree: they
+    # depend on qdd, which M's condition number (5e9) leaves with ~8 digits, more than the
+    # backward measure absorbs (zrp.validation.compare)
+    within = {c.quantity for c in run.failures if c.model == "b.urdf"}
+    assert within <= {"forward_dynamics_derivatives"}
+    assert all(c.model != "a.toml" for c in run.failures)
     assert re.search(r"^disagree: hand_pose: \w+\[a\.toml\] vs \w+\[b\.urdf\] \(and 8 more",
                      out, re.M)
     # the URDF is read by all three engines directly, and they agree among themselves
@@ -162,7 +169,7 @@ def test_difference_below_tolerance_passes(tmp_path, capsys, puma):
                                "b.toml", _changed(puma, mass=mass))
     assert code == 0, out
     assert run.passed and len(run.comparisons) == len(QUANTITIES) * 15
-    assert "all 90 comparisons agree within 1e-09" in out
+    assert f"all {15 * len(QUANTITIES)} comparisons agree within 1e-09" in out
 
 
 def _physical(puma):

@@ -40,7 +40,11 @@ def _run(tmp_path, capsys, *args) -> tuple[ValidationRun, str]:
 
 def _all_pairs_agree(run: ValidationRun, kinds: list[str]) -> None:
     assert [e.kind for e in run.engines] == kinds
-    assert len(run.comparisons) == len(QUANTITIES) * len(kinds) * (len(kinds) - 1) // 2
+    # every pair of engines on every quantity both compute (the derivatives: those that list
+    # them in the registry)
+    assert len(run.comparisons) == sum(
+        q in registry.get(a).quantities and q in registry.get(b).quantities
+        for q in QUANTITIES for a, b in itertools.combinations(kinds, 2))
     assert run.passed, [f"{c.quantity} {c.pair} {c.max_rel:.3g}" for c in run.failures]
     # the run's tolerance, or the engine's tolerance class, never anything looser
     for c in run.comparisons:
@@ -120,9 +124,10 @@ def _disagreements(arm, seed: int) -> list[str]:
     engines = [ZrpEngine(arm, name="zrp")] + [s.from_arm(arm, name=s.name, model_name=arm.name)
                                                for s in specs]
     s = state_set(arm.to_si(), 20, seed)
-    values = {e.name: evaluate(e, s)[0] for e in engines}
+    common = specs[0].quantities  # not the derivatives, which these libraries do not list
+    values = {e.name: evaluate(e, s, quantities=common)[0] for e in engines}
     out = []
-    for q, (a, b) in itertools.product(QUANTITIES, itertools.combinations(values, 2)):
+    for q, (a, b) in itertools.product(common, itertools.combinations(values, 2)):
         tol = max([TOLERANCE] + [x.tolerance(q, TOLERANCE) for x in specs if x.name in (a, b)])
         c = compare_pair(q, a, b, values[a], values[b], model=arm.name, tolerance=tol,
                          states=s, arm_scale=arm_effort_scale(arm))

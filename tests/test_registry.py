@@ -10,6 +10,7 @@ import pytest
 from zrp.converters.robots import robot_path
 from zrp.validation import registry, validate
 from zrp.validation.compare import QUANTITIES
+from zrp.validation.quantities import DERIVATIVES
 from zrp.validation.report import render_pages
 
 import zrp
@@ -70,10 +71,12 @@ def test_entry_point_engine_appears_in_the_run_and_the_report(twin):
     import pinocchio
 
     assert info.version == pinocchio.__version__ and info.library == "Twin"  # what it runs
-    assert info.quantities == list(QUANTITIES)
+    # an entry computes the derivatives only when it lists them
+    core = [q for q in QUANTITIES if q not in DERIVATIVES]
+    assert info.quantities == core
     # compared with every other engine on every quantity, and it agrees (it is Pinocchio)
     mine = [c for c in run.comparisons if "twin[puma-type]" in (c.engine_a, c.engine_b)]
-    assert len(mine) == len(QUANTITIES) * (len(names) - 1) and run.passed
+    assert len(mine) == len(core) * (len(names) - 1) and run.passed
     assert all(c.max_rel < 1e-12 for c in mine if c.pair.startswith("pinocchio")
                or c.pair.endswith("pinocchio[puma-type]"))
     # its tolerance class holds its forward dynamics comparisons, and only those (against
@@ -99,7 +102,7 @@ def test_engine_passed_through_the_python_api():
         "pin2", "Pinocchio", "pin", registry.get("pinocchio").from_arm, "zrp.converters.to_urdf")
     run = validate([], states=5, progress=False, worked=False, engines=["zrp", spec])
     assert [e.name for e in run.engines] == ["zrp[puma-type]", "pin2[puma-type]"]
-    assert run.passed and len(run.comparisons) == len(QUANTITIES)
+    assert run.passed and len(run.comparisons) == len(QUANTITIES) - len(DERIVATIVES)
 
 
 def test_zrp_engines_lists_them(twin, capsys):

@@ -273,7 +273,8 @@ def test_disagreeing_report_shows_the_disagreement_at_the_top(
     assert not run.passed
     failed = {c.quantity for c in run.failures}
     # a heavier upper arm changes every dynamic quantity and no kinematic one
-    assert failed == {"inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"}
+    assert failed == {"inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces",
+                      "inverse_dynamics_derivatives", "forward_dynamics_derivatives"}
     worst = max(run.failures, key=lambda c: c.max_rel / c.tolerance)
 
     pages = model_pages(run)

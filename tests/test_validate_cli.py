@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import xml.etree.ElementTree as ET
@@ -11,13 +12,23 @@ import numpy as np
 import pytest
 from zrp.converters.robots import robot_path, robots_dir
 from zrp.validation.compare import QUANTITIES, ValidationRun
-from zrp.validation.registry import engines
+from zrp.validation.registry import engines, get
 
 from zrp.cli import main
 
 #: every engine installed here (CI installs them all); a run without --engines uses them all
 INSTALLED = [s.name for s in engines()[0]]
-PAIRS = len(INSTALLED) * (len(INSTALLED) - 1) // 2
+
+
+def pairs(q: str, kinds=INSTALLED) -> int:
+    """Engine pairs of a run of these engines compared on ``q``: those that both compute it."""
+    return sum(q in get(a).quantities and q in get(b).quantities
+               for a, b in itertools.combinations(kinds, 2))
+
+
+def comparisons(kinds=INSTALLED) -> int:
+    """Comparisons of a run of these engines: every pair on every quantity both compute."""
+    return sum(pairs(q, kinds) for q in QUANTITIES)
 
 
 def test_default_run_agrees(tmp_path, capsys):
@@ -30,14 +41,19 @@ def test_default_run_agrees(tmp_path, capsys):
     # the digest: one line per quantity, the engine pairs folded as they agree
     for q in QUANTITIES:
         line = next(x for x in out if x.startswith(q))
-        assert re.fullmatch(rf"{q} +agree +{PAIRS} pairs, max \d\.\d\de-\d+", line), line
-    # then the engines compared, the round trips, the report and the verdict
-    assert len(out) == 2 + len(QUANTITIES) + 4, captured.out
-    assert out[-4] == "compared on every quantity: " + ", ".join(
-        f"{k}[puma-type]" for k in INSTALLED)
-    looser = "; pairs with pybullet: 1e-08, 1e-06 on hand_pose" if "pybullet" in INSTALLED else ""
-    assert out[-1].startswith(
-        f"all {PAIRS * len(QUANTITIES)} comparisons agree within 1e-09{looser} ("), out[-1]
+        assert re.fullmatch(rf"{q} +agree +{pairs(q)} pairs, max \d\.\d\de-\d+", line), line
+    # then the engines compared (the derivatives by those that compute them), the round trips,
+    # the report and the verdict
+    deriv = [k for k in INSTALLED if "forward_dynamics_derivatives" in get(k).quantities]
+    assert deriv[:3] == ["zrp", "pinocchio", "mujoco"]
+    assert len(out) == 2 + len(QUANTITIES) + 5, captured.out
+    assert out[-5:-3] == [
+        "compared on inverse_dynamics, forward_dynamics, mass_matrix, bias_forces, hand_pose, "
+        "hand_jacobian: " + ", ".join(f"{k}[puma-type]" for k in INSTALLED),
+        "compared on inverse_dynamics_derivatives, forward_dynamics_derivatives: "
+        + ", ".join(f"{k}[puma-type]" for k in deriv)]
+    # (the looser tolerances named: PyBullet's single precision, MuJoCo's finite differences)
+    assert out[-1].startswith(f"all {comparisons()} comparisons agree within 1e-09"), out[-1]
     # notes and the model check's findings on stderr, not in the digest
     assert "warning: puma-type: link 4 (joint 3 'elbow'): principal moments" in captured.err
     assert "note: puma-type:" in captured.err and "note:" not in captured.out
@@ -71,7 +87,7 @@ def test_vendor_urdf_loaded_directly_by_every_engine(tmp_path, capsys):
     assert "loaded directly by pinocchio.buildModelFromUrdf" in notes
     assert "loaded directly by MuJoCo's URDF importer" in notes
     assert "imported by zrp.converters.from_urdf: chain from 'base_link' to 'tool0'" in notes
-    assert len(run.comparisons) == PAIRS * len(QUANTITIES) and run.passed
+    assert len(run.comparisons) == comparisons() and run.passed
     # the UR5's wrist inertias are far too large for its links
     assert any("radius of gyration" in w for w in run.models[0].warnings)
     assert run.worked_example is None
@@ -193,7 +209,7 @@ def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path,
     assert "warning: massless.urdf: link 2 (joint 1 'j1'): moving link with mass 0 kg" in err
     run = ValidationRun.from_json((report / "run.json").read_text())
     assert [e.name for e in run.engines] == [f"{k}[massless.urdf]" for k in INSTALLED]
-    assert len(run.comparisons) == PAIRS * len(QUANTITIES)
+    assert len(run.comparisons) == comparisons()
 
 
 def test_engine_left_out_makes_the_run_incomplete(tmp_path, capsys):

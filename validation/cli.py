@@ -55,14 +55,18 @@ def _vector(values) -> str:
 
 def coverage_lines(run: ValidationRun) -> list[str]:
     """Which engines each quantity was compared between: one line when every quantity had the
-    same engines, else one per quantity."""
+    same engines, else one per set of engines, naming its quantities."""
     compared = run.coverage.compared
     if not compared:
         return []
-    if len(set(compared.values())) == 1:
-        engines = next(iter(compared.values()))
+    groups: dict[tuple[str, ...], list[str]] = {}
+    for q, es in compared.items():
+        groups.setdefault(tuple(es), []).append(q)
+    if len(groups) == 1:
+        engines = next(iter(groups))
         return [f"compared on every quantity: {', '.join(engines) or 'no engine'}"]
-    return [f"compared on {q}: {', '.join(es) or 'no engine'}" for q, es in compared.items()]
+    return [f"compared on {', '.join(qs)}: {', '.join(es) or 'no engine'}"
+            for es, qs in groups.items()]
 
 
 def verdict_lines(run: ValidationRun) -> list[str]:

@@ -44,7 +44,14 @@ The quantities and their vectors (per state):
 - ``mass_matrix``: M(q) (n, n);
 - ``bias_forces``: h(q, qd) (n,) = tau at zero acceleration (Coriolis, centrifugal, gravity);
 - ``hand_pose``: tool frame orientation R (3, 3) and hand point p (3,), concatenated;
-- ``hand_jacobian``: J(q) (6, n), rows: hand point velocity, then angular velocity (base axes).
+- ``hand_jacobian``: J(q) (6, n), rows: hand point velocity, then angular velocity (base axes);
+- ``inverse_dynamics_derivatives``: d tau / d q and d tau / d qd (n, n) each, stacked, judged
+  like efforts (per unit of q and qd: a derivative can vanish where tau does not);
+- ``forward_dynamics_derivatives``: d qdd / d q, d qdd / d qd and M^-1 (n, n) each, stacked,
+  compared through M like the accelerations (M d qdd / d q = -d tau / d q, M M^-1 = 1: the
+  backward error), judged like efforts
+  (both derivative quantities: engines that list them in the registry, Pinocchio analytically,
+  MuJoCo by finite differences with its own tolerance).
 """
 
 from __future__ import annotations
@@ -516,8 +523,7 @@ def _error_parts(a, b, weight=None):
         if weight is not None:
             weight = np.asarray(weight, dtype=float)
             finite &= np.all(np.isfinite(weight.reshape(N, -1)), axis=1)
-            a = np.einsum("nij,nj->ni", weight, np.where(finite[:, None], a, 0.0))
-            b = np.einsum("nij,nj->ni", weight, np.where(finite[:, None], b, 0.0))
+            a, b = (_weigh(weight, np.where(finite[:, None], x, 0.0)) for x in (a, b))
         diff = np.max(np.abs(a - b), axis=1, initial=0.0)
         size = np.maximum(np.max(np.abs(a), axis=1, initial=0.0),
                           np.max(np.abs(b), axis=1, initial=0.0))
@@ -538,8 +544,9 @@ def relative_errors(a: np.ndarray, b: np.ndarray, scale: float = 0.0,
         a, b: values of shape (N, ...) (each state's trailing axes are flattened).
         scale: the quantity's natural size, SI (module docstring); 0 for none.
         weight: (N, m, m) matrices the flattened values are multiplied by before the relative
-            error is taken (forward dynamics: the mass matrix); the absolute error is of the
-            values themselves.
+            error is taken (forward dynamics: the mass matrix; values that are stacked (m, m)
+            matrices have each column multiplied); the absolute error is of the values
+            themselves.
         floor: the denominator's floor, when already fixed (a run's first chunk of states
             fixes it for the others); None: from these states and ``scale``.
 
@@ -552,6 +559,15 @@ def relative_errors(a: np.ndarray, b: np.ndarray, scale: float = 0.0,
         floor = _floor(size, finite, scale)
     rel = np.where(finite, diff / np.maximum(np.where(finite, size, 1.0), floor), np.inf)
     return rel, np.where(finite, err, np.inf), floor
+
+
+def _weigh(weight: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """W x per state; for values that are stacked (m, m) matrices (the forward-dynamics
+    derivatives), W (N, m, m) multiplies each of their columns."""
+    N, m = x.shape[0], weight.shape[-1]
+    if x.shape[1] == m:
+        return np.einsum("nij,nj->ni", weight, x)
+    return np.einsum("nil,nklj->nkij", weight, x.reshape(N, -1, m, m)).reshape(N, -1)
 
 
 def unit_acceleration_effort(mass_matrices: list[np.ndarray]) -> float:

@@ -44,6 +44,14 @@ _DISABLE = (
 )
 
 
+#: step of MuJoCo's finite-difference derivatives (mjd_inverseFD, mjd_transitionFD)
+FD_STEP = 1e-6
+#: the Euler step whose transition matrix gives d qdd / d (q, qd): the velocity rows are
+#: 1 + h d qdd / d(q, qd), so a small h loses digits to the 1 and a large one nothing (the
+#: derivative of one Euler step is exact in h); 1 ms keeps the 1 from swamping them
+_FD_TIMESTEP = 1e-3
+
+
 def rigid_body_only(m: mujoco.MjModel, name: str = "mujoco") -> list[str]:
     """Switch off everything but rigid-body dynamics in ``m`` (in place); notes on what was on."""
     notes = []
@@ -174,6 +182,53 @@ class MujocoEngine:
                 mujoco.mj_fwdVelocity(m, d)
                 out[i] = d.qfrc_bias[self._iv]
         return out
+
+    def inverse_dynamics_derivatives(self, q, qd, qdd):
+        """d tau / d q, d tau / d qd by MuJoCo's finite differences (``mjd_inverseFD``,
+        one-sided, step :data:`FD_STEP`); MuJoCo's (input, output) layout transposed."""
+        q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
+        m, d = self.mj_model, self.data
+        DfDq, DfDv = np.zeros((m.nv, m.nv)), np.zeros((m.nv, m.nv))
+        ix = np.ix_(self._iv, self._iv)
+        out = np.empty((2, len(q), self.n, self.n))
+        with self._watch():
+            for i in range(len(q)):
+                self._set(q[i], qd[i])
+                d.qacc[self._iv] = qdd[i]
+                mujoco.mjd_inverseFD(m, d, FD_STEP, False, DfDq, DfDv, None, None, None, None,
+                                     None)
+                out[0, i], out[1, i] = DfDq.T[ix], DfDv.T[ix]
+        return out[0], out[1]
+
+    def forward_dynamics_derivatives(self, q, qd, tau):
+        """d qdd / d q, d qdd / d qd by MuJoCo's finite differences of one semi-implicit Euler
+        step (``mjd_transitionFD``, centred, step :data:`FD_STEP`; the velocity rows of A are
+        1 + h d qdd / d (q, qd)), and d qdd / d tau = M^-1 (``mj_solveM``, exact)."""
+        q, qd, tau = states_2d(q, qd, tau, n=self.n)
+        m, d = self.mj_model, self.data
+        nv = m.nv
+        saved = (m.opt.integrator, m.opt.timestep)
+        m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        m.opt.timestep = _FD_TIMESTEP
+        A = np.zeros((2 * nv + m.na, 2 * nv + m.na))
+        minv = np.zeros((nv, nv))
+        ix = np.ix_(self._iv, self._iv)
+        out = np.empty((3, len(q), self.n, self.n))
+        try:
+            with self._watch():
+                for i in range(len(q)):
+                    self._set(q[i], qd[i])
+                    d.qfrc_applied[self._iv] = tau[i]
+                    mujoco.mj_forward(m, d)
+                    mujoco.mjd_transitionFD(m, d, FD_STEP, True, A, None, None, None)
+                    out[0, i] = A[nv:2 * nv, :nv][ix] / _FD_TIMESTEP
+                    out[1, i] = (A[nv:2 * nv, nv:2 * nv] - np.eye(nv))[ix] / _FD_TIMESTEP
+                    mujoco.mj_solveM(m, d, minv, np.eye(nv))
+                    out[2, i] = minv[ix]
+        finally:
+            m.opt.integrator, m.opt.timestep = saved
+            d.qfrc_applied[:] = 0.0
+        return out[0], out[1], out[2]
 
     def _hand_world(self):
         """Tool frame (R, p) in the world at the current kinematics."""

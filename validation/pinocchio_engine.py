@@ -110,6 +110,36 @@ class PinocchioEngine:
         out = np.array([pin.nonLinearEffects(m, d, Q[i], V[i]) for i in range(len(Q))])
         return self._arm(out.reshape(len(Q), m.nv))
 
+    def inverse_dynamics_derivatives(self, q, qd, qdd):
+        """computeRNEADerivatives (analytical): d tau / d q, d tau / d qd, arm order."""
+        q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
+        m, d = self.pin_model, self.data
+        Q, V, A = self._config(q), self._v(qd), self._v(qdd)
+        ix = np.ix_(self._iv, self._iv)
+        out = np.empty((2, len(Q), self.n, self.n))
+        for i in range(len(Q)):
+            dq, dv, _ = pin.computeRNEADerivatives(m, d, Q[i], V[i], A[i])
+            out[0, i], out[1, i] = dq[ix], dv[ix]  # copies: Pinocchio returns views of d
+        return out[0], out[1]
+
+    def forward_dynamics_derivatives(self, q, qd, tau):
+        """computeABADerivatives (analytical): d qdd / d q, d qdd / d qd, M^-1, arm order."""
+        q, qd, tau = states_2d(q, qd, tau, n=self.n)
+        if self._locked:
+            # ABA would let the locked joints move: differentiate H qdd + h = tau of the arm's
+            # joints instead, d qdd = -H^-1 d tau (computeRNEADerivatives at that qdd)
+            dq, dqd = self.inverse_dynamics_derivatives(q, qd, self.forward_dynamics(q, qd, tau))
+            Hinv = np.linalg.inv(self.mass_matrix(q))
+            return -Hinv @ dq, -Hinv @ dqd, Hinv
+        m, d = self.pin_model, self.data
+        Q, V, T = self._config(q), self._v(qd), self._v(tau)
+        ix = np.ix_(self._iv, self._iv)
+        out = np.empty((3, len(Q), self.n, self.n))
+        for i in range(len(Q)):
+            dq, dv, minv = pin.computeABADerivatives(m, d, Q[i], V[i], T[i])
+            out[0, i], out[1, i], out[2, i] = dq[ix], dv[ix], minv[ix]
+        return out[0], out[1], out[2]
+
     def hand_pose(self, q):
         (q,) = states_2d(q, n=self.n)
         m, d, f = self.pin_model, self.data, self.hand_frame

@@ -8,7 +8,7 @@ acceleration, and a quantity with a ``weight`` is compared after multiplying by 
 quantity's values (forward dynamics through the mass matrix). Adding a quantity is one entry
 here plus the engine method of its name.
 
->>> [q.name for q in TABLE.values() if "qd" in q.inputs]
+>>> [q.name for q in TABLE.values() if "qd" in q.inputs][:3]
 ['inverse_dynamics', 'forward_dynamics', 'bias_forces']
 >>> TABLE["hand_pose"].components(12)[-3:]
 ['px', 'py', 'pz']
@@ -45,6 +45,23 @@ def _matrix(size: int) -> list[str]:
 
 def _pose_names(size: int) -> list[str]:
     return [f"R[{i + 1},{j + 1}]" for i in range(3) for j in range(3)] + ["px", "py", "pz"]
+
+
+def _stacked(result) -> np.ndarray:
+    """A tuple of (N, n, n) derivative matrices -> (N, k n^2), one matrix after the other."""
+    parts = [np.asarray(r, dtype=float) for r in result]
+    return np.concatenate([p.reshape(len(p), -1) for p in parts], axis=1)
+
+
+def _derivative_names(output: str, inputs: tuple[str, ...]) -> Callable[[int], list[str]]:
+    """Names d<output>[k]/d<input>[j] of the stacked matrices, row k = output, column j."""
+
+    def names(size: int) -> list[str]:
+        n = int(round((size / len(inputs)) ** 0.5))
+        return [f"d{output}[{k + 1}]/d{x}[{j + 1}]" for x in inputs for k in range(n)
+                for j in range(n)]
+
+    return names
 
 
 def _jacobian(size: int) -> list[str]:
@@ -89,7 +106,18 @@ TABLE: dict[str, Quantity] = {q.name: q for q in (
              flatten=_pose, components=_pose_names),
     Quantity("hand_jacobian", ("q",), "J (6, n): hand point velocity, angular velocity",
              components=_jacobian),
+    Quantity("inverse_dynamics_derivatives", ("q", "qd", "qdd"),
+             "d tau / d q and d tau / d qd (n, n) each", flatten=_stacked,
+             components=_derivative_names("tau", ("q", "qd")), effort=True),
+    Quantity("forward_dynamics_derivatives", ("q", "qd", "tau"),
+             "d qdd / d q, d qdd / d qd and d qdd / d tau = M^-1 (n, n) each",
+             flatten=_stacked, components=_derivative_names("qdd", ("q", "qd", "tau")),
+             effort=True, weight="mass_matrix"),
 )}
+
+#: quantities an engine computes only when its registry entry lists them (not every library
+#: differentiates its dynamics); a run compares them when at least two of its engines do
+DERIVATIVES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
 
 
 def quantity(name: str) -> Quantity:

@@ -25,7 +25,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
 
-from .quantities import TABLE
+from .quantities import DERIVATIVES, TABLE
 
 #: the entry-point group third-party engines register in
 ENTRY_POINT_GROUP = "zrp.engines"
@@ -47,7 +47,8 @@ class EngineSpec:
             -> Engine`` on a user's file of a format in ``readers`` (``gravity``: base axes, SI,
             or None for the file's own); None when the engine reads no files.
         readers: file format (``"urdf"``, ``"mjcf"``) -> the library's parser that reads it.
-        quantities: the quantities it computes (default: every one in the table).
+        quantities: the quantities it computes (default: every one in the table but the
+            derivatives, which an engine computes only when listed).
         tolerances: quantity -> least relative tolerance of its comparisons.
         tolerance_note: why those tolerances (stated in the report).
         extra: the pip extra of zrp that installs the library (``pip install 'zrp[drake]'``).
@@ -62,7 +63,7 @@ class EngineSpec:
     arm_format: str = "urdf"
     from_file: Callable | None = None
     readers: Mapping[str, str] = field(default_factory=dict)
-    quantities: tuple[str, ...] = tuple(TABLE)
+    quantities: tuple[str, ...] = tuple(q for q in TABLE if q not in DERIVATIVES)
     tolerances: Mapping[str, float] = field(default_factory=dict)
     tolerance_note: str = ""
     extra: str | None = None
@@ -87,6 +88,14 @@ class EngineSpec:
         return max(run_tolerance, self.tolerances.get(quantity, 0.0))
 
 
+#: MuJoCo differentiates its dynamics by finite differences; see MUJOCO_FD_NOTE
+MUJOCO_FD_TOLERANCE = 1e-4
+MUJOCO_FD_NOTE = (
+    "MuJoCo's derivatives are finite differences (mjd_inverseFD one-sided, mjd_transitionFD "
+    "centred, step 1e-6): truncation error ~1e-6 of the second derivatives and round-off "
+    "amplified by 1/step, so they are held to 1e-4, not to the run's tolerance")
+
+
 def _lazy(target: str) -> Callable:
     """``"module:function"`` called on first use: the library is imported only when built."""
     module, func = target.split(":")
@@ -109,18 +118,23 @@ def builtin() -> list[EngineSpec]:
     """The engines shipped with zrp, in report order."""
     return [
         EngineSpec(
-            "zrp", "zrp", None, _zrp, "zrp's own algorithms on the arm, converted to SI"),
+            "zrp", "zrp", None, _zrp, "zrp's own algorithms on the arm, converted to SI",
+            quantities=tuple(TABLE)),
         EngineSpec(
             "pinocchio", "Pinocchio", "pin", _lazy("zrp.validation.pinocchio_engine:from_arm"),
             "zrp.converters.to_urdf, then pinocchio.buildModelFromXML",
             from_file=_lazy("zrp.validation.pinocchio_engine:from_file"),
             readers={"urdf": "pinocchio.buildModelFromUrdf",
-                     "mjcf": "pinocchio.buildModelFromMJCF"}),
+                     "mjcf": "pinocchio.buildModelFromMJCF"},
+            quantities=tuple(TABLE)),
         EngineSpec(
             "mujoco", "MuJoCo", "mujoco", _lazy("zrp.validation.mujoco_engine:from_arm"),
             "zrp.converters.to_mjcf, then MuJoCo's compiler (exact inertias restored)", "mjcf",
             from_file=_lazy("zrp.validation.mujoco_engine:from_file"),
-            readers={"urdf": "MuJoCo's URDF importer", "mjcf": "MuJoCo's MJCF compiler"}),
+            readers={"urdf": "MuJoCo's URDF importer", "mjcf": "MuJoCo's MJCF compiler"},
+            quantities=tuple(TABLE),
+            tolerances={q: MUJOCO_FD_TOLERANCE for q in DERIVATIVES},
+            tolerance_note=MUJOCO_FD_NOTE),
         EngineSpec(
             "drake", "Drake", "drake", _lazy("zrp.validation.drake_engine:from_arm"),
             "zrp.converters.to_urdf, then Drake's URDF parser (exact inertias in its context)",

@@ -23,7 +23,7 @@ import itertools
 import sys
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -48,7 +48,7 @@ from .compare import (
 )
 from .coverage import coverage_of, engine_kind
 from .engine import Engine
-from .quantities import TABLE
+from .quantities import DERIVATIVES, TABLE
 from .raw import RawWriter
 from .registry import EngineSpec
 from .states import StateSet, state_chunks
@@ -369,7 +369,8 @@ def compare_chunk(acc: Accumulator, start: int, va: dict, vb: dict, states: Stat
         x = y = None
     elif W and x is not None:
         weight = 0.5 * (W[0] + W[1])
-        weight = weight.reshape(len(weight), x.shape[1], x.shape[1])
+        n = int(round(weight.shape[1] ** 0.5))
+        weight = weight.reshape(len(weight), n, n)
     scale = 0.0
     if spec.effort and acc.floor is None:
         scale = max(unit_acceleration_effort([va.get("mass_matrix"), vb.get("mass_matrix")]),
@@ -449,6 +450,7 @@ def validate(
         specs, unavailable = registry.engines()
     else:
         specs, unavailable = registry.select(engines), {}
+    specs, unpaired = _pair_optional(specs)
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     bar = progress if hasattr(progress, "update") else progress_bar(states, not progress)
@@ -459,6 +461,8 @@ def validate(
     if len({m.arm.n for m in loaded}) > 1:
         raise ModelError("models describe different arms: "
                          + ", ".join(f"{m.name} has {m.arm.n} joints" for m in loaded))
+    for m in loaded:
+        m.notes.extend(unpaired)
     bar.set_description_str("zrp validate: building engines")
     built_of = {m.name: build_engines(m, specs) for m in loaded}
     built = [b for m in loaded for b in built_of[m.name]]
@@ -567,6 +571,24 @@ def validate(
         requested=names, unavailable=unavailable, coverage=coverage,
         causes=causes,
     )
+
+
+def _pair_optional(specs: list[EngineSpec]) -> tuple[list[EngineSpec], list[str]]:
+    """The engines with the quantities only some libraries compute (the derivatives,
+    :data:`zrp.validation.quantities.DERIVATIVES`) left out where fewer than two of the run's engines
+    compute them: nothing to compare them with, so neither computed nor expected (a run of zrp
+    and Drake stays complete). Returns the specs and a note per quantity left out."""
+    notes, drop = [], set()
+    for q in DERIVATIVES:
+        have = [sp.name for sp in specs if q in sp.quantities]
+        if len(have) < 2:
+            drop.add(q)
+            notes += [f"{q} not compared: {have[0]} alone of this run's engines computes it"
+                      ] if have else []
+    if not drop:
+        return specs, []
+    return [replace(sp, quantities=tuple(q for q in sp.quantities if q not in drop))
+            for sp in specs], notes
 
 
 def progress_bar(states: int, disable: bool):

@@ -14,6 +14,7 @@ import numpy as np
 
 import zrp
 from zrp.arm import Arm
+from zrp.derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
 from zrp.direct_dynamics import bias_forces, forward_dynamics, mass_matrix
 from zrp.inverse_dynamics import inverse_dynamics
 from zrp.jacobian import jacobian
@@ -56,3 +57,9 @@ class ZrpEngine:
 
     def hand_jacobian(self, q: np.ndarray) -> np.ndarray:
         return jacobian(self.arm, q)
+
+    def inverse_dynamics_derivatives(self, q, qd, qdd) -> tuple[np.ndarray, np.ndarray]:
+        return inverse_dynamics_derivatives(self.arm, q, qd, qdd)
+
+    def forward_dynamics_derivatives(self, q, qd, tau) -> tuple[np.ndarray, ...]:
+        return forward_dynamics_derivatives(self.arm, q, qd, tau)
