@@ -89,11 +89,12 @@ class EngineSpec:
 
 
 #: MuJoCo differentiates its dynamics by finite differences; see MUJOCO_FD_NOTE
-MUJOCO_FD_TOLERANCE = 1e-4
+MUJOCO_FD_TOLERANCE = 1e-3
 MUJOCO_FD_NOTE = (
     "MuJoCo's derivatives are finite differences (mjd_inverseFD one-sided, mjd_transitionFD "
-    "centred, step 1e-6): truncation error ~1e-6 of the second derivatives and round-off "
-    "amplified by 1/step, so they are held to 1e-4, not to the run's tolerance")
+    "centred, step 1e-6): truncation error ~1e-6 of the second derivatives, which can exceed "
+    "the first by 100 (1.4e-4 seen on random arms), and round-off amplified by 1/step, so "
+    "they are held to 1e-3, not to the run's tolerance")
 
 
 def _lazy(target: str) -> Callable:
