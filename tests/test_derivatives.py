@@ -22,6 +22,7 @@ from test_inverse_dynamics import random_wrenches
 from test_vendor_robots import pinocchio_vendor
 from zrp.converters import robots
 from zrp.validation.mujoco_engine import from_arm
+from zrp.validation.quantities import DERIVATIVES
 from zrp.validation.states import random_states
 from zrp.validation.strategies import arms
 
@@ -366,3 +367,37 @@ def test_validate_compares_the_derivatives_of_every_engine_pair():
 
     names = component_names("forward_dynamics_derivatives", 3 * 36)
     assert names[0] == "dqdd[1]/dq[1]" and names[-1] == "dqdd[6]/dtau[6]"
+
+
+def test_pinocchio_with_an_off_chain_joint_held_at_zero(tmp_path, capsys):
+    """so100: Pinocchio keeps the whole model with the jaw held at zero, so its ABA derivatives
+    would let the jaw move; the adapter differentiates H qdd + h of the arm's joints instead."""
+    import json
+
+    from zrp.cli import main
+
+    out = tmp_path / "run.json"
+    assert main(["validate", "--robot", "so100", "--states", "60", "--engines",
+                 "zrp,pinocchio,mujoco", "--json", str(out), "--no-progress",
+                 "--report", str(tmp_path / "r")]) == 0
+    capsys.readouterr()
+    got = {(c["quantity"], c["engine_a"].split("[")[0], c["engine_b"].split("[")[0]): c
+           for c in json.loads(out.read_text())["comparisons"]}
+    for q in ("inverse_dynamics_derivatives", "forward_dynamics_derivatives"):
+        assert got[q, "zrp", "pinocchio"]["max_rel"] < 1e-12  # 7e-14 seen
+        assert 0.0 < got[q, "zrp", "mujoco"]["max_rel"] < 1e-4  # finite differences: 6e-6
+
+
+def test_a_run_with_one_engine_that_differentiates_leaves_the_derivatives_out():
+    """zrp and an engine without derivatives: nothing to compare them with, so they are not
+    computed, not expected (the run is complete) and a note says so."""
+    from zrp.validation import registry, validate
+
+    spec = registry.EngineSpec(
+        "pin2", "Pinocchio", "pin", registry.get("pinocchio").from_arm, "zrp.converters.to_urdf")
+    run = validate([], states=5, progress=False, worked=False, engines=["zrp", spec])
+    assert run.verdict == "agree" and run.exit_code == 0
+    assert not {c.quantity for c in run.comparisons} & set(DERIVATIVES)
+    assert "forward_dynamics_derivatives" not in run.engines[0].quantities
+    assert ("inverse_dynamics_derivatives not compared: zrp alone of this run's engines "
+            "computes it") in run.models[0].notes

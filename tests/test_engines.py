@@ -62,7 +62,7 @@ def ur5():
 
 def _ur5_mjcf(tmp_path_factory) -> Path:
     """The UR5's chain written as MJCF by zrp's converter (read back by each MJCF parser)."""
-
+    import zrp.converters
     path = tmp_path_factory.mktemp("ur5") / "ur5.xml"
     zrp.converters.save_model(zrp.converters.load_model(_robot("ur5"), base_link="base_link",
                                                 tip_link="ee_link"), path)

@@ -70,11 +70,12 @@ def test_a_one_percent_mass_change_fails_naming_the_quantities(pytester):
     result.assert_outcomes(failed=1)
     # the digest is the message: the dynamic quantities disagree, the kinematic ones agree
     result.stdout.fnmatch_lines([
-        "*inverse_dynamics  DISAGREE  arm.toml, other.toml: 6 pairs agree*; "
+        "*inverse_dynamics  *DISAGREE  arm.toml, other.toml: 6 pairs agree*; "
         "arm.toml vs other.toml: 9 of 9 pairs disagree*",
-        "*hand_pose         agree *",
+        "*hand_pose  *agree *",
+        "*forward_dynamics_derivatives  DISAGREE  *",
         "*disagree: mass_matrix: * on model arm.toml vs other.toml*worst state: seed 0*",
-        "*36 of 90 comparisons disagree",
+        "*54 of 120 comparisons disagree",
     ])
     assert not (pytester.path / "reports").exists()
 
@@ -82,6 +83,6 @@ def test_a_one_percent_mass_change_fails_naming_the_quantities(pytester):
 def test_assert_dynamics_agree_on_chosen_engines():
     run = assert_dynamics_agree(states=50, engines=["zrp", "pinocchio"])
     assert {e.name for e in run.engines} == {"zrp[puma-type]", "pinocchio[puma-type]"}
-    assert len(run.comparisons) == 6 and run.passed
+    assert len(run.comparisons) == 8 and run.passed  # the derivatives too: both compute them
     with pytest.raises(ValueError, match="unknown engine 'nosuch'"):
         assert_dynamics_agree(states=5, engines=["nosuch"])

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from zrp.converters.robots import robot_path, robots_dir
 from zrp.validation.compare import QUANTITIES, ValidationRun
+from zrp.validation.quantities import DERIVATIVES
 from zrp.validation.registry import engines, get
 
 from zrp.cli import main
@@ -285,7 +286,9 @@ def test_one_engine_is_never_agreement(tmp_path, capsys):
         assert code == 3, out
         assert "comparisons agree" not in out
         last = out.strip().splitlines()[-2:]
-        assert last[0] == ("incomplete: only 1 engine compared on " + ", ".join(QUANTITIES)
+        # (the derivatives, which no other engine of the run computes, are left out)
+        core = [q for q in QUANTITIES if q not in DERIVATIVES]
+        assert last[0] == ("incomplete: only 1 engine compared on " + ", ".join(core)
                            + " (zrp[puma-type]): at least two are needed")
         assert last[1].startswith("INCOMPLETE: nothing was compared (above)")
         d = json.loads((report / "run.json").read_text())
@@ -337,10 +340,11 @@ def test_ci_outputs_of_a_disagreeing_run(tmp_path, capsys):
     assert causes[0].startswith("cause: a.toml vs b.toml: joint 2 ") and "mass" in causes[0]
     failing = out[len(causes):-1]
     assert [x.split(":")[1].strip() for x in failing] == [
-        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"]
+        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces",
+        "inverse_dynamics_derivatives", "forward_dynamics_derivatives"]
     assert all(x.startswith("disagree: ") and "(and 8 more pairs) on model a.toml vs b.toml"
                in x and "worst state: seed 0, index " in x for x in failing)
-    assert out[-1] == "36 of 90 comparisons disagree"
+    assert out[-1] == "54 of 120 comparisons disagree"
     assert captured.err == ""
 
     d = json.loads(summary.read_text())
@@ -348,7 +352,7 @@ def test_ci_outputs_of_a_disagreeing_run(tmp_path, capsys):
     assert d["states"] == 200 and d["tolerance"] == 1e-9 and d["causes"] == causes
     assert d["incomplete"] == [] and d["coverage"]["gaps"] == []
     assert len(d["coverage"]["compared"]["mass_matrix"]) == 6
-    assert len(d["comparisons"]) == 90
+    assert len(d["comparisons"]) == 120  # 15 pairs on 6 quantities, 15 on the 2 derivatives
     run = ValidationRun.from_json((tmp_path / "r" / "run.json").read_text())
     for c, r in zip(d["comparisons"], run.comparisons, strict=True):
         assert (c["quantity"], c["engine_a"], c["engine_b"]) == (r.quantity, r.engine_a,
@@ -357,13 +361,14 @@ def test_ci_outputs_of_a_disagreeing_run(tmp_path, capsys):
         assert c["worst"] == {"index": r.worst_index, "state": r.worst_state}
     failing = {(c["quantity"], c["engine_a"], c["engine_b"]) for c in d["comparisons"]
                if not c["passed"]}
-    assert len(failing) == 36 and {q for q, _, _ in failing} == {
-        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces"}
+    assert len(failing) == 54 and {q for q, _, _ in failing} == {
+        "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias_forces",
+        "inverse_dynamics_derivatives", "forward_dynamics_derivatives"}
 
     root = ET.parse(junit).getroot()
-    assert root.tag == "testsuites" and root.get("tests") == "95" and root.get("failures") == "36"
+    assert root.tag == "testsuites" and root.get("tests") == "125" and root.get("failures") == "54"
     cases = root.findall("testsuite/testcase")
-    assert len(cases) == 95  # 90 comparisons, 4 round trips, the coverage
+    assert len(cases) == 125  # 120 comparisons, 4 round trips, the coverage
     failed = [c for c in cases if c.find("failure") is not None]
     assert {(c.get("classname").split(".")[-1], c.get("name").split(" on ")[0]) for c in failed} \
         == {(q, f"{a} vs {b}") for q, a, b in failing}
@@ -374,7 +379,7 @@ def test_ci_outputs_of_a_disagreeing_run(tmp_path, capsys):
     assert "q=[" in case.find("failure").text
 
     with np.load(raw) as a:
-        assert a["q"].shape == (200, 6) and a["rel_errors"].shape == (200, 90)
+        assert a["q"].shape == (200, 6) and a["rel_errors"].shape == (200, 120)
         assert a["rel_errors"].max(axis=0).tolist() == [c.max_rel for c in run.comparisons]
         assert str(a["comparisons"][0]) == f"inverse_dynamics: {run.comparisons[0].pair}"
 
@@ -383,5 +388,5 @@ def test_states_in_exponent_form(tmp_path, capsys):
     assert main(["validate", "--states", "1e2", "--report", str(tmp_path / "r"), "--quiet",
                  "--engines", "zrp,pinocchio,mujoco"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert len(out) == 1 and out[0].startswith("all 18 comparisons agree within 1e-09")
+    assert len(out) == 1 and out[0].startswith("all 24 comparisons agree within 1e-09")
     assert ValidationRun.from_json((tmp_path / "r" / "run.json").read_text()).states == 100

@@ -49,9 +49,15 @@ The quantities and their vectors (per state):
   like efforts (per unit of q and qd: a derivative can vanish where tau does not);
 - ``forward_dynamics_derivatives``: d qdd / d q, d qdd / d qd and M^-1 (n, n) each, stacked,
   compared through M like the accelerations (M d qdd / d q = -d tau / d q, M M^-1 = 1: the
-  backward error), judged like efforts
-  (both derivative quantities: engines that list them in the registry, Pinocchio analytically,
-  MuJoCo by finite differences with its own tolerance).
+  backward error), judged like efforts. The measure absorbs the solve with M, not the
+  forward error of qdd itself, which d tau / d q depends on (the derivative of M(q) qdd): on a
+  URDF in millimetres read as metres (cond(M) 5e9) zrp and Pinocchio differ by 1.4e-8 in it,
+  and the run says they disagree. Those derivatives have about eight correct digits in any
+  engine; the tolerance is not loosened to hide it, since that would hide errors of that size
+  on every well-conditioned arm too.
+  (Both derivative quantities: engines that list them in the registry, Pinocchio analytically,
+  MuJoCo by finite differences with its own tolerance; a run compares them when at least two
+  of its engines compute them, :func:`zrp.validation.run.validate`.)
 """
 
 from __future__ import annotations

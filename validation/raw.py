@@ -17,7 +17,7 @@ failed run leaves no file). Arrays of the file, for N states, n joints and C com
 ...                engines=["zrp", "pinocchio", "mujoco"])
 >>> raw = np.load(path)
 >>> raw["q"].shape, raw["rel_errors"].shape, str(raw["comparisons"][0])
-((20, 6), (20, 18), 'inverse_dynamics: zrp[puma-type] vs pinocchio[puma-type]')
+((20, 6), (20, 24), 'inverse_dynamics: zrp[puma-type] vs pinocchio[puma-type]')
 >>> bool(raw["rel_errors"].max(axis=0).tolist() == [c.max_rel for c in run.comparisons])
 True
 """

@@ -548,7 +548,10 @@ def validate(
                                   for m, bs in built_of.items()}, first, comparisons)
 
     expected = {f"{sp.name}[{m.name}]": sp.quantities for m in loaded for sp in specs}
-    coverage = coverage_of(expected, TABLE, computed, reasons, allow_missing)
+    # the quantities no engine of the run computes (the derivatives without two engines that
+    # compute them) are not part of it
+    quantities = [q for q in TABLE if any(q in sp.quantities for sp in specs)]
+    coverage = coverage_of(expected, quantities, computed, reasons, allow_missing)
     bar.set_description_str("zrp validate: round trips")
     trips = [t for m in loaded for t in round_trips(m)]
     example = None
@@ -575,9 +578,9 @@ def validate(
 
 def _pair_optional(specs: list[EngineSpec]) -> tuple[list[EngineSpec], list[str]]:
     """The engines with the quantities only some libraries compute (the derivatives,
-    :data:`zrp.validation.quantities.DERIVATIVES`) left out where fewer than two of the run's engines
-    compute them: nothing to compare them with, so neither computed nor expected (a run of zrp
-    and Drake stays complete). Returns the specs and a note per quantity left out."""
+    :data:`zrp.validation.quantities.DERIVATIVES`) left out where fewer than two of the run's
+    engines compute them: nothing to compare them with, so neither computed nor expected (a
+    run of zrp and Drake stays complete). Returns the specs and a note per quantity left out."""
     notes, drop = [], set()
     for q in DERIVATIVES:
         have = [sp.name for sp in specs if q in sp.quantities]
