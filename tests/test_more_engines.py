@@ -185,3 +185,34 @@ def test_tip_with_its_mass_centre_off_its_frame():
     assert run.passed, [f"{c.quantity} {c.pair} {c.max_rel:.3g}" for c in run.failures]
     jac = [c for c in run.comparisons if c.quantity == "hand_jacobian"]
     assert len(jac) == 10 and max(c.max_rel for c in jac) < 1e-12
+
+
+def _hyq_leg():
+    from zrp.converters.robots import robots_dir
+    from zrp.validation.run import ModelFile
+
+    path = robots_dir() / "hyq_description" / "robots" / "hyq_no_sensors.urdf"
+    return ModelFile(path, base_link="base_link", tip_link="lf_foot")
+
+
+def test_drake_computes_with_the_file_inertia_it_replaces_on_hyq():
+    """hyq's feet have inertia [[1e-6] * 3] * 3 (principal moments 0, 0, 3e-6: beyond the
+    triangle inequality); Drake's parser replaces it, the adapter writes the file's back."""
+    from zrp.validation.run import validate
+
+    run = validate([_hyq_leg()], states=4, progress=False, worked=False,
+                   engines=["zrp", "pinocchio", "drake"])
+    assert run.passed, [(c.quantity, c.pair, c.max_rel) for c in run.comparisons]
+
+
+def test_pybullet_zeroed_inertia_on_hyq_is_a_cause():
+    """Bullet zeroes hyq's foot inertias (not diagonal, so not restorable): the run's
+    disagreement is said to be that, not left bare."""
+    from zrp.validation.run import validate
+
+    run = validate([_hyq_leg()], states=4, progress=False, worked=False,
+                   engines=["zrp", "pinocchio", "pybullet"])
+    assert not run.passed
+    assert any(c.startswith("cause: pybullet[hyq_no_sensors.urdf]: Bullet zeroed the inertia "
+                            "of lf_foot") for c in run.causes), run.causes
+    assert not any(c.startswith("cause: not found") for c in run.causes), run.causes

@@ -69,7 +69,8 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
     involved = {c.engine_a for c in failed} | {c.engine_b for c in failed}
     for m in models:
         for note in m.notes:
-            if "balanceinertia" in note or "balanced" in note:
+            # an engine that computes with inertias other than the file's, and says so
+            if "balanceinertia" in note or "balanced" in note or "NOT the file's" in note:
                 out.append(f"cause: {note}")
                 named_engines.add(note.split(":", 1)[0])
         for e in engines_of.get(m.name, []):

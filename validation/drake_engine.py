@@ -43,7 +43,7 @@ from pydrake.multibody.tree import (
 
 from zrp.errors import ModelError
 
-from .engine import BaseFrame, states_2d, urdf_for_dynamics, urdf_root_and_joints
+from .engine import BaseFrame, states_2d, urdf_for_dynamics, urdf_inertials, urdf_root_and_joints
 
 
 def _version() -> str:
@@ -261,16 +261,25 @@ def _exact_inertias(engine: DrakeEngine, arm, joints: list[str]) -> None:
     after warning), with a note; Drake computes with the context's values as they are."""
     si = arm.to_si()
     plant, ctx = engine.plant, engine.context
-    changed = []
+    inertials = {}
     for k, joint in enumerate(joints):
         body = plant.GetJointByName(joint).child_body()
         R = plant.CalcRelativeTransform(ctx, plant.world_frame(), body.body_frame()) \
             .rotation().matrix()  # body axes at the zero position, in base (world) axes
-        m = float(si.mass[k])
-        if m == 0:
+        inertials[body.name()] = (float(si.mass[k]), body.CalcCenterOfMassInBodyFrame(ctx),
+                                  R.T @ si.inertia[k] @ R)
+    _set_inertias(engine, inertials)
+
+
+def _set_inertias(engine: DrakeEngine, inertials: dict) -> None:
+    """Set each body's inertia (body name -> mass, mass centre and inertia about it, body
+    axes) in the engine's context where it differs from the plant's, with a note."""
+    plant, ctx = engine.plant, engine.context
+    changed = []
+    for name, (m, com, I_cm) in inertials.items():
+        if m == 0 or not plant.HasBodyNamed(name):
             continue
-        com = body.CalcCenterOfMassInBodyFrame(ctx)
-        I_cm = R.T @ si.inertia[k] @ R
+        body = plant.GetBodyByName(name)
         # unit inertia about the body origin: (I_cm + m (|c|^2 1 - c c^T)) / m
         G = I_cm / m + (com @ com) * np.eye(3) - np.outer(com, com)
         now = body.CalcSpatialInertiaInBodyFrame(ctx).CalcRotationalInertia() \
@@ -278,12 +287,13 @@ def _exact_inertias(engine: DrakeEngine, arm, joints: list[str]) -> None:
         if np.allclose(now, G, rtol=1e-14, atol=0):
             continue
         unit = UnitInertia(G[0, 0], G[1, 1], G[2, 2], G[0, 1], G[0, 2], G[1, 2])
-        body.SetSpatialInertiaInBodyFrame(ctx, SpatialInertia(m, com, unit,
+        body.SetSpatialInertiaInBodyFrame(ctx, SpatialInertia(m, np.asarray(com), unit,
                                                               skip_validity_check=True))
         changed.append(body.name())
     if changed:
         engine.notes.append(f"{engine.name}: Drake's parser replaced the inertia of "
-                            f"{', '.join(changed)}; the exact values are set in its context")
+                            f"{', '.join(changed)} (non-physical, its warning above); the "
+                            "file's values are set in its context")
 
 
 def plant_gravity(plant: MultibodyPlant, g_world) -> None:
@@ -376,7 +386,8 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
         plant, notes = _plant(text, "xml", name, str(path))
         notes = [f"{name}: {path.name} parsed by Drake's MJCF parser"
                  + (f" ({changed})" if changed else "")] + notes
-    if any("CouldBePhysicallyValid" in n for n in notes):
+    replaced = any("CouldBePhysicallyValid" in n for n in notes)
+    if replaced and not urdf:
         notes.append(f"{name}: Drake's parser replaced an inertia it finds non-physical (its "
                      "warning above): Drake's model is NOT the file's there")
     names = {plant.get_joint(j).name() for j in plant.GetJointIndices()}
@@ -402,5 +413,10 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
     else:
         g = base.to_world(gravity)
     plant_gravity(plant, g)
-    return DrakeEngine(plant, joint_names, tip_link, base=base, name=name,
-                       model_name=model_name, notes=notes)
+    engine = DrakeEngine(plant, joint_names, tip_link, base=base, name=name,
+                         model_name=model_name, notes=notes)
+    if replaced:  # the file's own inertials, written back where the parser replaced them
+        from lxml import etree
+
+        _set_inertias(engine, urdf_inertials(etree.fromstring(text.encode())))
+    return engine

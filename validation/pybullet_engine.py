@@ -141,8 +141,10 @@ class PyBulletEngine:
                                   "violates the triangle inequality); the file's diagonal "
                                   "one is written back with changeDynamics")
             else:
-                self.notes.append(f"{self.name}: Bullet zeroed the inertia of {link}: "
-                                  "PyBullet's model is NOT the file's")
+                self.notes.append(f"{self.name}: Bullet zeroed the inertia of {link} (it "
+                                  "violates the triangle inequality; changeDynamics writes "
+                                  "back only a diagonal one, the file's is not): PyBullet's "
+                                  "model is NOT the file's")
 
     def __del__(self):
         with contextlib.suppress(Exception):
