@@ -54,7 +54,11 @@ def test_default_run_agrees(tmp_path, capsys):
         "compared on inverse_dynamics_derivatives, forward_dynamics_derivatives: "
         + ", ".join(f"{k}[puma-type]" for k in deriv)]
     # (the looser tolerances named: PyBullet's single precision, MuJoCo's finite differences)
-    assert out[-1].startswith(f"all {comparisons()} comparisons agree within 1e-09"), out[-1]
+    looser = ("; pairs with pybullet: 1e-08, 1e-06 on hand_pose" if "pybullet" in INSTALLED
+              else "") + ("; pairs with mujoco: 0.001 on inverse_dynamics_derivatives, "
+                          "forward_dynamics_derivatives")
+    assert out[-1].startswith(f"all {comparisons()} comparisons agree within 1e-09{looser} ("), \
+        out[-1]
     # notes and the model check's findings on stderr, not in the digest
     assert "warning: puma-type: link 4 (joint 3 'elbow'): principal moments" in captured.err
     assert "note: puma-type:" in captured.err and "note:" not in captured.out

@@ -419,17 +419,24 @@ class ValidationRun:
         registry tolerance class, e.g. PyBullet's single precision), in words:
         ``"1e-09; pairs with pybullet: 1e-08, 1e-06 on hand_pose"``."""
         looser = [c for c in self.comparisons if c.tolerance > self.tolerance]
-        if not looser:
-            return f"{self.tolerance:g}"
-        tols: dict[str, float] = {}
-        for c in looser:
-            tols[c.quantity] = max(tols.get(c.quantity, 0.0), c.tolerance)
-        common = set.intersection(*({_engine_kind(c.engine_a), _engine_kind(c.engine_b)}
-                                    for c in looser))
-        usual = max(set(tols.values()), key=list(tols.values()).count)
-        rest = [f"{t:g} on {q}" for q, t in tols.items() if t != usual]
-        who = f"pairs with {', '.join(sorted(common))}" if common else "some pairs"
-        return f"{self.tolerance:g}; {who}: " + ", ".join([f"{usual:g}", *rest])
+        parts = [f"{self.tolerance:g}"]
+        while looser:  # name the engine behind the most looser pairs first, then the rest
+            kinds = [{_engine_kind(c.engine_a), _engine_kind(c.engine_b)} for c in looser]
+            who = max(sorted(set().union(*kinds)), key=lambda k: sum(k in s for s in kinds))
+            mine = [c for c, s in zip(looser, kinds, strict=True) if who in s]
+            looser = [c for c, s in zip(looser, kinds, strict=True) if who not in s]
+            tols: dict[str, float] = {}
+            for c in mine:
+                tols[c.quantity] = max(tols.get(c.quantity, 0.0), c.tolerance)
+            values = list(tols.values())
+            usual = max(sorted(set(values)), key=values.count)
+            on = [q for q, t in tols.items() if t == usual]
+            rest = [f"{t:g} on {q}" for q, t in tols.items() if t != usual]
+            theirs = {c.quantity for c in self.comparisons
+                      if who in (_engine_kind(c.engine_a), _engine_kind(c.engine_b))}
+            head = f"{usual:g}" if set(tols) == theirs else f"{usual:g} on {', '.join(on)}"
+            parts.append(f"pairs with {who}: " + ", ".join([head, *rest]))
+        return "; ".join(parts)
 
     @property
     def passed(self) -> bool:
