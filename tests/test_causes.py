@@ -146,6 +146,9 @@ def test_forward_dynamics_of_an_ill_conditioned_mass_matrix_is_named(chain, said
     path, base, tip = chain
     run = validate([ModelFile(robots_dir() / path, base, tip)], states=50, progress=False,
                    worked=False, engines=["zrp", "pinocchio", "mujoco"])
-    assert {c.quantity for c in run.failures} == {"forward_dynamics"}
+    # only what solves with M: the accelerations and their derivatives (H^-1 in both)
+    failed = {c.quantity for c in run.failures}
+    assert "forward_dynamics" in failed, failed
+    assert failed <= {"forward_dynamics", "forward_dynamics_derivatives"}, failed
     assert any(f"the mass matrix is {said}" in c for c in run.causes), run.causes
     assert not any("not found" in c for c in run.causes), run.causes

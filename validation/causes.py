@@ -97,7 +97,7 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
         mb = mb or ma
         if (ma, mb) in explained_pairs or {c.engine_a, c.engine_b} & named_engines:
             continue
-        if c.quantity == "forward_dynamics" and {ma, mb} & ill:
+        if c.quantity in SOLVES_WITH_M and {ma, mb} & ill:
             continue
         unexplained.append(c)
     if unexplained:
@@ -108,6 +108,11 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
                    f"{worst.max_rel:.2e}) are explained neither by the descriptions nor by "
                    "the parameters identified from the engines' torques")
     return out
+
+
+#: the quantities whose values solve with the mass matrix (H^-1), so that its conditioning
+#: scales the engines' round-off in them
+SOLVES_WITH_M = ("forward_dynamics", "forward_dynamics_derivatives")
 
 
 def conditioning_cause(name: str, arm: Arm, states, tolerance: float) -> str | None:
@@ -133,8 +138,8 @@ def conditioning_cause(name: str, arm: Arm, states, tolerance: float) -> str | N
     what = (f"singular (smallest eigenvalue {float(low.min()):.3g})" if not np.isfinite(worst)
             else f"ill-conditioned (condition number up to {worst:.3g})")
     return (f"cause: {name}: the mass matrix is {what} at the run's states, so forward "
-            f"dynamics, which solves with it, turns round-off ({eps:.1e}) into relative "
-            f"differences up to {min(worst * eps, 1.0):.2g}"
+            f"dynamics and its derivatives, which solve with it, turn round-off ({eps:.1e}) "
+            f"into relative differences up to {min(worst * eps, 1.0):.2g}"
             + (f"; links without mass or inertia: joint {', '.join(light)}" if light else "")
             + ("; the engines' forward dynamics are not defined there" if not
                np.isfinite(worst) else ""))
