@@ -255,9 +255,12 @@ def _interrupt_at(argv: list[str], delay: float) -> tuple[int | None, str, float
         return None, "", 0.0
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    if proc.returncode == -signal.SIGINT and not err:
-        return None, "", 0.0  # the command had ended; the signal hit the interpreter's exit
+    out, err = proc.communicate(timeout=60)
+    if proc.returncode == -signal.SIGINT and "interrupted" not in err and (
+            not err or out.strip()):
+        # the command had ended (its result printed, on stdout, last): the signal hit the
+        # interpreter's exit, after Python has put the default handler back
+        return None, "", 0.0
     return proc.returncode, err, time.monotonic() - sent
 
 
