@@ -22,23 +22,8 @@ from zrp.cli import main
 PUMA_TEXT = (Path(zrp.examples.__file__).parent / "puma_type.toml").read_text()
 CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")  # what must never reach a terminal raw
 
-MASSLESS_URDF = """<robot name="m">
-  <link name="base"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <link name="l1"><inertial><mass value="0"/>
-    <inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
-    <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="flange" type="fixed"><parent link="l2"/><child link="tip"/>
-    <origin xyz="0.4 0 0"/></joint>
-  <link name="tip"/>
-</robot>
-"""
+#: two links, the first massless; a fixed flange as the tip
+MASSLESS_URDF = (Path(__file__).parent / "data" / "massless_link.urdf").read_text()
 
 
 def _puma(old: str, new: str) -> str:

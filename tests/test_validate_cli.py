@@ -178,23 +178,8 @@ def test_run_json_is_plain_json(tmp_path, capsys):
     assert sum(h["counts"]) + h["zeros"] + h["nonfinite"] == 20
 
 
-MASSLESS = """<robot name="m">
-  <link name="base"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <link name="l1"><inertial><mass value="0"/>
-    <inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
-    <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="flange" type="fixed"><parent link="l2"/><child link="tip"/>
-    <origin xyz="0.4 0 0"/></joint>
-  <link name="tip"/>
-</robot>
-"""
+#: two links, the first massless; a fixed flange as the tip
+MASSLESS = (Path(__file__).parent / "data" / "massless_link.urdf").read_text()
 
 
 def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path, capsys):
