@@ -226,14 +226,29 @@ def _loaded_numpy(pid: int) -> bool:
         return True  # ended already
 
 
-def _interrupt_at(argv: list[str], delay: float) -> tuple[int | None, str, float]:
-    """Run ``zrp ARGV``, SIGINT it ``delay`` s after it started loading numpy (the first thing
-    zrp imports; before that the interpreter itself is starting): (exit status or None if it
-    had ended already, stderr, seconds from the signal to the exit)."""
+def _start(argv: list[str]) -> subprocess.Popen:
+    """``zrp ARGV``, returned once it has begun loading numpy (the first thing zrp imports;
+    before that the interpreter itself is starting)."""
     proc = subprocess.Popen([sys.executable, "-m", "zrp.cli", *argv], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     while not _loaded_numpy(proc.pid):
         time.sleep(0.005)
+    return proc
+
+
+def _run_time(argv: list[str]) -> float:
+    """Seconds ``zrp ARGV`` takes from loading numpy to its exit, left alone."""
+    proc = _start(argv)
+    started = time.monotonic()
+    proc.communicate(timeout=600)
+    assert proc.returncode == 0
+    return time.monotonic() - started
+
+
+def _interrupt_at(argv: list[str], delay: float) -> tuple[int | None, str, float]:
+    """Run ``zrp ARGV``, SIGINT it ``delay`` s after it started loading numpy: (exit status or
+    None if it had ended already, stderr, seconds from the signal to the exit)."""
+    proc = _start(argv)
     time.sleep(delay)
     if proc.poll() is not None:
         proc.communicate()
@@ -252,13 +267,17 @@ def _interrupt_at(argv: list[str], delay: float) -> tuple[int | None, str, float
 @pytest.mark.parametrize("command", ["show", "validate"])
 def test_sigint_ends_every_command_with_interrupted_and_130(tmp_path, command):
     """At several moments: while numpy and numba load, while yourdfpy imports trimesh (which
-    wraps its optional imports in ``except BaseException``), while engines compile and run."""
+    wraps its optional imports in ``except BaseException``), while engines compile and run.
+    The moments are fractions of the command's own run time on this machine, so a fast
+    machine is interrupted as often as a slow one."""
     urdf = str(robots.robot_path("ur5"))
     argv = {"show": ["show", urdf, "--tip-link", "tool0"],
             "validate": ["validate", urdf, "--tip-link", "tool0", "--states", "2000",
                          "--no-progress", "--report", str(tmp_path / "r")]}[command]
+    took_alone = min(_run_time(argv) for _ in range(2))  # the first may fill caches
     interrupted = 0
-    for delay in (0.0, 0.3, 0.8, 1.5, 2.5, 4.0):
+    for fraction in (0.0, 0.1, 0.25, 0.45, 0.7, 0.9):
+        delay = fraction * took_alone
         code, err, took = _interrupt_at(argv, delay)
         if code is None:
             continue  # finished before the signal
