@@ -333,6 +333,10 @@ def bench_arm(name, arm, pinocchio: Pinocchio, mujoco: Mujoco | None, notes, sta
     lat_fd = latency(lambda: forward_dynamics(arm, q[0], qd[0], tau[0]))
     lat_pin = latency(lambda: pinocchio.pin.rnea(pinocchio.model, pinocchio.data, pq[0],
                                                  pqd[0], pqdd[0]))
+    lat_idd = latency(lambda: inverse_dynamics_derivatives(arm, q[0], qd[0], qdd[0]))
+    lat_fdd = latency(lambda: forward_dynamics_derivatives(arm, q[0], qd[0], tau[0]))
+    lat_pin_d = latency(lambda: pinocchio.pin.computeRNEADerivatives(
+        pinocchio.model, pinocchio.data, pq[0], pqd[0], pqdd[0]))
 
     print(f"\n{name}: {arm.n} joints ({''.join(arm.joint_types)}), {states} states, "
           f"best of {repeat}")
@@ -348,7 +352,10 @@ def bench_arm(name, arm, pinocchio: Pinocchio, mujoco: Mujoco | None, notes, sta
               f"{ratio:>6.1f}x {ratio_1:>6.1f}x")
     print(f"  single state (median, best): zrp.inverse_dynamics {lat_id[0]:.1f}, {lat_id[1]:.1f}"
           f" us; zrp.forward_dynamics {lat_fd[0]:.1f}, {lat_fd[1]:.1f} us; "
-          f"pinocchio.rnea {lat_pin[0]:.1f}, {lat_pin[1]:.1f} us")
+          f"pinocchio.rnea {lat_pin[0]:.1f}, {lat_pin[1]:.1f} us;\n    "
+          f"zrp.inverse_dynamics_derivatives {lat_idd[0]:.1f}, {lat_idd[1]:.1f} us; "
+          f"zrp.forward_dynamics_derivatives {lat_fdd[0]:.1f}, {lat_fdd[1]:.1f} us; "
+          f"pinocchio.computeRNEADerivatives {lat_pin_d[0]:.1f}, {lat_pin_d[1]:.1f} us")
     print("  agreement on the first " + str(k) + " states (max |diff| / max |engine| per state): "
           + "; ".join(f"{what} vs {engine} {d:.1e}" for what, engine, d in checks))
     ratios["single_state_us"] = lat_id[0]

@@ -88,3 +88,34 @@ def test_loads_take_the_general_path(puma, state):
     batch = zrp.inverse_dynamics(puma, q[None], qd[None], qdd[None],
                                  gravity=[0.0, 0.0, -100.0], hand_wrench=w[None])[0]
     assert np.abs(tau - batch).max() <= EXACT
+
+
+def test_derivatives_fast_path_equals_the_batch_and_pinocchio(puma, state):
+    """The single-state derivatives: bit-identical to a batch of one, and Pinocchio's
+    computeRNEADerivatives / computeABADerivatives to 1e-9 relative, like the batch tests."""
+    from test_derivatives import RTOL_ENGINE, pinocchio_derivatives, rel_error
+
+    q, qd, qdd = state
+    tau = zrp.inverse_dynamics(puma, q, qd, qdd)
+    one = (*zrp.inverse_dynamics_derivatives(puma, q, qd, qdd),
+           *zrp.forward_dynamics_derivatives(puma, q, qd, tau))
+    batch = (*zrp.inverse_dynamics_derivatives(puma, q[None], qd[None], qdd[None]),
+             *zrp.forward_dynamics_derivatives(puma, q[None], qd[None], tau[None]))
+    ref = pinocchio_derivatives(puma, q[None], qd[None], qdd[None], tau[None])
+    for a, b, r in zip(one, batch, ref, strict=True):
+        assert a.shape == (6, 6) and np.abs(a - b[0]).max() <= EXACT
+        assert rel_error(a, r[0]) < RTOL_ENGINE
+    assert len({id(a) for a in one}) == 5 and all(a.base is None for a in one)  # no shared memory
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_derivatives_fast_path_names_bad_values_and_singular_H(puma, state, massless_hand, bad):
+    q, qd, qdd = state
+    broken = qd.copy()
+    broken[3] = bad
+    with pytest.raises(zrp.StateError, match=r"qd: NaN or inf at index \(3,\)"):
+        zrp.inverse_dynamics_derivatives(puma, q, broken, qdd)
+    with pytest.raises(zrp.StateError, match=r"tau: NaN or inf at index \(3,\)"):
+        zrp.forward_dynamics_derivatives(puma, q, qd, broken)
+    with pytest.raises(zrp.StateError, match="not positive definite"):
+        zrp.forward_dynamics_derivatives(massless_hand, q, qd, qdd)
