@@ -290,3 +290,45 @@ def test_sigint_ends_every_command_with_interrupted_and_130(tmp_path, command):
     report = tmp_path / "r"
     if report.exists():  # a run that ended after writing: whole
         assert {"index.html", "run.json"} <= {p.name for p in report.iterdir()}
+
+
+def test_sigint_swallowed_by_a_library_still_ends_with_interrupted_and_130():
+    """A library that catches BaseException around its work (trimesh's optional imports, a
+    C extension's callback) swallows the KeyboardInterrupt and the command runs to its end:
+    the exit status still says it was interrupted."""
+    script = (
+        "import os, signal, sys\n"
+        "from zrp import cli\n"
+        "def swallowing(args):\n"
+        "    try:\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "    except BaseException:\n"
+        "        pass\n"
+        "    return 0\n"
+        "cli._run = swallowing\n"
+        "sys.exit(cli.main(['show']))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.splitlines()[-1] == "interrupted" and "Traceback" not in proc.stderr
+
+
+def test_sigint_inside_a_finalizer_is_not_printed_as_an_ignored_exception():
+    """Python swallows an exception raised in ``__del__`` and prints "Exception ignored in"
+    with a traceback: a Ctrl-C landing there ends the command like any other."""
+    script = (
+        "import gc, os, signal, sys\n"
+        "from zrp import cli\n"
+        "class Held:\n"
+        "    def __del__(self):\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "def finalizing(args):\n"
+        "    Held()\n"
+        "    gc.collect()\n"
+        "    return 0\n"
+        "cli._run = finalizing\n"
+        "sys.exit(cli.main(['show']))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr == "interrupted\n"

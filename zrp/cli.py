@@ -194,17 +194,22 @@ def _importing(frame) -> bool:
 
 
 @contextlib.contextmanager
-def _interrupts() -> Iterator[None]:
+def _interrupts() -> Iterator[list]:
     """SIGINT raises KeyboardInterrupt, which :func:`main` turns into exit status 130.
 
     Inside an import it ends the process at once (the import may swallow the exception); a
     second SIGINT, or a first one not acted on within a grace period, does as well. The
-    previous handler is restored afterwards (``main`` is also called from tests).
+    previous handler is restored afterwards (``main`` is also called from tests). Yields the
+    list of signals received: a library that swallows the KeyboardInterrupt (``except
+    BaseException``) lets the command run on, and ``main`` still reports the interruption.
+    One raised inside a finalizer (``__del__``, a weakref callback) is swallowed by Python
+    itself, which would print it as "Exception ignored in ..." with a traceback: that report
+    is left out (``sys.unraisablehook``), since ``main`` reports it.
     """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
     timers: list[threading.Timer] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield timers
+        return
 
     def on_sigint(signum, frame):
         if timers or _importing(frame):
@@ -215,10 +220,18 @@ def _interrupts() -> Iterator[None]:
         timer.start()
         raise KeyboardInterrupt
 
+    hook = sys.unraisablehook
+
+    def unraisable(info) -> None:
+        if not isinstance(info.exc_value, KeyboardInterrupt):
+            hook(info)
+
     previous = signal.signal(signal.SIGINT, on_sigint)
+    sys.unraisablehook = unraisable
     try:
-        yield
+        yield timers
     finally:
+        sys.unraisablehook = hook
         signal.signal(signal.SIGINT, previous)
         for timer in timers:
             timer.cancel()
@@ -230,13 +243,16 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 
 def main(argv: list[str] | None = None) -> int:
-    with _interrupts():
+    with _interrupts() as received:
         try:
             parser = build_parser()
             args = parser.parse_args(argv)
             with warnings.catch_warnings():
                 warnings.showwarning = _one_line_warning
-                return _run(args)
+                code = _run(args)
+            if received:
+                raise KeyboardInterrupt  # swallowed on the way: the command was interrupted
+            return code
         except KeyboardInterrupt:
             print("interrupted", file=sys.stderr)
             return INTERRUPTED
