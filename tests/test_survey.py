@@ -91,7 +91,11 @@ def test_chains_of_real_robots():
     # a file zrp cannot read (ur3.urdf: an empty <robot>) is one chain, refused with the
     # reader's message
     (bad,) = file_chains(home / "ur_description/urdf/ur3.urdf")
-    assert bad.base is None and "no <link>" in bad.error
+    assert bad.base is None and "no <link>" in bad.error and not bad.empty
+    # a drone (rotors fixed to the body): it reads, but there is nothing to compare
+    (drone,) = file_chains(home / "hector_description/robots/quadrotor_base.urdf")
+    assert drone.base is None and drone.empty
+    assert drone.error.endswith("quadrotor_base.urdf: no moving joint, so no chain to compare")
 
 
 def test_survey_verdict_precedence():
@@ -104,6 +108,11 @@ def test_survey_verdict_precedence():
     assert survey("agree", "refused").exit_code == 3  # a chain not compared is not agree
     assert survey("refused", "disagree", "incomplete").exit_code == 1
     assert survey().exit_code == 3
+    # a file with no moving joint is listed but misses no comparison; nothing compared at all
+    # is incomplete
+    assert survey("agree", "empty").exit_code == 0
+    assert survey("empty", "incomplete").exit_code == 3
+    assert survey("empty").exit_code == 3
 
 
 @pytest.fixture(scope="module")
@@ -117,6 +126,11 @@ def surveyed(tmp_path_factory):
     folder = tmp_path_factory.mktemp("robots")
     (folder / "hand.urdf").write_text(HAND)
     (folder / "broken.urdf").write_text("<robot name='x'><link name='a'>")
+    # a drone: rotors fixed to the body, no moving joint
+    (folder / "drone.urdf").write_text(
+        "<robot name='drone'><link name='body'>" + _inertial() + "</link>"
+        "<link name='rotor'>" + _inertial(0.1) + "</link>"
+        + _joint("fix", "body", "rotor", "0.2 0 0", kind="fixed") + "</robot>")
     (folder / "notes.txt").write_text("not a model")
     out = tmp_path_factory.mktemp("survey")
     stdout = io.StringIO()
@@ -129,19 +143,24 @@ def surveyed(tmp_path_factory):
 
 def test_survey_rows_verdicts_links_and_exit_code(surveyed):
     code, text, out, folder = surveyed
-    # incomplete (MuJoCo refuses mujoco_extension.urdf) and refused (the broken file): exit 3
+    # incomplete (MuJoCo refuses mujoco_extension.urdf) and refused (the broken file): exit 3;
+    # the drone is listed with nothing to check
     assert code == 3, text
     lines = text.strip().splitlines()
-    assert lines[-2].startswith("survey: 6 chains in 4 files: 4 agree, 1 INCOMPLETE, "
-                                "1 refused (")
+    assert lines[-2].startswith("survey: 7 chains in 5 files: 4 agree, 1 INCOMPLETE, "
+                                "1 refused, 1 nothing to check (")
     gap = ("INCOMPLETE: mujoco_extension.urdf: base -> tip: mujoco[mujoco_extension.urdf] "
            "was not compared")
     assert any(x.startswith(gap) for x in lines), text
     assert any(x.startswith("refused: broken.urdf: ") for x in lines), text
+    empty = "drone.urdf: no moving joint, so no chain to compare"
+    assert any(x.startswith("nothing to check: drone.urdf: ") and x.endswith(empty)
+               for x in lines), text
 
     data = json.loads((out / "survey.json").read_text())
-    assert data["verdict"] == "incomplete" and len(data["chains"]) == 6
-    assert data["counts"] == {"agree": 4, "disagree": 0, "incomplete": 1, "refused": 1}
+    assert data["verdict"] == "incomplete" and len(data["chains"]) == 7
+    assert data["counts"] == {"agree": 4, "disagree": 0, "incomplete": 1, "refused": 1,
+                              "empty": 1}
 
     _require_chromium()
     root = browser.parse(browser.dump_dom(out / "index.html"))
@@ -154,6 +173,7 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
     verdicts = {k: r.find("td", class_="verdict").text() for k, r in got.items()}
     assert verdicts == {
         ("broken.urdf", "\u2014"): "\u2717 refused",
+        ("drone.urdf", "\u2014"): "\u2013 nothing to check",
         ("hand.urdf", "base \u2192 palm 3 joints"): "\u2713 agree",
         ("hand.urdf", "palm \u2192 f1_tip 2 joints"): "\u2713 agree",
         ("hand.urdf", "palm \u2192 f2_tip 2 joints"): "\u2713 agree",
@@ -164,9 +184,9 @@ def test_survey_rows_verdicts_links_and_exit_code(surveyed):
         cells = r.find_all("td")
         engines = cells[4].text()
         links = [a.attrs["href"] for a in r.find_all("a")]
-        if key[0] == "broken.urdf":
+        if key[0] in ("broken.urdf", "drone.urdf"):
             assert engines == "none" and links == []
-            assert "broken.urdf" in cells[6].text()
+            assert key[0] in cells[6].text()
             continue
         assert engines == ("zrp, pinocchio" if key[0] == "mujoco_extension.urdf"
                            else "zrp, pinocchio, mujoco"), key

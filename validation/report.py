@@ -457,9 +457,12 @@ def _badge(passed: bool, yes: str = "agree", no: str = "DISAGREE") -> str:
 
 def verdict_badge(verdict: str) -> str:
     """A run's verdict (:attr:`ValidationRun.verdict`) as a badge: agree, DISAGREE, INCOMPLETE;
-    any other word (``refused``) in the colours of a failure."""
+    a survey's "empty" (a file with no moving joint) as a plain "nothing to check"; any other
+    word (``refused``) in the colours of a failure."""
     if verdict == "incomplete":
         return '<span class="badge incomplete">? INCOMPLETE</span>'
+    if verdict == "empty":
+        return '<span class="badge none">&ndash; nothing to check</span>'
     return _badge(verdict == "agree", no="DISAGREE" if verdict == "disagree" else verdict)
 
 
@@ -861,6 +864,7 @@ li.accepted { color: var(--muted); }
 td.cov.ok { background: var(--ok-bg); color: var(--ok); }
 td.cov.incomplete { background: var(--warn-bg); color: var(--warn); font-weight: bold; }
 .badge.incomplete { background: var(--warn); color: #fff; }
+.badge.none { background: var(--line); color: var(--muted); }
 .banner strong { font-size: 1.2em; margin-right: 6px; }
 .scope { color: var(--muted); margin: 0.3em 0 0.8em; }
 .bad-text { color: var(--bad); }

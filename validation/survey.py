@@ -31,6 +31,11 @@ DISAGREE, INCOMPLETE: :mod:`zrp.validation.coverage`) or *refused*: zrp could no
 compared, so it counts as incomplete: the survey exits 0 when every chain agrees, 1 when any
 disagrees, 3 otherwise when any is incomplete or refused (2: bad input, nothing written).
 
+A file that reads but has no moving joint at all (a drone's URDF: a rigid body with rotors
+fixed to it) has no chain; its row says *nothing to check* and names the file. It is listed and
+counted, but it does not make the survey incomplete, since there is no comparison it is missing.
+A survey in which no chain at all was compared is incomplete (exit 3).
+
 The engines are those zrp's own dependencies install (zrp, Pinocchio, MuJoCo) unless
 ``--engines`` names others: with the optional ones (Drake, iDynTree, PyBullet) a chain takes
 about three times as long, and the default survey of example-robot-data must stay within
@@ -56,7 +61,7 @@ from pathlib import Path
 
 #: the verdict of a chain -> how the index page writes it
 VERDICT_WORDS = {"agree": "agree", "disagree": "DISAGREE", "incomplete": "INCOMPLETE",
-                 "refused": "refused"}
+                 "refused": "refused", "empty": "nothing to check"}
 #: a chain's tip, among leaves fixed to the same link: the first of these found in its name
 TIP_WORDS = ("tcp", "tool", "eef", "ee", "end_effector", "hand", "foot", "tip", "gripper")
 #: the first of TIP_WORDS that name an end effector: such a leaf ends a chain even where a
@@ -79,6 +84,7 @@ class ChainSpec:
     tip: str | None = None
     joints: tuple[str, ...] = ()
     error: str | None = None
+    empty: bool = False  # the file reads but has no moving joint: nothing to compare
 
     @property
     def label(self) -> str:
@@ -94,7 +100,7 @@ class ChainResult:
     """One row of the index: a chain's verdict and what its run found."""
 
     spec: ChainSpec
-    verdict: str  # agree, disagree, incomplete, refused
+    verdict: str  # agree, disagree, incomplete, refused, empty (no moving joint)
     worst: float | None = None  # largest relative error over its comparisons
     engines: tuple[str, ...] = ()  # engine kinds compared on every quantity
     missing: tuple[str, ...] = ()  # why the run is incomplete, or why refused
@@ -210,7 +216,8 @@ def file_chains(path: Path) -> list[ChainSpec]:
         return [ChainSpec(str(path), error=str(exc))]
     found = tree_chains(bodies)
     if not found:
-        return [ChainSpec(str(path), error=f"{path}: no chain with a moving joint")]
+        return [ChainSpec(str(path), error=f"{path}: no moving joint, so no chain to compare",
+                          empty=True)]
     return [ChainSpec(str(path), base, tip, joints) for base, tip, joints in found]
 
 
@@ -287,7 +294,7 @@ def validate_chain(spec: ChainSpec, out: str, report: str, *, states: int, seed:
 
     t0 = time.perf_counter()
     if spec.error is not None:
-        return ChainResult(spec, "refused", missing=(spec.error,))
+        return ChainResult(spec, "empty" if spec.empty else "refused", missing=(spec.error,))
     model = ModelFile(Path(spec.path), spec.base, spec.tip) if spec.base else Path(spec.path)
     try:
         run = validate([model], states=states, seed=seed, tolerance=tolerance, progress=False,
@@ -369,12 +376,12 @@ class Survey:
 
     @property
     def verdict(self) -> str:
-        """disagree if any chain disagrees, else incomplete if any is incomplete or refused, else
-        agree (module docstring)."""
+        """disagree if any chain disagrees, else incomplete if any is incomplete or refused or if
+        no chain was compared at all, else agree (module docstring)."""
         verdicts = {r.verdict for r in self.results}
         if "disagree" in verdicts:
             return "disagree"
-        if verdicts & {"incomplete", "refused"} or not self.results:
+        if verdicts & {"incomplete", "refused"} or not verdicts - {"empty"}:
             return "incomplete"
         return "agree"
 
@@ -537,7 +544,8 @@ ul.causes {{ margin: 0; padding-left: 18px; color: var(--bad); font-size: 0.9em;
 <p class="banner {word[0]}"><strong>{word[1]}</strong> {_esc(counts)}.</p>
 <p class="scope">Each chain validated by <code>zrp validate</code> (every engine of the run on
 the same random states). A chain is INCOMPLETE when an engine was left out, refused when zrp could
-not import it; either makes the survey incomplete (exit 3).</p>
+not import it; either makes the survey incomplete (exit 3). A file with no moving joint has
+nothing to check: listed, not counted against the verdict.</p>
 <pre class="command">{_esc(s.command)}</pre></section>
 <section id="chains"><h2>Chains</h2>
 <table class="grid chains"><colgroup><col class="file"><col class="chain"><col class="verdict">
