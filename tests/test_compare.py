@@ -272,3 +272,21 @@ def test_random_efforts_are_of_the_arms_size(puma):
     # a sample standard deviation of 20000 normal draws is within 1/sqrt(2 N) = 0.5% (one
     # sigma) of the true one: 3% is six sigma
     np.testing.assert_allclose(s.tau.std(axis=0), scale, rtol=0.03)
+
+
+def test_a_pair_with_non_finite_values_says_on_how_many_states():
+    """An engine that gave NaN on some states: the terminal line and the JUnit message say
+    so and count them, instead of printing a number."""
+    from zrp.validation.cli import describe_failure
+
+    N = 40
+    states = _states(N, 3)
+    a = np.ones((N, 3))
+    b = a.copy()
+    b[[3, 17, 30], 1] = np.nan
+    c = compare_values("inverse_dynamics", a, b, engine_a="x", engine_b="y", model="m",
+                       tolerance=1e-9, states=states, seed=1)
+    assert not c.passed and c.histogram.nonfinite == 3
+    line = describe_failure(c)
+    assert ": relative error not finite (NaN, inf or nothing from an engine on 3 of 40 " \
+           "states); worst state" in line, line

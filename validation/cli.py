@@ -46,7 +46,24 @@ SUMMARY_SCHEMA = 1
 
 
 def _fmt(x: float) -> str:
-    return f"{x:.2e}" if math.isfinite(x) else "no value"
+    return f"{x:.2e}" if math.isfinite(x) else "NaN or inf"
+
+
+def _error(c: QuantityComparison) -> str:
+    """A comparison's largest relative error; where an engine gave NaN, inf or nothing, on
+    how many of the states."""
+    if math.isfinite(c.max_rel):
+        return f"{c.max_rel:.2e}"
+    return f"not finite (NaN, inf or nothing from an engine on {c.histogram.nonfinite} of " \
+           f"{c.states} states)"
+
+
+def _excess(c: QuantityComparison) -> str:
+    """Why a comparison failed: its largest relative error against the tolerance, or the
+    states without a finite value."""
+    if math.isfinite(c.max_rel):
+        return f"max relative error {c.max_rel:.2e} > tolerance {c.tolerance:g}"
+    return f"relative error {_error(c)}"
 
 
 def _vector(values) -> str:
@@ -126,7 +143,7 @@ def quantity_line(quantity: str, comps: list[QuantityComparison], width: int = 0
         bad = [c for c in cs if not c.passed]
         w = _worst(bad)
         where = f"{group}: " if several else ""
-        parts.append(f"{where}{len(bad)} of {len(cs)} pairs disagree, max {_fmt(w.max_rel)} "
+        parts.append(f"{where}{len(bad)} of {len(cs)} pairs disagree, max {_error(w)} "
                      f"({w.pair})")
     word = "agree" if len(agreeing) == len(groups) else "DISAGREE"
     return f"{quantity.ljust(width)}  {word.ljust(8)}  " + "; ".join(parts)
@@ -158,8 +175,8 @@ def describe_failure(c: QuantityComparison, more: int = 0) -> str:
     how many other pairs disagree on the quantity."""
     state = ", ".join(f"{k}={_vector(v)}" for k, v in c.worst_state.items())
     also = f" (and {more} more pair{'s' * (more > 1)})" if more else ""
-    return (f"disagree: {c.quantity}: {c.pair}{also} on model {c.model}: max relative error "
-            f"{_fmt(c.max_rel)} > tolerance {c.tolerance:g}; worst state: seed {c.seed}, "
+    return (f"disagree: {c.quantity}: {c.pair}{also} on model {c.model}: {_excess(c)}; "
+            f"worst state: seed {c.seed}, "
             f"index {c.worst_index}: {state}")
 
 
@@ -223,8 +240,7 @@ def junit_xml(run: ValidationRun) -> str:
         if not c.passed:
             failures += 1
             f = ET.SubElement(case, "failure", type="disagree",
-                              message=f"{c.quantity}: max relative error {_fmt(c.max_rel)} > "
-                                      f"tolerance {c.tolerance:g}")
+                              message=f"{c.quantity}: {_excess(c)}")
             f.text = describe_failure(c)
     for t in run.round_trips:
         case = ET.SubElement(suite, "testcase", classname="zrp.validate.round_trip",
