@@ -256,10 +256,10 @@ def _interrupt_at(argv: list[str], delay: float) -> tuple[int | None, str, float
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
-    if proc.returncode == -signal.SIGINT and "interrupted" not in err and (
-            not err or out.strip()):
+    if proc.returncode in (0, -signal.SIGINT) and "interrupted" not in err and out.strip():
         # the command had ended (its result printed, on stdout, last): the signal hit the
-        # interpreter's exit, after Python has put the default handler back
+        # interpreter's exit, after Python has put the default handler back (-2) or once
+        # Python runs no more handlers (0)
         return None, "", 0.0
     return proc.returncode, err, time.monotonic() - sent
 
@@ -311,6 +311,26 @@ def test_sigint_swallowed_by_a_library_still_ends_with_interrupted_and_130():
                           timeout=60)
     assert proc.returncode == 130, proc.stderr
     assert proc.stderr.splitlines()[-1] == "interrupted" and "Traceback" not in proc.stderr
+
+
+def test_sigint_turned_into_another_error_by_a_library_ends_with_interrupted_and_130():
+    """SWIG's overload dispatch (iDynTree) catches the KeyboardInterrupt raised while it
+    converts an argument and raises a TypeError instead."""
+    script = (
+        "import os, signal, sys\n"
+        "from zrp import cli\n"
+        "def converting(args):\n"
+        "    try:\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "    except BaseException:\n"
+        "        raise TypeError('Wrong number or type of arguments') from None\n"
+        "    return 0\n"
+        "cli._run = converting\n"
+        "sys.exit(cli.main(['show']))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr == "interrupted\n"
 
 
 def test_sigint_inside_a_finalizer_is_not_printed_as_an_ignored_exception():

@@ -256,6 +256,13 @@ def main(argv: list[str] | None = None) -> int:
         except KeyboardInterrupt:
             print("interrupted", file=sys.stderr)
             return INTERRUPTED
+        except BaseException:
+            if not received:
+                raise
+            # the interrupt, caught by a library, came back as another error (SWIG's
+            # overload dispatch turns it into "Wrong number or type of arguments")
+            print("interrupted", file=sys.stderr)
+            return INTERRUPTED
 
 
 def _run(args: argparse.Namespace) -> int:
