@@ -16,19 +16,11 @@ import argparse
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from zrp import formats
-from zrp.errors import ModelError, printable
+from zrp.errors import printable
 from zrp.files import check_output_file, write_atomically
 
-from .tree import one_line
-
-__all__ = ["convert", "convert_command", "read_back", "write_atomically"]
-
-# What a written file reads back as: the arm, to the SI round trip of shortest-repr floats.
-_READ_BACK_RTOL = 1e-12
-
+__all__ = ["convert", "convert_command", "write_atomically"]
 
 def convert(src: Path, dst: Path, *, base_link: str | None = None,
             tip_link: str | None = None) -> tuple[object, list[str]]:
@@ -65,45 +57,9 @@ def convert(src: Path, dst: Path, *, base_link: str | None = None,
 
             notes.extend(file_notes(arm))
     notes = [str(w.message) for w in caught] + notes
-    read_back(arm, text, out_fmt, dst)
+    formats.read_back(arm, text, out_fmt, dst)
     write_atomically(dst, text)
     return arm, notes
-
-
-def read_back(arm, text: str, fmt: formats.FileFormat, dst: Path) -> None:
-    """Refuse to write ``text`` unless zrp's reader of ``fmt`` reads it back as ``arm``, and
-    the engine a URDF is for (Pinocchio; MuJoCo compiles every MJCF read) loads it.
-
-    Raises:
-        ModelError: ``dst: not written: ...`` with the reader's reason.
-    """
-    from zrp.io import loads
-
-    def refuse(reason: str):
-        return ModelError(f"{dst}: not written: {fmt.title} that {reason}")
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # said once already, when the input was read
-        try:
-            back = (loads(text, source=str(dst)) if fmt.name == "zrp"
-                    else formats._call(fmt.reader)(text)[0])
-        except ModelError as exc:
-            raise refuse(f"zrp would not read back: {str(exc).replace('<string>: ', '')}") \
-                from None
-        if fmt.name == "urdf":
-            import pinocchio as pin
-
-            try:
-                pin.buildModelFromXML(text)
-            except (RuntimeError, ValueError) as exc:
-                raise refuse(f"Pinocchio refuses: {one_line(exc)}") from None
-    back, arm = back.to_si(), arm.to_si()
-    a, b = arm.limits, back.limits
-    same_limits = (a.shape == b.shape and np.array_equal(np.isinf(a), np.isinf(b)) and
-                   np.allclose(np.where(np.isinf(a), 0.0, a), np.where(np.isinf(b), 0.0, b),
-                               rtol=_READ_BACK_RTOL, atol=0.0))
-    if not (back.isclose(arm, rtol=_READ_BACK_RTOL) and same_limits):
-        raise refuse("reads back as another arm (a value the format cannot hold)")
 
 
 def convert_command(args: argparse.Namespace) -> int:

@@ -51,7 +51,7 @@ from typing import NamedTuple
 import numpy as np
 
 from zrp.arm import Arm
-from zrp.errors import ModelError
+from zrp.errors import ModelError, one_line
 from zrp.io import utf8
 
 from .tree import (
@@ -65,7 +65,6 @@ from .tree import (
     fmt,
     fmt_vec,
     link_names,
-    one_line,
     principal_axes,
     read_limit,
     read_source,

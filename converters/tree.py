@@ -468,11 +468,6 @@ def fmt_vec(v) -> str:
     return " ".join(fmt(x) for x in np.ravel(v))
 
 
-def one_line(message) -> str:
-    """A library's (possibly multi-line) error message as one line: lines joined by "; "."""
-    return "; ".join(line.strip() for line in str(message).splitlines() if line.strip())
-
-
 def check_names(arm: Arm, what: str) -> None:
     """Formats need unique joint names."""
     seen = set()

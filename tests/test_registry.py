@@ -170,3 +170,17 @@ def test_strict_applies_to_every_format(tmp_path):
     with pytest.raises(zrp.ModelError, match="triangle inequality.*strict"):
         zrp.load(tmp_path / "puma.urdf", strict=True)
 
+
+
+def test_save_writes_nothing_that_would_not_read_back(tmp_path, monkeypatch):
+    """zrp.save reads its text back before the rename, as zrp convert does: a writer that lost
+    a value (here the joint limits) leaves no file."""
+    import zrp.io
+
+    arm = zrp.examples.puma_type().replace(limits=np.tile([-1.0, 1.0], (6, 1)))
+    real = zrp.io.dumps
+    monkeypatch.setattr(zrp.io, "dumps", lambda a, *k, **kw: real(a.replace(limits=None)))
+    with pytest.raises(zrp.ModelError, match=r"puma\.toml: not written: ZRP that reads back as "
+                                             r"another arm"):
+        zrp.save(arm, tmp_path / "puma.toml")
+    assert list(tmp_path.iterdir()) == []

@@ -152,7 +152,7 @@ def test_convert_writes_massless_links_and_one_sided_limits_it_reads_back(tmp_pa
 
 def test_read_back_refuses_a_writer_that_loses_a_value(tmp_path, monkeypatch):
     """The check itself: a TOML writer that dropped the limits is caught before writing."""
-    from zrp.converters.cli import read_back
+    from zrp.formats import read_back
 
     arm = zrp.examples.puma_type().replace(limits=np.tile([-1.0, 1.0], (6, 1)))
     text = zrp.dumps(arm.replace(limits=None))

@@ -25,9 +25,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from zrp.converters.mjcf import mujoco_warnings, set_mass_properties
-from zrp.converters.tree import one_line
 
-from zrp.errors import ModelError
+from zrp.errors import ModelError, one_line
 
 from .engine import BaseFrame, states_2d
 

@@ -14,10 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from zrp.converters.tree import one_line
 from zrp.converters.urdf import pinocchio_configuration
 
-from zrp.errors import ModelError
+from zrp.errors import ModelError, one_line
 
 from .engine import BaseFrame, states_2d
 

@@ -28,11 +28,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
-from zrp.converters.tree import one_line
 
 from zrp import formats
 from zrp.arm import Arm
-from zrp.errors import ModelError, NonPhysicalInertiaWarning
+from zrp.errors import ModelError, NonPhysicalInertiaWarning, one_line
 
 from . import registry
 from .checks import check_arm

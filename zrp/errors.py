@@ -49,3 +49,8 @@ def printable(text: object) -> str:
         else:
             out.append(ch)
     return "".join(out)
+
+
+def one_line(message: object) -> str:
+    """A library's (possibly multi-line) error message as one line: lines joined by "; "."""
+    return "; ".join(line.strip() for line in str(message).splitlines() if line.strip())

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .arm import Arm
-from .errors import ModelError, NonPhysicalInertiaWarning
+from .errors import ModelError, NonPhysicalInertiaWarning, one_line
 
 
 @dataclass(frozen=True)
@@ -212,13 +212,63 @@ def dumps(arm: Arm, fmt: str) -> str:
     return named(fmt).dumps(arm)
 
 
+#: What a written file must read back as: the arm, to the SI round trip of shortest-repr floats.
+READ_BACK_RTOL = 1e-12
+
+
+def read_back(arm, text: str, fmt: FileFormat, dst: Path) -> None:
+    """Refuse to write ``text`` unless zrp's reader of ``fmt`` reads it back as ``arm``, and
+    the engine a URDF is for (Pinocchio; MuJoCo compiles every MJCF read) loads it.
+
+    Raises:
+        ModelError: ``dst: not written: ...`` with the reader's reason.
+    """
+    import numpy as np
+
+    from .io import loads
+
+    def refuse(reason: str):
+        return ModelError(f"{dst}: not written: {fmt.title} that {reason}")
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # said once already, when the input was read
+        try:
+            back = (loads(text, source=str(dst)) if fmt.name == "zrp"
+                    else _call(fmt.reader)(text)[0])
+        except ModelError as exc:
+            raise refuse(f"zrp would not read back: {str(exc).replace('<string>: ', '')}") \
+                from None
+        if fmt.name == "urdf":
+            import pinocchio as pin
+
+            try:
+                pin.buildModelFromXML(text)
+            except (RuntimeError, ValueError) as exc:
+                raise refuse(f"Pinocchio refuses: {one_line(exc)}") from None
+    back, arm = back.to_si(), arm.to_si()
+    a, b = arm.limits, back.limits
+    same_limits = (a.shape == b.shape and np.array_equal(np.isinf(a), np.isinf(b)) and
+                   np.allclose(np.where(np.isinf(a), 0.0, a), np.where(np.isinf(b), 0.0, b),
+                               rtol=READ_BACK_RTOL, atol=0.0))
+    if not (back.isclose(arm, rtol=READ_BACK_RTOL) and same_limits):
+        raise refuse("reads back as another arm (a value the format cannot hold)")
+
+
 def save(arm: Arm, path: str | os.PathLike) -> None:
     """Write an arm to a file, the format by suffix; URDF and MJCF in SI. The file is written
-    whole or not at all (through a temporary file renamed onto it)."""
+    whole or not at all (through a temporary file renamed onto it), and only once zrp's reader
+    reads the text back as the same arm (:func:`read_back`).
+
+    Raises:
+        ModelError: an unknown suffix, an output that is an input or has no directory, or
+            text that would not read back (``path: not written: ...``).
+    """
     from .files import check_output_file, write_atomically
 
     path = Path(path)
-    text = of(path).dumps(arm)
+    fmt = of(path)
+    text = fmt.dumps(arm)
     check_output_file(path)
+    read_back(arm, text, fmt, path)
     write_atomically(path, text)
 
