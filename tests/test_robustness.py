@@ -292,62 +292,42 @@ def test_sigint_ends_every_command_with_interrupted_and_130(tmp_path, command):
         assert {"index.html", "run.json"} <= {p.name for p in report.iterdir()}
 
 
-def test_sigint_swallowed_by_a_library_still_ends_with_interrupted_and_130():
-    """A library that catches BaseException around its work (trimesh's optional imports, a
-    C extension's callback) swallows the KeyboardInterrupt and the command runs to its end:
-    the exit status still says it was interrupted."""
-    script = (
-        "import os, signal, sys\n"
-        "from zrp import cli\n"
-        "def swallowing(args):\n"
+# What a library may do with the KeyboardInterrupt of a Ctrl-C that lands inside it: the body of
+# a command that signals itself there (run by zrp.cli.main in a fresh interpreter).
+_LIBRARY_CATCHES = {
+    # catches BaseException around its work (trimesh's optional imports) and goes on
+    "swallows it": (
         "    try:\n"
         "        os.kill(os.getpid(), signal.SIGINT)\n"
         "    except BaseException:\n"
-        "        pass\n"
-        "    return 0\n"
-        "cli._run = swallowing\n"
-        "sys.exit(cli.main(['show']))\n")
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=60)
-    assert proc.returncode == 130, proc.stderr
-    assert proc.stderr.splitlines()[-1] == "interrupted" and "Traceback" not in proc.stderr
-
-
-def test_sigint_turned_into_another_error_by_a_library_ends_with_interrupted_and_130():
-    """SWIG's overload dispatch (iDynTree) catches the KeyboardInterrupt raised while it
-    converts an argument and raises a TypeError instead."""
-    script = (
-        "import os, signal, sys\n"
-        "from zrp import cli\n"
-        "def converting(args):\n"
+        "        pass\n"),
+    # SWIG's overload dispatch (iDynTree) turns it into a TypeError
+    "raises another error": (
         "    try:\n"
         "        os.kill(os.getpid(), signal.SIGINT)\n"
         "    except BaseException:\n"
-        "        raise TypeError('Wrong number or type of arguments') from None\n"
-        "    return 0\n"
-        "cli._run = converting\n"
-        "sys.exit(cli.main(['show']))\n")
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=60)
-    assert proc.returncode == 130, proc.stderr
-    assert proc.stderr == "interrupted\n"
-
-
-def test_sigint_inside_a_finalizer_is_not_printed_as_an_ignored_exception():
-    """Python swallows an exception raised in ``__del__`` and prints "Exception ignored in"
-    with a traceback: a Ctrl-C landing there ends the command like any other."""
-    script = (
-        "import gc, os, signal, sys\n"
-        "from zrp import cli\n"
-        "class Held:\n"
-        "    def __del__(self):\n"
-        "        os.kill(os.getpid(), signal.SIGINT)\n"
-        "def finalizing(args):\n"
+        "        raise TypeError('Wrong number or type of arguments') from None\n"),
+    # a finalizer: Python swallows it, printing "Exception ignored in" and a traceback
+    "is a finalizer": (
+        "    class Held:\n"
+        "        def __del__(self):\n"
+        "            os.kill(os.getpid(), signal.SIGINT)\n"
         "    Held()\n"
-        "    gc.collect()\n"
-        "    return 0\n"
-        "cli._run = finalizing\n"
-        "sys.exit(cli.main(['show']))\n")
+        "    gc.collect()\n"),
+}
+
+
+@pytest.mark.parametrize("library", list(_LIBRARY_CATCHES))
+def test_sigint_that_a_library_catches_still_ends_with_interrupted_and_130(library):
+    """The command runs on to its end (or fails otherwise): its exit status and last line still
+    say it was interrupted, with no traceback."""
+    script = ("import gc, os, signal, sys\n"
+              "from zrp import cli\n"
+              "def command(args):\n"
+              + _LIBRARY_CATCHES[library] +
+              "    return 0\n"
+              "cli._run = command\n"
+              "sys.exit(cli.main(['show']))\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 130, proc.stderr

@@ -57,6 +57,10 @@ def test_non_finite_single_states_are_named(puma, state, bad):
         zrp.forward_dynamics(puma, q, broken, qdd)
     with pytest.raises(zrp.StateError, match=r"tau: NaN or inf at index \(3,\)"):
         zrp.forward_dynamics(puma, q, qd, broken)
+    with pytest.raises(zrp.StateError, match=r"qd: NaN or inf at index \(3,\)"):
+        zrp.inverse_dynamics_derivatives(puma, q, broken, qdd)
+    with pytest.raises(zrp.StateError, match=r"tau: NaN or inf at index \(3,\)"):
+        zrp.forward_dynamics_derivatives(puma, q, qd, broken)
 
 
 def test_magnitudes_beyond_the_limit_are_named(puma, state):
@@ -108,14 +112,7 @@ def test_derivatives_fast_path_equals_the_batch_and_pinocchio(puma, state):
     assert len({id(a) for a in one}) == 5 and all(a.base is None for a in one)  # no shared memory
 
 
-@pytest.mark.parametrize("bad", [np.nan, np.inf])
-def test_derivatives_fast_path_names_bad_values_and_singular_H(puma, state, massless_hand, bad):
+def test_derivatives_fast_path_names_a_singular_H(massless_hand, state):
     q, qd, qdd = state
-    broken = qd.copy()
-    broken[3] = bad
-    with pytest.raises(zrp.StateError, match=r"qd: NaN or inf at index \(3,\)"):
-        zrp.inverse_dynamics_derivatives(puma, q, broken, qdd)
-    with pytest.raises(zrp.StateError, match=r"tau: NaN or inf at index \(3,\)"):
-        zrp.forward_dynamics_derivatives(puma, q, qd, broken)
     with pytest.raises(zrp.StateError, match="not positive definite"):
         zrp.forward_dynamics_derivatives(massless_hand, q, qd, qdd)
