@@ -133,22 +133,29 @@ def test_causes_in_terminal_report_and_run_json(panda, tmp_path, capsys):
     assert run.causes == causes
 
 
-@pytest.mark.parametrize("chain, said", [
+@pytest.mark.parametrize("chain, states, said, fails", [
     # icub's neck: point masses, the condition number of M ~1e11
-    (("icub_description/robots/icub.urdf", "chest", "imu_frame"), "ill-conditioned"),
+    (("icub_description/robots/icub.urdf", "chest", "imu_frame"), 50, "ill-conditioned",
+     "forward_dynamics"),
     # romeo_laas_small's gripper: a massless last link, M singular (Pinocchio: NaN)
-    (("romeo_description/urdf/romeo_laas_small.urdf", "torso", "r_gripper"), "singular"),
-], ids=["icub-neck", "romeo-gripper"])
-def test_forward_dynamics_of_an_ill_conditioned_mass_matrix_is_named(chain, said):
+    (("romeo_description/urdf/romeo_laas_small.urdf", "torso", "r_gripper"), 50, "singular",
+     "forward_dynamics"),
+    # the human's head on two massless neck links: cond(M) 1e6 near q_2 = pi/2 (state 768 of
+    # 1000, zrp vs Pinocchio 2.3e-9): within cond eps on qdd, not within it on the derivatives
+    (("human_description/robots/human.urdf", "middle_thorax", "middle_head"), 1000,
+     "ill-conditioned", "forward_dynamics_derivatives"),
+], ids=["icub-neck", "romeo-gripper", "human-head"])
+def test_forward_dynamics_of_an_ill_conditioned_mass_matrix_is_named(chain, states, said, fails):
     from zrp.converters.robots import robots_dir
+    from zrp.validation.causes import SOLVES_WITH_M
     from zrp.validation.run import ModelFile
 
     path, base, tip = chain
-    run = validate([ModelFile(robots_dir() / path, base, tip)], states=50, progress=False,
+    run = validate([ModelFile(robots_dir() / path, base, tip)], states=states, progress=False,
                    worked=False, engines=["zrp", "pinocchio", "mujoco"])
     # only what solves with M: the accelerations and their derivatives (H^-1 in both)
     failed = {c.quantity for c in run.failures}
-    assert "forward_dynamics" in failed, failed
-    assert failed <= {"forward_dynamics", "forward_dynamics_derivatives"}, failed
+    assert fails in failed, failed
+    assert failed <= set(SOLVES_WITH_M), failed
     assert any(f"the mass matrix is {said}" in c for c in run.causes), run.causes
     assert not any("not found" in c for c in run.causes), run.causes

@@ -31,6 +31,7 @@ from zrp.validation.states import (
     CHUNK,
     effort_scale,
     random_states,
+    sampling_ranges,
     state_at,
     state_chunks,
     state_set,
@@ -238,6 +239,27 @@ def test_state_sets_are_reproducible_and_within_limits(puma):
     assert np.all(s.q >= lo) and np.all(s.q <= hi)
     assert s.state(17)["tau"] == s.tau[17].tolist()
     assert not np.array_equal(state_set(arm, 10, seed=10).q, s.q[:10])
+
+
+def test_revolute_ranges_wider_than_a_turn_are_drawn_over_one_turn(puma):
+    """iris.urdf's rotors have +-1e16 rad ("unlimited"): drawn there, sin and cos keep few
+    digits and MuJoCo's finite differences lose their 1e-6 step in the angle's round-off."""
+    limits = np.array([[-1e16, 1e16], [-2 * np.pi, 2 * np.pi], [0.0, 10.0], [-20.0, -1.0],
+                       [-1.0, 2.0], [-np.inf, np.inf]])
+    arm = puma.replace(limits=limits).to_si()
+    lo, hi = sampling_ranges(arm)
+    # one turn about zero, or the turn at the end nearer zero
+    np.testing.assert_allclose(lo, [-np.pi, -np.pi, 0.0, -1.0 - 2 * np.pi, -1.0, -np.pi], rtol=0,
+                               atol=1e-15)
+    np.testing.assert_allclose(hi, [np.pi, np.pi, 2 * np.pi, -1.0, 2.0, np.pi],
+                               rtol=0, atol=1e-15)
+    q = random_states(arm, 5000, seed=3)[0]
+    assert np.all(q >= lo) and np.all(q <= hi)
+    assert np.all(q.max(axis=0) - q.min(axis=0) > 0.99 * (hi - lo))  # the whole turn is used
+    # a prismatic joint keeps its range, however long
+    slide = puma.replace(prismatic=np.r_[True, puma.prismatic[1:]],
+                         limits=np.r_[[[-100.0, 100.0]], limits[1:]])
+    assert sampling_ranges(slide)[0][0] == -100.0 and sampling_ranges(slide)[1][0] == 100.0
 
 
 def test_large_state_sets_come_in_chunks_each_state_drawn_again_alone(puma):

@@ -45,6 +45,22 @@ def test_limit_without_a_range_is_unknown_and_sampled_over_the_full_turn():
     np.testing.assert_array_equal(leg.limits, [[-10.0, 10.0], [-np.inf, np.inf]])
 
 
+def test_unlimited_rotor_written_as_1e16_rad_is_drawn_over_one_turn_and_agrees():
+    """iris.urdf's rotors: revolute, limits +-1e16 rad. Drawn over that range, MuJoCo's
+    finite-difference derivatives lost their 1e-6 step in the angle's round-off and disagreed
+    with zrp and Pinocchio by 100%; drawn over one turn all three agree."""
+    path = erd("iris_description/robots/iris.urdf")
+    arm = zrp.converters.from_urdf(path, base_link="iris__base_link", tip_link="iris__rotor_0")
+    np.testing.assert_array_equal(arm.limits, [[-1e16, 1e16]])
+    assert np.abs(random_states(arm, 1000, seed=0)[0]).max() <= np.pi
+    run = validate([ModelFile(path, "iris__base_link", "iris__rotor_0")], states=300,
+                   progress=False, worked=False, engines=THREE)
+    assert run.verdict == "agree", [c.pair for c in run.failures]
+    derivatives = {c.pair: c.max_rel for c in run.comparisons
+                   if c.quantity == "forward_dynamics_derivatives"}
+    assert len(derivatives) == 3 and max(derivatives.values()) < 1e-6, derivatives
+
+
 def test_converted_double_pendulum_compiles_in_mujoco(tmp_path, capsys):
     out = tmp_path / "double_pendulum.xml"
     assert main(["convert", str(erd(DOUBLE_PENDULUM)), str(out)]) == 0

@@ -81,14 +81,19 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
                 named_engines.add(e.name)
                 out += lines
 
-    ill = set()  # models whose mass matrix turns round-off into their forward dynamics' errors
+    # model -> the quantities whose errors its mass matrix's conditioning explains
+    ill: dict[str, set[str]] = {}
     for m in models:
-        if any(c.quantity == "forward_dynamics" and m.name in c.model.split(" vs ")
-               for c in failed):
-            line = conditioning_cause(m.name, m.arm.to_si(), states, tolerance)
+        solving = [c for c in failed
+                   if c.quantity in SOLVES_WITH_M and m.name in c.model.split(" vs ")]
+        if solving:
+            worst_q = [c.worst_state["q"] for c in solving if "q" in c.worst_state]
+            line, explained = conditioning_cause(m.name, m.arm.to_si(), states,
+                                                 {c.quantity: c.tolerance for c in solving},
+                                                 worst_q)
             if line:
                 out.append(line)
-                ill.add(m.name)
+                ill[m.name] = explained
 
     unexplained = []
     for c in failed:
@@ -97,7 +102,7 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
         mb = mb or ma
         if (ma, mb) in explained_pairs or {c.engine_a, c.engine_b} & named_engines:
             continue
-        if c.quantity in SOLVES_WITH_M and {ma, mb} & ill:
+        if any(c.quantity in ill.get(x, ()) for x in (ma, mb)):
             continue
         unexplained.append(c)
     if unexplained:
@@ -115,23 +120,40 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
 SOLVES_WITH_M = ("forward_dynamics", "forward_dynamics_derivatives")
 
 
-def conditioning_cause(name: str, arm: Arm, states, tolerance: float) -> str | None:
+def conditioning_cause(name: str, arm: Arm, states, tolerances: dict[str, float],
+                       worst_q: list | None = None) -> tuple[str | None, set[str]]:
     """A ``cause:`` line when ``arm``'s mass matrix at the run's states is so ill-conditioned
-    (or singular) that forward dynamics, which solves with it, turns the engines' round-off
-    into relative differences above ``tolerance``; None otherwise."""
+    (or singular) that what solves with it turns the engines' round-off into relative
+    differences above the tolerance, and the quantities it explains.
+
+    Forward dynamics solves with H once, so its round-off grows to about cond(H) eps; its
+    derivatives solve with H twice (qdd, then -H^-1 d tau / dx with qdd inside d tau / dx), so
+    to about cond(H)^2 eps. The condition number is taken at the first :data:`FIT_STATES`
+    states and at ``worst_q``, the worst states of the failing comparisons (SI).
+
+    Args:
+        tolerances: the failing quantities (of :data:`SOLVES_WITH_M`) -> their tolerance.
+
+    Returns:
+        ``(line or None, the quantities of tolerances the line explains)``.
+    """
     from zrp.direct_dynamics import mass_matrix
 
     count = min(FIT_STATES, states.count)
-    H = mass_matrix(arm, states.q[:count])
-    eig = np.linalg.eigvalsh(H)  # ascending, per state
+    q = np.asarray(states.q[:count], dtype=float)
+    if worst_q:
+        q = np.concatenate([q, np.asarray(worst_q, dtype=float).reshape(-1, arm.n)])
+    eig = np.linalg.eigvalsh(mass_matrix(arm, q))  # ascending, per state
     top = eig[:, -1]
     low = eig[:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.where(low > 0, top / low, np.inf)
     worst = float(cond.max())
     eps = np.finfo(float).eps
-    if worst * eps <= tolerance:
-        return None
+    reach = {"forward_dynamics": worst * eps, "forward_dynamics_derivatives": worst**2 * eps}
+    explained = {k for k, tol in tolerances.items() if reach.get(k, 0.0) > tol}
+    if not explained:
+        return None, set()
     light = [f"{j + 1} {arm.joint_names[j]!r}" for j in range(arm.n)
              if arm.mass[j] <= 1e-6 * max(float(arm.mass.sum()), 1e-300)
              or np.linalg.eigvalsh(arm.inertia[j])[-1] <= 1e-12 * arm.moment_scale()]
@@ -139,10 +161,12 @@ def conditioning_cause(name: str, arm: Arm, states, tolerance: float) -> str | N
             else f"ill-conditioned (condition number up to {worst:.3g})")
     return (f"cause: {name}: the mass matrix is {what} at the run's states, so forward "
             f"dynamics and its derivatives, which solve with it, turn round-off ({eps:.1e}) "
-            f"into relative differences up to {min(worst * eps, 1.0):.2g}"
+            f"into relative differences up to {min(reach['forward_dynamics'], 1.0):.2g} "
+            f"(cond eps) and {min(reach['forward_dynamics_derivatives'], 1.0):.2g} "
+            "(cond^2 eps, the derivatives solving with it twice)"
             + (f"; links without mass or inertia: joint {', '.join(light)}" if light else "")
             + ("; the engines' forward dynamics are not defined there" if not
-               np.isfinite(worst) else ""))
+               np.isfinite(worst) else "")), explained
 
 
 def _passive(model) -> dict:

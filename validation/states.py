@@ -31,16 +31,32 @@ def random_states(arm: Arm, count: int, seed: int = 0, scale: float = 1.0):
     Joint values are uniform within the arm's limits where it has them, else in [-pi, pi] for
     revolute joints and [-0.5, 0.5] length units (SI: m) for prismatic ones; rates and
     accelerations are normal with standard deviation ``scale`` (rad/s, rad/s^2 or length).
+
+    A revolute joint whose range is wider than a turn is drawn over one turn of it, the one
+    about zero where the range allows (:func:`sampling_ranges`): the dynamics repeat every turn,
+    so nothing is lost, and a file's stand-in for "unlimited" (iris.urdf's rotors: +-1e16 rad)
+    does not give angles at which sin and cos keep few digits and a finite-difference step of
+    1e-6 rad is lost in the angle's own round-off.
     """
     return _draw(arm, count, np.random.default_rng(seed), scale)
+
+
+def sampling_ranges(arm: Arm) -> tuple[np.ndarray, np.ndarray]:
+    """The ranges joint values are drawn from (see :func:`random_states`): ``(lo, hi)``, each
+    ``(n,)``, in the arm's units."""
+    default = np.where(arm.prismatic, 0.5 / arm.units.length_to_si, np.pi)
+    lo = np.where(np.isfinite(arm.limits[:, 0]), arm.limits[:, 0], -default)
+    hi = np.where(np.isfinite(arm.limits[:, 1]), arm.limits[:, 1], default)
+    # one turn, centred on zero if the range allows, else at the range's nearer end
+    wide = ~arm.prismatic & (hi - lo > 2.0 * np.pi)
+    centre = np.clip(0.0, lo + np.pi, hi - np.pi)
+    return np.where(wide, centre - np.pi, lo), np.where(wide, centre + np.pi, hi)
 
 
 def _draw(arm: Arm, count: int, rng: np.random.Generator, scale: float = 1.0):
     """q, qd, qdd as in :func:`random_states`, from ``rng``."""
     n = arm.n
-    default = np.where(arm.prismatic, 0.5 / arm.units.length_to_si, np.pi)
-    lo = np.where(np.isfinite(arm.limits[:, 0]), arm.limits[:, 0], -default)
-    hi = np.where(np.isfinite(arm.limits[:, 1]), arm.limits[:, 1], default)
+    lo, hi = sampling_ranges(arm)
     q = lo + (hi - lo) * rng.random((count, n))
     qd = scale * rng.standard_normal((count, n))
     qdd = scale * rng.standard_normal((count, n))
