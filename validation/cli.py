@@ -58,7 +58,7 @@ def _error(c: QuantityComparison) -> str:
            f"{c.states} states)"
 
 
-def _excess(c: QuantityComparison) -> str:
+def excess(c: QuantityComparison) -> str:
     """Why a comparison failed: its largest relative error against the tolerance, or the
     states without a finite value."""
     if math.isfinite(c.max_rel):
@@ -175,7 +175,7 @@ def describe_failure(c: QuantityComparison, more: int = 0) -> str:
     how many other pairs disagree on the quantity."""
     state = ", ".join(f"{k}={_vector(v)}" for k, v in c.worst_state.items())
     also = f" (and {more} more pair{'s' * (more > 1)})" if more else ""
-    return (f"disagree: {c.quantity}: {c.pair}{also} on model {c.model}: {_excess(c)}; "
+    return (f"disagree: {c.quantity}: {c.pair}{also} on model {c.model}: {excess(c)}; "
             f"worst state: seed {c.seed}, "
             f"index {c.worst_index}: {state}")
 
@@ -240,7 +240,7 @@ def junit_xml(run: ValidationRun) -> str:
         if not c.passed:
             failures += 1
             f = ET.SubElement(case, "failure", type="disagree",
-                              message=f"{c.quantity}: {_excess(c)}")
+                              message=f"{c.quantity}: {excess(c)}")
             f.text = describe_failure(c)
     for t in run.round_trips:
         case = ET.SubElement(suite, "testcase", classname="zrp.validate.round_trip",

@@ -340,13 +340,12 @@ def _result(spec: ChainSpec, run, out: str, report: str, seconds: float) -> Chai
 
 def _disagreements(run) -> tuple[str, ...]:
     """One line per disagreeing quantity (its worst pair) and per failed round trip."""
-    from .cli import _fmt
+    from .cli import excess
 
     worst = {}
     for c in sorted(run.failures, key=lambda c: -c.max_rel):
         worst.setdefault(c.quantity, c)
-    return tuple(f"{q}: {c.pair}: max relative error {_fmt(c.max_rel)} > {c.tolerance:g}"
-                 for q, c in worst.items()) + tuple(
+    return tuple(f"{q}: {c.pair}: {excess(c)}" for q, c in worst.items()) + tuple(
         f"round trip {t.name}: {t.detail}" for t in run.round_trips if not t.passed)
 
 
