@@ -255,3 +255,19 @@ def test_survey_on_an_existing_scheduler(tmp_path, capsys):
     assert row["engines"] == ["zrp", "pinocchio", "mujoco"]
     run = ValidationRun.from_json((out / row["report"]).with_name("run.json").read_text())
     assert run.models[0].name == "puma.toml" and run.verdict == "agree"
+
+
+def test_survey_names_every_engine_it_compared(tmp_path, capsys):
+    """--engines with Drake, which computes no derivatives: its row still names it (it was
+    compared on everything it computes), as the run's own coverage says."""
+    out = tmp_path / "out"
+    code = main(["survey", str(robot_path("ur5")), "--out", str(out), "--states", str(STATES),
+                 "--workers", "1", "--engines", "zrp,pinocchio,drake", "--no-progress"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    (row,) = json.loads((out / "survey.json").read_text())["chains"]
+    assert row["engines"] == ["zrp", "pinocchio", "drake"] and row["missing"] == []
+    run = ValidationRun.from_json((out / row["report"]).with_name("run.json").read_text())
+    assert any(e.startswith("drake") for e in run.coverage.compared["mass_matrix"])
+    assert not any(e.startswith("drake")
+                   for e in run.coverage.compared["inverse_dynamics_derivatives"])

@@ -102,7 +102,7 @@ class ChainResult:
     spec: ChainSpec
     verdict: str  # agree, disagree, incomplete, refused, empty (no moving joint)
     worst: float | None = None  # largest relative error over its comparisons
-    engines: tuple[str, ...] = ()  # engine kinds compared on every quantity
+    engines: tuple[str, ...] = ()  # engine kinds compared (an engine's gap: in missing)
     missing: tuple[str, ...] = ()  # why the run is incomplete, or why refused
     warnings: tuple[str, ...] = ()  # model-check findings
     disagreements: tuple[str, ...] = ()  # the worst disagreement of each quantity
@@ -322,9 +322,11 @@ def _result(spec: ChainSpec, run, out: str, report: str, seconds: float) -> Chai
     replace_directory(directory, {"index.html": page, "run.json": run.to_json()})
     index = directory / "index.html"
     finite = [c.max_rel for c in run.comparisons if c.max_rel < float("inf")]
+    # every engine compared on some quantity: Drake, iDynTree and PyBullet compute no
+    # derivatives, and an engine missing a quantity it computes is a gap, said in ``missing``
     compared = run.coverage.compared.values()
     engines = tuple(dict.fromkeys(engine_kind(e) for e in run.coverage.requested
-                                  if compared and all(e in es for es in compared)))
+                                  if any(e in es for es in compared)))
     return ChainResult(
         spec, run.verdict,
         worst=max(finite) if finite else None,
