@@ -86,8 +86,14 @@ def test_one_mass_changed_by_one_percent(tmp_path, capsys, puma):
     pair = r"\w+\[a\.toml\] vs \w+\[b\.toml\]"
     assert all(re.match(rf"disagree: \w+: {pair} \(and 8 more pairs\) on model a\.toml vs "
                         r"b\.toml: max relative error", x) for x in lines), lines
-    assert re.search(r"worst state: seed 0, index \d+: q=\[.*\], qd=\[.*\], qdd=\[.*\]",
-                     lines[0])
+    found = re.search(r"worst state: seed 0, index (\d+): q=\[(.*)\], qd=\[.*\], qdd=\[.*\]",
+                      lines[0])
+    assert found, lines[0]
+    # printed in full: the very state, as state_at draws it again (SI)
+    from zrp.validation.states import state_at
+
+    q = [float(x) for x in found.group(2).split(", ")]
+    assert q == state_at(puma.to_si(), run.states, 0, int(found.group(1)))["q"]
     assert f"54 of {15 * len(QUANTITIES)} comparisons disagree" in out
 
 

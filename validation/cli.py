@@ -67,7 +67,7 @@ def excess(c: QuantityComparison) -> str:
 
 
 def _vector(values) -> str:
-    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
+    return "[" + ", ".join(repr(float(v)) for v in values) + "]"  # full precision: reusable
 
 
 def coverage_lines(run: ValidationRun) -> list[str]:
