@@ -67,7 +67,8 @@ from zrp.inverse_dynamics import inverse_dynamics  # noqa: E402
 TARGETS = {"inverse_dynamics/rnea": 3.0, "forward_dynamics/aba": 2.0, "mass_matrix/crba": 1.0,
            "inverse_dynamics_derivatives/computeRNEADerivatives": 3.0,
            "forward_dynamics_derivatives/computeABADerivatives": 2.0}
-SINGLE_STATE_TARGET_US = 50.0
+# Single-state medians, 6 joints, microseconds.
+SINGLE_STATE_TARGETS_US = {"inverse_dynamics": 3.0, "forward_dynamics": 5.0}
 
 
 def best_time(fn: Callable[[], object], repeat: int) -> float:
@@ -358,7 +359,7 @@ def bench_arm(name, arm, pinocchio: Pinocchio, mujoco: Mujoco | None, notes, sta
           f"pinocchio.computeRNEADerivatives {lat_pin_d[0]:.1f}, {lat_pin_d[1]:.1f} us")
     print("  agreement on the first " + str(k) + " states (max |diff| / max |engine| per state): "
           + "; ".join(f"{what} vs {engine} {d:.1e}" for what, engine, d in checks))
-    ratios["single_state_us"] = lat_id[0]
+    ratios["single_state_us"] = {"inverse_dynamics": lat_id[0], "forward_dynamics": lat_fd[0]}
     return ratios
 
 
@@ -404,13 +405,13 @@ def main(argv: list[str] | None = None) -> int:
                                   args.repeat, args.seed)
 
     print("\ntargets: " + "; ".join(f"{k} >= {v:g}x" for k, v in TARGETS.items())
-          + f"; single-state inverse_dynamics < {SINGLE_STATE_TARGET_US:g} us")
+          + "".join(f"; single-state {k} < {v:g} us" for k, v in SINGLE_STATE_TARGETS_US.items()))
     for name, ratios in results.items():
         verdicts = [f"{k} {ratios[k]:.1f}x {'ok' if ratios[k] >= v else 'MISSED'}"
                     for k, v in TARGETS.items() if k in ratios]
-        single = ratios["single_state_us"]
-        verdicts.append(f"single state {single:.1f} us "
-                        f"{'ok' if single < SINGLE_STATE_TARGET_US else 'MISSED'}")
+        verdicts += [f"single-state {k} {us:.1f} us "
+                     f"{'ok' if us < SINGLE_STATE_TARGETS_US[k] else 'MISSED'}"
+                     for k, us in ratios["single_state_us"].items()]
         print(f"  {name}: " + ", ".join(verdicts))
     print(f"machine at the end: {machine()}")
     return 0

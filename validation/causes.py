@@ -118,6 +118,8 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
 #: the quantities whose values solve with the mass matrix (H^-1), so that its conditioning
 #: scales the engines' round-off in them
 SOLVES_WITH_M = ("forward_dynamics", "forward_dynamics_derivatives")
+#: relative differences the engines' round-off gives without any ill-conditioning (1000 eps)
+ROUND_OFF = 1e3 * np.finfo(float).eps
 
 
 def conditioning_cause(name: str, arm: Arm, states, tolerances: dict[str, float],
@@ -129,7 +131,9 @@ def conditioning_cause(name: str, arm: Arm, states, tolerances: dict[str, float]
     Forward dynamics solves with H once, so its round-off grows to about cond(H) eps; its
     derivatives solve with H twice (qdd, then -H^-1 d tau / dx with qdd inside d tau / dx), so
     to about cond(H)^2 eps. The condition number is taken at the first :data:`FIT_STATES`
-    states and at ``worst_q``, the worst states of the failing comparisons (SI).
+    states and at ``worst_q``, the worst states of the failing comparisons (SI). Below a
+    tolerance of :data:`ROUND_OFF` the engines differ by round-off however well-conditioned
+    H is, so there the conditioning explains nothing.
 
     Args:
         tolerances: the failing quantities (of :data:`SOLVES_WITH_M`) -> their tolerance.
@@ -151,7 +155,8 @@ def conditioning_cause(name: str, arm: Arm, states, tolerances: dict[str, float]
     worst = float(cond.max())
     eps = np.finfo(float).eps
     reach = {"forward_dynamics": worst * eps, "forward_dynamics_derivatives": worst**2 * eps}
-    explained = {k for k, tol in tolerances.items() if reach.get(k, 0.0) > tol}
+    explained = {k for k, tol in tolerances.items()
+                 if tol >= ROUND_OFF and reach.get(k, 0.0) > tol}
     if not explained:
         return None, set()
     light = [f"{j + 1} {arm.joint_names[j]!r}" for j in range(arm.n)
