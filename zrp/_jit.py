@@ -185,8 +185,12 @@ def in_range(a, limit):
 @kernel
 def inputs_in_range(a, b, c, floats):
     """Whether a single state's inputs a, b, c pass the checks of :func:`zrp.arguments.
-    joint_array`: finite and within :data:`zrp.arm.MAX_MAGNITUDE` (the last entry of
-    :func:`packed_model`'s floats, not a compiled-in constant)."""
+    joint_array`: one value per joint (the arm's n, from the length 19 n + 4 of
+    :func:`packed_model`'s floats), finite and within :data:`zrp.arm.MAX_MAGNITUDE` (the last
+    of those floats, not a compiled-in constant)."""
+    n = (floats.shape[0] - 4) // 19
+    if a.shape[0] != n or b.shape[0] != n or c.shape[0] != n:
+        return False
     limit = floats[floats.shape[0] - 1]
     return in_range(a, limit) and in_range(b, limit) and in_range(c, limit)
 
@@ -200,13 +204,13 @@ def gravity_row(gravity, sign):
     return g
 
 
-def are_states(n: int, a, b, c) -> bool:
-    """Whether a, b and c are each a C-contiguous float64 array of shape (n,): the
-    single-state fast paths take them as they are (their values are checked in compiled
-    code)."""
-    return (type(a) is type(b) is type(c) is np.ndarray and a.dtype is b.dtype is c.dtype is _F64
-            and a.shape == b.shape == c.shape == (n,)
-            and a.strides == b.strides == c.strides == _STRIDE)
+def are_states(a, b, c) -> bool:
+    """Whether a, b and c are each a contiguous 1-D float64 array: the single-state fast
+    paths take them as they are (their sizes and values are checked in compiled code,
+    :func:`inputs_in_range`)."""
+    return (type(a) is np.ndarray and type(b) is np.ndarray and type(c) is np.ndarray
+            and a.dtype is _F64 and b.dtype is _F64 and c.dtype is _F64
+            and a.strides == _STRIDE and b.strides == _STRIDE and c.strides == _STRIDE)
 
 
 # -- the batch driver --------------------------------------------------------------------------

@@ -681,7 +681,7 @@ def inverse_dynamics_derivatives(arm: Arm, q, qd, qdd, *, gravity=None,
     ((6, 6), (6, 6))
     """
     floats, flags, n = packed_model(arm)
-    if gravity is None and hand_wrench is None and are_states(n, q, qd, qdd):
+    if gravity is None and hand_wrench is None and are_states(q, qd, qdd):
         dq, dqd = np.empty((n, n)), np.empty((n, n))
         if _derivatives_one(floats, flags, q, qd, qdd, False, dq, dqd, _NO_SQUARE):
             return dq, dqd
@@ -732,7 +732,7 @@ def forward_dynamics_derivatives(arm: Arm, q, qd, tau, *, gravity=None, hand_wre
     True
     """
     floats, flags, n = packed_model(arm)
-    if gravity is None and hand_wrench is None and are_states(n, q, qd, tau):
+    if gravity is None and hand_wrench is None and are_states(q, qd, tau):
         dq, dqd, dtau = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
         if _derivatives_one(floats, flags, q, qd, tau, True, dq, dqd, dtau):
             return dq, dqd, dtau

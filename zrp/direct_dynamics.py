@@ -797,7 +797,7 @@ def forward_dynamics(
     """
     method = _forward_method(arm, method)
     floats, flags, n = packed_model(arm)
-    if gravity is None and hand_wrench is None and are_states(n, q, qd, tau):
+    if gravity is None and hand_wrench is None and are_states(q, qd, tau):
         qdd = np.empty(n)
         if _forward_dynamics_one(floats, flags, q, qd, tau, qdd, method == "articulated"):
             return qdd

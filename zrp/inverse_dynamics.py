@@ -419,7 +419,7 @@ def inverse_dynamics(arm: Arm, q, qd, qdd, *, gravity=None, hand_wrench=None) ->
     other input takes the general path, and bad values give the same errors either way.
     """
     floats, flags, n = packed_model(arm)
-    if gravity is None and hand_wrench is None and are_states(n, q, qd, qdd):
+    if gravity is None and hand_wrench is None and are_states(q, qd, qdd):
         tau = np.empty(n)
         if _inverse_dynamics_one(floats, flags, q, qd, qdd, tau):
             return tau
