@@ -216,3 +216,31 @@ def test_pybullet_zeroed_inertia_on_hyq_is_a_cause():
     assert any(c.startswith("cause: pybullet[hyq_no_sensors.urdf]: Bullet zeroed the inertia "
                             "of lf_foot") for c in run.causes), run.causes
     assert not any(c.startswith("cause: not found") for c in run.causes), run.causes
+
+
+def test_pybullet_reads_a_urdf_with_transmissions_and_refuses_128_joints():
+    """talos_full_v2.urdf: its <transmission> elements name joints of their own (an XML
+    search for every <joint> took them for robot joints and failed). tiago_dual.urdf has 129
+    joints, and PyBullet's state requests fail from 128: refused at load, with the count, and
+    the run says PyBullet was not compared instead of stopping."""
+    from zrp.converters.robots import robots_dir
+    from zrp.validation.run import ModelFile, validate
+
+    talos = robots_dir() / "talos_data/robots/talos_full_v2.urdf"
+    arm = zrp.load(talos, base_link="base_link", tip_link="imu_link")
+    spec = registry.select(["pybullet"])[0]
+    engine = spec.from_file(talos, gravity=arm.to_si().gravity, name="pybullet",
+                            joint_names=list(arm.joint_names), tip_link="imu_link",
+                            base_link="base_link")
+    assert engine.n == 2
+    s = state_set(arm.to_si(), 20, seed=1)
+    ours = ZrpEngine(arm.to_si()).mass_matrix(s.q)
+    assert np.abs(engine.mass_matrix(s.q) - ours).max() <= 1e-8 * np.abs(ours).max()
+
+    tiago = robots_dir() / "tiago_description/robots/tiago_dual.urdf"
+    run = validate([ModelFile(tiago, "base_footprint", "wheel_right_link")], states=20,
+                   progress=False, worked=False, engines=["zrp", "pinocchio", "pybullet"])
+    assert run.verdict == "incomplete"
+    (gap,) = run.incomplete
+    assert "pybullet" in gap and "PyBullet cannot read the joint states of a body with 129 " \
+                                 "joints" in gap, gap

@@ -164,9 +164,12 @@ def urdf_root_and_joints(text: str) -> tuple[str, list[str]]:
     import xml.etree.ElementTree as ET
 
     root = ET.fromstring(text)
-    children = {j.find("child").get("link") for j in root.iter("joint")}
-    links = [link.get("name") for link in root.iter("link") if link.get("name") not in children]
-    moving = [j.get("name") for j in root.iter("joint") if j.get("type") != "fixed"]
+    # the robot's own joints and links: a <transmission> names joints of its own
+    joints = root.findall("joint")
+    children = {j.find("child").get("link") for j in joints if j.find("child") is not None}
+    links = [link.get("name") for link in root.findall("link")
+             if link.get("name") not in children]
+    moving = [j.get("name") for j in joints if j.get("type") != "fixed"]
     return links[0], moving
 
 

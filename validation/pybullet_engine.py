@@ -53,6 +53,10 @@ DT = 1e-2
 #: products of inertia) and forward dynamics by a step (see the module docstring)
 TOLERANCE = 1e-8
 
+#: joints (fixed ones included) from which PyBullet's getJointStates and getLinkState fail on
+#: a body: its shared-memory state has room for 128 degrees of freedom (tiago_dual.urdf has 129)
+MAX_JOINTS = 128
+
 
 with captured_output():
     import pybullet as pb
@@ -102,8 +106,13 @@ class PyBulletEngine:
         self.notes += [f"{name}: PyBullet's URDF importer warned: {w}"
                        for w in dict.fromkeys(said)]
         self.base = base or BaseFrame()
-        joints = [pb.getJointInfo(self.body, j, physicsClientId=c)
-                  for j in range(pb.getNumJoints(self.body, physicsClientId=c))]
+        count = pb.getNumJoints(self.body, physicsClientId=c)
+        if count >= MAX_JOINTS:
+            pb.disconnect(c)
+            raise ModelError(f"{source}: PyBullet cannot read the joint states of a body with "
+                             f"{count} joints (fixed ones count; at most {MAX_JOINTS - 1}: its "
+                             "state request fails from 128)")
+        joints = [pb.getJointInfo(self.body, j, physicsClientId=c) for j in range(count)]
         movable = [j for j in joints if j[2] != pb.JOINT_FIXED]
         order = [j[1].decode() for j in movable]  # Bullet's dof order
         missing = [j for j in joint_names if j not in order]

@@ -157,6 +157,15 @@ class _Built:
                           tolerances=dict(s.tolerances), tolerance_note=s.tolerance_note)
 
 
+def _said(exc: Exception) -> str:
+    """What an engine raised, on one line; its type too where it is not one of the errors an
+    engine raises by design (an engine's library failing in its own way, or a defect)."""
+    if isinstance(exc, (ValueError, ArithmeticError, RuntimeError)):
+        return one_line(exc)
+    kind = type(exc)
+    return f"{kind.__module__}.{kind.__qualname__}: {one_line(exc)}"
+
+
 def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[_Built]:
     """The engines of ``specs`` (default: zrp, Pinocchio, MuJoCo) for one model.
 
@@ -188,8 +197,8 @@ def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[
                 built.append(_Built(engine, spec,
                                     f"{spec.readers[model.kind]} on {model.path.name}"))
                 continue
-            except (ValueError, RuntimeError) as exc:  # ModelError is a ValueError
-                refusal = f"{spec.library} refuses {model.path.name}: {one_line(exc)}"
+            except Exception as exc:  # ModelError is a ValueError; a library's own errors
+                refusal = f"{spec.library} refuses {model.path.name}: {_said(exc)}"
             if model.kind != "mjcf" or spec.arm_format == "mjcf":  # its parser refuses it
                 model.refused[name] = refusal
                 model.notes.append(f"{name}: NOT COMPARED: {refusal}")
@@ -199,8 +208,8 @@ def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[
             reader = f"zrp.converters.from_{model.kind} import, then {reader}"
         try:
             engine = spec.from_arm(model.arm, name=name, model_name=model.name)
-        except (ValueError, RuntimeError) as exc:
-            model.refused[name] = refusal or f"{spec.library} refuses the arm: {one_line(exc)}"
+        except Exception as exc:
+            model.refused[name] = refusal or f"{spec.library} refuses the arm: {_said(exc)}"
             model.notes.append(f"{name}: NOT COMPARED: {model.refused[name]}")
             continue
         if refusal:  # an MJCF parser covering part of MJCF (Pinocchio's, Drake's)
@@ -315,9 +324,9 @@ def evaluate(engine: Engine, states: StateSet, quantities=None,
         start = time.perf_counter()
         try:
             values[q.name] = q.flatten(getattr(engine, q.name)(*(arrays[k] for k in q.inputs)))
-        except (ValueError, ArithmeticError) as exc:  # StateError is a ValueError
+        except Exception as exc:  # StateError is a ValueError; a library's own errors
             values[q.name] = None
-            errors[q.name] = f"{q.name} failed: {one_line(exc)}"
+            errors[q.name] = f"{q.name} failed: {_said(exc)}"
         if elapsed is not None:
             elapsed[q.name] = elapsed.get(q.name, 0.0) + time.perf_counter() - start
     return values, errors
@@ -332,7 +341,7 @@ def _warm_up(engine: Engine, states: StateSet, quantities) -> None:
         for q in (TABLE[k] for k in quantities):
             try:
                 getattr(engine, q.name)(*(arrays[k][:1] for k in q.inputs))
-            except (ValueError, ArithmeticError):
+            except Exception:  # said by evaluate, on the same state
                 pass
 
 
