@@ -244,3 +244,33 @@ def test_pybullet_reads_a_urdf_with_transmissions_and_refuses_128_joints():
     (gap,) = run.incomplete
     assert "pybullet" in gap and "PyBullet cannot read the joint states of a body with 129 " \
                                  "joints" in gap, gap
+
+
+def test_drake_massless_foot_with_inertia_is_zeroed_and_said(tmp_path):
+    """bolt.urdf's feet: mass 0 with principal moments up to 8.4e-7 kg m^2. Drake holds an
+    inertia as mass times a unit inertia, and its parser gave them 1 kg (zrp vs Drake: 160%).
+    The adapter sets no mass and no inertia and says so; Drake then agrees with zrp's import
+    of the same file with the feet's inertia zeroed."""
+    import re
+
+    from zrp.converters.robots import robots_dir
+
+    bolt = robots_dir() / "bolt_description/robots/bolt.urdf"
+    arm = zrp.load(bolt, base_link="base_link", tip_link="FL_FOOT")
+    spec = registry.select(["drake"])[0]
+    engine = spec.from_file(bolt, gravity=arm.to_si().gravity, name="drake",
+                            joint_names=list(arm.joint_names), tip_link="FL_FOOT",
+                            base_link="base_link")
+    (note,) = [n for n in engine.notes if "holds no rotational inertia without mass" in n]
+    assert "FL_FOOT (mass 0, principal moments up to 8.4e-07 kg m^2)" in note
+    assert "NOT the file's" in note
+    footless = tmp_path / "bolt.urdf"
+    footless.write_text(re.sub(r'(<link name="F[LR]_FOOT">.*?<inertia )[^/]*/>',
+                               r'\1ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>',
+                               bolt.read_text(), flags=re.S))
+    ours = ZrpEngine(zrp.load(footless, base_link="base_link", tip_link="FL_FOOT").to_si())
+    s = state_set(arm.to_si(), 20, seed=2)
+    for theirs, mine in ((engine.mass_matrix(s.q), ours.mass_matrix(s.q)),
+                         (engine.inverse_dynamics(s.q, s.qd, s.qdd),
+                          ours.inverse_dynamics(s.q, s.qd, s.qdd))):
+        assert np.abs(theirs - mine).max() <= 1e-9 * np.abs(mine).max()

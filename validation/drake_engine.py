@@ -275,11 +275,22 @@ def _set_inertias(engine: DrakeEngine, inertials: dict) -> None:
     """Set each body's inertia (body name -> mass, mass centre and inertia about it, body
     axes) in the engine's context where it differs from the plant's, with a note."""
     plant, ctx = engine.plant, engine.context
-    changed = []
+    changed, unheld = [], []
     for name, (m, com, I_cm) in inertials.items():
-        if m == 0 or not plant.HasBodyNamed(name):
+        if not plant.HasBodyNamed(name):
             continue
         body = plant.GetBodyByName(name)
+        if m == 0:
+            # Drake's inertia is m times a unit inertia: a massless body has none, and its
+            # parser gives one with rotational inertia but no mass 1 kg (bolt.urdf's feet)
+            if body.CalcSpatialInertiaInBodyFrame(ctx).get_mass() != 0:
+                body.SetSpatialInertiaInBodyFrame(ctx, SpatialInertia.Zero())
+                if np.any(I_cm != 0):
+                    unheld.append(f"{name} (mass 0, principal moments up to "
+                                  f"{np.abs(np.linalg.eigvalsh(I_cm)).max():.3g} kg m^2)")
+                else:
+                    changed.append(name)
+            continue
         # unit inertia about the body origin: (I_cm + m (|c|^2 1 - c c^T)) / m
         G = I_cm / m + (com @ com) * np.eye(3) - np.outer(com, com)
         now = body.CalcSpatialInertiaInBodyFrame(ctx).CalcRotationalInertia() \
@@ -294,6 +305,10 @@ def _set_inertias(engine: DrakeEngine, inertials: dict) -> None:
         engine.notes.append(f"{engine.name}: Drake's parser replaced the inertia of "
                             f"{', '.join(changed)} (non-physical, its warning above); the "
                             "file's values are set in its context")
+    if unheld:
+        engine.notes.append(f"{engine.name}: Drake holds no rotational inertia without mass, "
+                            f"and its parser gave 1 kg to {', '.join(unheld)}; set to no mass "
+                            "and no inertia: Drake's model is NOT the file's there")
 
 
 def plant_gravity(plant: MultibodyPlant, g_world) -> None:
@@ -386,7 +401,7 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
         plant, notes = _plant(text, "xml", name, str(path))
         notes = [f"{name}: {path.name} parsed by Drake's MJCF parser"
                  + (f" ({changed})" if changed else "")] + notes
-    replaced = any("CouldBePhysicallyValid" in n for n in notes)
+    replaced = any("CouldBePhysicallyValid" in n or "'mass > 0' failed" in n for n in notes)
     if replaced and not urdf:
         notes.append(f"{name}: Drake's parser replaced an inertia it finds non-physical (its "
                      "warning above): Drake's model is NOT the file's there")
