@@ -218,6 +218,15 @@ def test_pybullet_zeroed_inertia_on_hyq_is_a_cause():
     assert not any(c.startswith("cause: not found") for c in run.causes), run.causes
 
 
+def _engine_on_chain(kind: str, path, base: str, tip: str):
+    """zrp's import of a file's chain, and the engine ``kind`` reading the file itself."""
+    arm = zrp.load(path, base_link=base, tip_link=tip)
+    engine = registry.select([kind])[0].from_file(
+        path, gravity=arm.to_si().gravity, name=kind, joint_names=list(arm.joint_names),
+        tip_link=tip, base_link=base)
+    return arm, engine
+
+
 def test_pybullet_reads_a_urdf_with_transmissions_and_refuses_128_joints():
     """talos_full_v2.urdf: its <transmission> elements name joints of their own (an XML
     search for every <joint> took them for robot joints and failed). tiago_dual.urdf has 129
@@ -227,11 +236,7 @@ def test_pybullet_reads_a_urdf_with_transmissions_and_refuses_128_joints():
     from zrp.validation.run import ModelFile, validate
 
     talos = robots_dir() / "talos_data/robots/talos_full_v2.urdf"
-    arm = zrp.load(talos, base_link="base_link", tip_link="imu_link")
-    spec = registry.select(["pybullet"])[0]
-    engine = spec.from_file(talos, gravity=arm.to_si().gravity, name="pybullet",
-                            joint_names=list(arm.joint_names), tip_link="imu_link",
-                            base_link="base_link")
+    arm, engine = _engine_on_chain("pybullet", talos, "base_link", "imu_link")
     assert engine.n == 2
     s = state_set(arm.to_si(), 20, seed=1)
     ours = ZrpEngine(arm.to_si()).mass_matrix(s.q)
@@ -256,11 +261,7 @@ def test_drake_massless_foot_with_inertia_is_zeroed_and_said(tmp_path):
     from zrp.converters.robots import robots_dir
 
     bolt = robots_dir() / "bolt_description/robots/bolt.urdf"
-    arm = zrp.load(bolt, base_link="base_link", tip_link="FL_FOOT")
-    spec = registry.select(["drake"])[0]
-    engine = spec.from_file(bolt, gravity=arm.to_si().gravity, name="drake",
-                            joint_names=list(arm.joint_names), tip_link="FL_FOOT",
-                            base_link="base_link")
+    arm, engine = _engine_on_chain("drake", bolt, "base_link", "FL_FOOT")
     (note,) = [n for n in engine.notes if "holds no rotational inertia without mass" in n]
     assert "FL_FOOT (mass 0, principal moments up to 8.4e-07 kg m^2)" in note
     assert "NOT the file's" in note
