@@ -332,3 +332,16 @@ def test_sigint_that_a_library_catches_still_ends_with_interrupted_and_130(libra
                           timeout=60)
     assert proc.returncode == 130, proc.stderr
     assert proc.stderr == "interrupted\n"
+
+
+@pytest.mark.parametrize("argv", [["validate", "--states", "0"], ["survey", "--out", "s"]])
+def test_bad_input_through_python_m_is_one_line_exit_2(tmp_path, argv):
+    """``python -m zrp.cli`` runs cli.py as __main__, a second copy of the module: the
+    commands raise zrp.cli's BadInput, which that copy's main did not catch (a traceback,
+    exit 1)."""
+    proc = subprocess.run([sys.executable, "-m", "zrp.cli", *argv], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith(f"zrp {argv[0]}: error: ") and proc.stdout == ""
+    assert list(tmp_path.iterdir()) == []

@@ -281,4 +281,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # ``python -m zrp.cli``: run the imported module's main, not this copy's, so that the
+    # commands' BadInput (imported from zrp.cli) is the class main catches
+    from zrp.cli import main as _main
+
+    sys.exit(_main())
