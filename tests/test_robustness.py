@@ -334,11 +334,12 @@ def test_sigint_that_a_library_catches_still_ends_with_interrupted_and_130(libra
     assert proc.stderr == "interrupted\n"
 
 
-@pytest.mark.parametrize("argv", [["validate", "--states", "0"], ["survey", "--out", "s"]])
+@pytest.mark.parametrize("argv", [["validate", "--states", "0"], ["survey", "--out", "s"],
+                                  ["validate", "nowhere.urdf"]])
 def test_bad_input_through_python_m_is_one_line_exit_2(tmp_path, argv):
     """``python -m zrp.cli`` runs cli.py as __main__, a second copy of the module: the
     commands raise zrp.cli's BadInput, which that copy's main did not catch (a traceback,
-    exit 1)."""
+    exit 1). And stderr is no terminal here: no progress bar runs into the error line."""
     proc = subprocess.run([sys.executable, "-m", "zrp.cli", *argv], capture_output=True,
                           text=True, timeout=120, cwd=tmp_path)
     assert proc.returncode == 2, proc.stderr

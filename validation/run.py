@@ -603,11 +603,13 @@ def _pair_optional(specs: list[EngineSpec]) -> tuple[list[EngineSpec], list[str]
 
 
 def progress_bar(states: int, disable: bool):
-    """The run's progress bar on stderr: states compared, the phase in its description."""
+    """The run's progress bar on stderr: states compared, the phase in its description. Only
+    on a terminal (tqdm's ``disable=None``): in a log file or a CI job its redrawn lines would
+    run into the messages after them."""
     from tqdm import tqdm
 
     return tqdm(total=states, desc="zrp validate", unit="state", unit_scale=True,
-                file=sys.stderr, disable=disable, leave=False, delay=0.5)
+                file=sys.stderr, disable=True if disable else None, leave=False, delay=0.5)
 
 
 def check_engine_names(names, what: str = "allow_missing") -> None:

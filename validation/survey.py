@@ -446,7 +446,7 @@ def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT
                    for k, (s, r) in enumerate(zip(specs, reports, strict=True))}
         results: list[ChainResult | None] = [None] * len(specs)
         with tqdm(total=len(specs), desc="zrp survey", unit="chain", file=sys.stderr,
-                  disable=not progress, leave=False) as bar:
+                  disable=None if progress else True, leave=False) as bar:  # a terminal only
             for fut in as_completed(futures):
                 k = futures[fut]
                 try:

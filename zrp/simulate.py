@@ -194,7 +194,8 @@ def simulate(
         method: ``"abm4"`` (Adams-Bashforth-Moulton predictor-corrector, PECE, fourth order,
             started by RK4: the paper's scheme) or ``"rk4"`` (classic Runge-Kutta).
         gravity: acceleration of gravity, base axes, ``(3,)``; default ``arm.gravity``.
-        progress: show a progress bar (tqdm, on stderr) when the run lasts over half a second.
+        progress: show a progress bar (tqdm, on stderr if it is a terminal) when the run lasts over
+            half a second.
 
     Returns:
         The samples at every step, t = 0 to t_end inclusive (:class:`SimulationResult`).
@@ -252,7 +253,7 @@ def simulate(
         from tqdm import tqdm
 
         bar = tqdm(total=steps, desc=f"zrp simulate ({method})", unit="step", file=sys.stderr,
-                   delay=0.5, leave=False)
+                   delay=0.5, leave=False, disable=None)  # on a terminal only
     every = max(1, steps // 200)
     try:
         for k in range(steps):
