@@ -265,6 +265,10 @@ def _check_document(root, src: str) -> tuple[dict, dict, dict]:
                 f"{src}: {_where(el)}: a {jtype} joint needs <limit> (URDF requires it; an "
                 f"unlimited revolute joint is type 'continuous')"
             )
+        dynamics = el.find("dynamics")  # not part of a ZRP arm, but compared beside it
+        if dynamics is not None:
+            for a in ("damping", "friction"):
+                _numbers(dynamics, a, 1, src, el)
         collar = el.find("zrp")
         if collar is not None and collar.get("collar", "proximal") not in ("proximal", "distal"):
             raise ModelError(

@@ -169,3 +169,14 @@ def test_unobservable_difference_is_called_so(puma):
     (d,) = result.differences
     assert d.quantity == "inertia" and d.observable is False and d.effect == 0.0
     assert "not observable in the torques" in d.line()
+
+
+def test_a_prismatic_joint_with_a_distal_collar_against_a_revolute_one(puma):
+    """Joint 3 prismatic with a distal collar in one arm, revolute in the other: the joint
+    type is named (applying it alone used to carry the collar to a revolute joint, which
+    the Arm refuses)."""
+    slide = puma.replace(prismatic=np.r_[False, False, True, False, False, False],
+                         distal=np.r_[False, False, True, False, False, False])
+    for a, b in ((slide, puma), (puma, slide)):
+        kinds = {(d.quantity, d.joint) for d in diff_arms(a, b).differences}
+        assert ("joint type", 2) in kinds, kinds

@@ -180,7 +180,10 @@ class _Points:
     def arm(self, like: Arm) -> Arm:
         nxt = np.vstack([self.centres[1:], self.hand])
         return like.replace(
-            prismatic=self.prismatic, distal=self.distal, axes=self.axes, mass=self.mass,
+            # a collar belongs to a prismatic joint: a joint type taken from the other arm
+            # takes its collar rule with it
+            prismatic=self.prismatic, distal=self.distal & self.prismatic, axes=self.axes,
+            mass=self.mass,
             inertia=self.inertia, c=self.mass_centres - self.centres, d=nxt - self.mass_centres,
             origin=self.centres[0], hand_axial=self.hand_axial,
             hand_transverse=self.hand_transverse, gravity=self.gravity, limits=self.limits)
@@ -220,10 +223,11 @@ def _rel(change: float, a: float, b: float) -> float:
 
 
 def _angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
-    """Angle of the rotation Ra^T Rb, rad, from ||Ra - Rb||_F = 2 sqrt(2) sin(angle / 2)
-    (accurate near 0, where the arccos of the trace loses half the digits)."""
-    s = np.linalg.norm(np.asarray(Ra) - np.asarray(Rb)) / (2.0 * np.sqrt(2.0))
-    return float(2.0 * np.arcsin(min(1.0, s)))
+    """Largest angle of the rotations Ra^T Rb, rad (``(..., 3, 3)`` each), from
+    ||Ra - Rb||_F = 2 sqrt(2) sin(angle / 2) (accurate near 0, where the arccos of the trace
+    loses half the digits)."""
+    s = np.linalg.norm(np.asarray(Ra) - np.asarray(Rb), axis=(-2, -1)) / (2.0 * np.sqrt(2.0))
+    return float(2.0 * np.arcsin(np.minimum(1.0, s)).max())
 
 
 def _principal(I: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -306,7 +310,7 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
         arm = points.arm(a)
         tau = inverse_dynamics(arm, q, qd, qdd)
         R, h = tool_pose(arm, q)
-        turn = max(_angle(x, y) for x, y in zip(Ra, R, strict=True))
+        turn = _angle(Ra, R)
         pose = max(float(np.linalg.norm(h - ha, axis=-1).max()) / reach, turn)
         eff = float(np.abs(tau - tau_a).max()) / tau_scale
         return (eff if eff > EFFECT_FLOOR else 0.0), (pose if pose > EFFECT_FLOOR else 0.0)
@@ -459,16 +463,18 @@ def passive_terms(path: str | Path) -> dict[str, dict[str, float]]:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".urdf":
-        from lxml import etree
+        from zrp.converters.urdf import _numbers, _parse_xml
 
-        root = etree.parse(str(path), etree.XMLParser(resolve_entities=False, no_network=True))
+        src = str(path)
         out = {}
-        for joint in root.getroot().iter("joint"):
+        for joint in _parse_xml(path.read_bytes(), src).findall("joint"):
             dyn = joint.find("dynamics")
             if dyn is None or joint.get("name") is None:
                 continue
-            out[joint.get("name")] = {"damping": float(dyn.get("damping", 0.0)),
-                                      "friction": float(dyn.get("friction", 0.0))}
+            # checked as the reader checks numbers: a bad value names the element and line
+            out[joint.get("name")] = {k: _numbers(dyn, attr, 1, src, joint, default="0")[0]
+                                      for k, attr in (("damping", "damping"),
+                                                      ("friction", "friction"))}
         return out
     if suffix in (".xml", ".mjcf"):
         import mujoco
