@@ -159,3 +159,17 @@ def test_forward_dynamics_of_an_ill_conditioned_mass_matrix_is_named(chain, stat
     assert failed <= set(SOLVES_WITH_M), failed
     assert any(f"the mass matrix is {said}" in c for c in run.causes), run.causes
     assert not any("not found" in c for c in run.causes), run.causes
+
+
+def test_an_engine_whose_model_was_restored_is_no_cause(puma):
+    """MuJoCo compiles the paper's arm with balanceinertia (link 4 is beyond the triangle
+    inequality), and the exact inertia is set back; its note says both. A 1% mass change
+    against that arm is named as the mass, not as MuJoCo's balancing."""
+    mass = puma.mass.copy()
+    mass[1] *= 1.01
+    run = validate([puma, puma.replace(mass=mass, name="heavier")], states=STATES,
+                   progress=False, worked=False, engines=["zrp", "mujoco"])
+    assert any("balanceinertia" in n for m in run.models for n in m.notes)
+    assert not any("balanceinertia" in c for c in run.causes), run.causes
+    assert any("mass" in c and "joint 2" in c for c in run.causes), run.causes
+    assert not any("not found" in c for c in run.causes), run.causes

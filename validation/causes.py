@@ -69,8 +69,10 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
     involved = {c.engine_a for c in failed} | {c.engine_b for c in failed}
     for m in models:
         for note in m.notes:
-            # an engine that computes with inertias other than the file's, and says so
-            if "balanceinertia" in note or "balanced" in note or "NOT the file's" in note:
+            # an engine that computes with a model other than the file's, and says so (every
+            # adapter's note says "NOT the file's" there; a note that MuJoCo balanced an inertia
+            # and zrp set the exact one back is no cause)
+            if "NOT the file's" in note:
                 out.append(f"cause: {note}")
                 named_engines.add(note.split(":", 1)[0])
         for e in engines_of.get(m.name, []):
