@@ -184,3 +184,31 @@ def test_save_writes_nothing_that_would_not_read_back(tmp_path, monkeypatch):
                                              r"another arm"):
         zrp.save(arm, tmp_path / "puma.toml")
     assert list(tmp_path.iterdir()) == []
+
+
+class LibraryError(Exception):
+    """An engine library's own error type (as pybullet.error is)."""
+
+
+def test_an_engine_whose_library_fails_leaves_the_run_standing():
+    """Pinocchio with its inverse dynamics failing in the library's own way: the run goes on
+    (comparisons, causes, the worked example), says the engine was not compared on it, and
+    is INCOMPLETE, never a traceback."""
+    def from_arm(arm, *, name, model_name):
+        engine = registry.get("pinocchio").from_arm(arm, name=name, model_name=model_name)
+
+        def inverse_dynamics(q, qd, qdd):
+            raise LibraryError("calculateInverseDynamics failed.")
+
+        engine.inverse_dynamics = inverse_dynamics
+        return engine
+
+    spec = registry.EngineSpec("failing", "Pinocchio", "pin", from_arm, "zrp.converters.to_urdf")
+    mass = zrp.examples.puma_type().mass * 1.01
+    run = validate([zrp.examples.puma_type(), zrp.examples.puma_type().replace(
+        mass=mass, name="heavier")], states=20, progress=False, engines=["zrp", "mujoco", spec])
+    assert run.verdict == "disagree"  # the masses differ, and the engines that ran say so
+    gaps = " ".join(run.incomplete)
+    assert "failing[puma-type] was not compared on inverse_dynamics" in gaps, gaps
+    assert "LibraryError: calculateInverseDynamics failed." in gaps, gaps
+    assert any("mass" in c for c in run.causes), run.causes

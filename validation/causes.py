@@ -24,6 +24,7 @@ import numpy as np
 
 from zrp.arm import Arm
 from zrp.diff import diff_arms, passive_terms, vector_text
+from zrp.errors import one_line
 from zrp.regressor import inertial_parameters, regressor
 
 #: states of the run used for the identification (the first ones)
@@ -78,7 +79,11 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
         for e in engines_of.get(m.name, []):
             if e.name not in involved:
                 continue
-            lines = engine_causes(e, m.arm.to_si(), states)
+            try:
+                lines = engine_causes(e, m.arm.to_si(), states)
+            except Exception as exc:  # what it raised is the run's coverage note already
+                lines = [f"cause: {e.name}: its torques could not be identified: "
+                         f"{one_line(exc)}"]
             if lines:
                 named_engines.add(e.name)
                 out += lines

@@ -549,11 +549,13 @@ def validate(
     from .causes import find_causes
 
     bar.set_description_str("zrp validate: causes")
-    # black boxes: the engines other than zrp's own recursion that compute torques; identified
-    # on the first chunk of states
-    causes = find_causes(loaded, {m: [b.engine for b in bs if b.spec.name != "zrp" and
-                                      "inverse_dynamics" in b.spec.quantities]
-                                  for m, bs in built_of.items()}, first, comparisons)
+    # the engines that gave torques (one that failed on them is said in the coverage)
+    torques_of = {m: [b for b in bs if "inverse_dynamics" in b.spec.quantities
+                      and (b.engine.name, "inverse_dynamics") not in reasons]
+                  for m, bs in built_of.items()}
+    # black boxes: those other than zrp's own recursion; identified on the first chunk
+    causes = find_causes(loaded, {m: [b.engine for b in bs if b.spec.name != "zrp"]
+                                  for m, bs in torques_of.items()}, first, comparisons)
 
     expected = {f"{sp.name}[{m.name}]": sp.quantities for m in loaded for sp in specs}
     # the quantities no engine of the run computes (the derivatives without two engines that
@@ -566,7 +568,7 @@ def validate(
     if worked and any(m.kind == "builtin" for m in loaded):
         bar.set_description_str("zrp validate: worked example")
         m = next(m for m in loaded if m.kind == "builtin")
-        example = worked_example_record(built_of[m.name])
+        example = worked_example_record(torques_of[m.name])
     if bar is not progress:
         bar.close()
     names = [sp.name for sp in specs]
@@ -737,7 +739,10 @@ def worked_example_record(built: list[_Built]) -> dict:
               and "inverse_dynamics" in b.spec.quantities]
     for b in others:
         kind = b.spec.name
-        other = b.engine.inverse_dynamics(q, qd, qdd) * to_arm
+        try:
+            other = b.engine.inverse_dynamics(q, qd, qdd) * to_arm
+        except Exception:  # an engine that fails along the path: left out of the figure
+            continue
         record["tau_of"][kind] = other.tolist()
         record["labels"][kind] = b.spec.library
         record["max_rel"][kind] = float(np.abs(other - tau).max() / scale)
