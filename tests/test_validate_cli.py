@@ -379,3 +379,21 @@ def test_states_in_exponent_form(tmp_path, capsys):
     out = capsys.readouterr().out.splitlines()
     assert len(out) == 1 and out[0].startswith("all 24 comparisons agree within 1e-09")
     assert ValidationRun.from_json((tmp_path / "r" / "run.json").read_text()).states == 100
+
+
+def test_command_of_a_python_run_reproduces_its_chain(tmp_path, capsys):
+    """validate() from Python records a command line; run again, it checks the same chain
+    (the file's path alone would have been the whole arm) with the same gaps allowed."""
+    from zrp.validation import validate
+    from zrp.validation.run import ModelFile
+
+    path = robots_dir() / "ur_description/urdf/ur5_robot.urdf"
+    run = validate([ModelFile(path, "shoulder_link", "wrist_2_link")], states=5,
+                   progress=False, worked=False, engines=["zrp", "pinocchio"],
+                   allow_missing=["mujoco"])
+    assert f"{path}::shoulder_link..wrist_2_link" in run.command
+    assert run.command.endswith("--engines zrp,pinocchio --allow-missing mujoco")
+    argv = run.command.split()[1:] + ["--report", str(tmp_path / "again"), "--no-progress"]
+    assert main(argv) == 0, capsys.readouterr().err
+    again = ValidationRun.from_json((tmp_path / "again" / "run.json").read_text())
+    assert [m.n for m in again.models] == [m.n for m in run.models] == [4]

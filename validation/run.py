@@ -574,7 +574,7 @@ def validate(
     names = [sp.name for sp in specs]
     return ValidationRun(
         command=command or _command(args, states, seed, tolerance, base_link, tip_link,
-                                    None if engines is None else names),
+                                    None if engines is None else names, allow_missing),
         seed=seed, states=states, tolerance=tolerance,
         models=[m.info() for m in loaded],
         engines=[b.info([q for q in b.spec.quantities if (b.engine.name, q) not in reasons])
@@ -638,11 +638,18 @@ def _unique_names(models: list[_Model]) -> None:
             m.name = f"{m.name}#{k + 1}"
 
 
-def _command(args, states, seed, tolerance, base_link, tip_link, engines=None) -> str:
+def _command(args, states, seed, tolerance, base_link, tip_link, engines=None,
+             allow_missing=()) -> str:
+    """The ``zrp validate`` command line of a run started from Python (the command line
+    records its own, as typed): each model file with its chain, ``PATH::BASE..TIP``."""
+    from zrp.formats import CHAIN_SEPARATOR
+
     parts = ["zrp", "validate"]
     for a in args:
         if isinstance(a, ModelFile):
-            parts.append(str(a.path))
+            chain = (f"{CHAIN_SEPARATOR}{a.base_link or ''}..{a.tip_link or ''}"
+                     if a.base_link or a.tip_link else "")
+            parts.append(f"{a.path}{chain}")
         elif isinstance(a, Arm):
             parts.append(f"<Arm {a.name}>")
         elif a is not None:
@@ -654,6 +661,7 @@ def _command(args, states, seed, tolerance, base_link, tip_link, engines=None) -
         parts += ["--tip-link", tip_link]
     if engines:
         parts += ["--engines", ",".join(engines)]
+    parts += [x for name in allow_missing for x in ("--allow-missing", name)]
     return " ".join(parts)
 
 
