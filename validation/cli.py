@@ -40,6 +40,7 @@ from zrp.cli import BadInput
 from zrp.errors import printable
 
 from .compare import QUANTITIES, QuantityComparison, ValidationRun, _jsonable
+from .report import fmt_exact
 
 #: version of the layout of :func:`summary_dict`
 SUMMARY_SCHEMA = 1
@@ -66,8 +67,6 @@ def excess(c: QuantityComparison) -> str:
     return f"relative error {_error(c)}"
 
 
-def _vector(values) -> str:
-    return "[" + ", ".join(repr(float(v)) for v in values) + "]"  # full precision: reusable
 
 
 def coverage_lines(run: ValidationRun) -> list[str]:
@@ -173,7 +172,7 @@ def digest(run: ValidationRun) -> str:
 def describe_failure(c: QuantityComparison, more: int = 0) -> str:
     """One line naming the quantity, the pair and the worst state (seed, index, values), and
     how many other pairs disagree on the quantity."""
-    state = ", ".join(f"{k}={_vector(v)}" for k, v in c.worst_state.items())
+    state = ", ".join(f"{k}={fmt_exact(v)}" for k, v in c.worst_state.items())
     also = f" (and {more} more pair{'s' * (more > 1)})" if more else ""
     return (f"disagree: {c.quantity}: {c.pair}{also} on model {c.model}: {excess(c)}; "
             f"worst state: seed {c.seed}, "

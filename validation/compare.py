@@ -68,7 +68,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .coverage import EXIT_CODES, Coverage
+from .coverage import EXIT_CODES, Coverage, engine_kind
 from .quantities import TABLE
 
 #: the compared quantities, in report order, and the state arrays each is computed from (the
@@ -85,7 +85,6 @@ FLOOR_FRACTION = 1e-3
 ABS_FLOOR = 1e-12
 
 #: quantities judged also against the effort of a unit acceleration (module docstring)
-EFFORTS = tuple(q.name for q in TABLE.values() if q.effort)
 
 #: version of the JSON layout written by :meth:`ValidationRun.to_dict`
 SCHEMA = 2
@@ -289,7 +288,7 @@ class EngineInfo:
     @classmethod
     def from_dict(cls, d: dict) -> EngineInfo:
         d = dict(d)
-        d.setdefault("kind", d["name"].split("[")[0])  # run.json written before the registry
+        d.setdefault("kind", engine_kind(d["name"]))  # run.json written before the registry
         return cls(**d)
 
 
@@ -383,10 +382,6 @@ class ValidationRun:
     unavailable: dict[str, str] = field(default_factory=dict)
     coverage: Coverage = field(default_factory=Coverage)
 
-    def computed_by(self, quantity: str, model: str | None = None) -> list[str]:
-        """Names of the engines that computed ``quantity`` (on ``model``, if given)."""
-        return [e.name for e in self.engines if quantity in e.quantities
-                and (model is None or e.model == model)]
     causes: list[str] = field(default_factory=list)
 
     @property
@@ -421,7 +416,7 @@ class ValidationRun:
         looser = [c for c in self.comparisons if c.tolerance > self.tolerance]
         parts = [f"{self.tolerance:g}"]
         while looser:  # name the engine behind the most looser pairs first, then the rest
-            kinds = [{_engine_kind(c.engine_a), _engine_kind(c.engine_b)} for c in looser]
+            kinds = [{engine_kind(c.engine_a), engine_kind(c.engine_b)} for c in looser]
             who = max(sorted(set().union(*kinds)), key=lambda k: sum(k in s for s in kinds))
             mine = [c for c, s in zip(looser, kinds, strict=True) if who in s]
             looser = [c for c, s in zip(looser, kinds, strict=True) if who not in s]
@@ -433,7 +428,7 @@ class ValidationRun:
             on = [q for q, t in tols.items() if t == usual]
             rest = [f"{t:g} on {q}" for q, t in tols.items() if t != usual]
             theirs = {c.quantity for c in self.comparisons
-                      if who in (_engine_kind(c.engine_a), _engine_kind(c.engine_b))}
+                      if who in (engine_kind(c.engine_a), engine_kind(c.engine_b))}
             head = f"{usual:g}" if set(tols) == theirs else f"{usual:g} on {', '.join(on)}"
             parts.append(f"pairs with {who}: " + ", ".join([head, *rest]))
         return "; ".join(parts)
@@ -705,6 +700,3 @@ def compare_values(
     return acc.result()
 
 
-def _engine_kind(name: str) -> str:
-    """``"pybullet[ur5.urdf]"`` -> ``"pybullet"``."""
-    return name.split("[", 1)[0]

@@ -31,6 +31,7 @@ import tempfile
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from zrp.converters.tree import rpy_matrix
 
 
 @runtime_checkable
@@ -202,21 +203,6 @@ def captured_output(said: list[str] | None = None, marker: str = "b3Warning"):
             said.append(" ".join(w.split("]:", 1)[-1].split()))
 
 
-def _rpy_matrix(rpy) -> np.ndarray:
-    """URDF's ``rpy``: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
-def matrix_rpy(R) -> list[float]:
-    """The URDF ``rpy`` of a rotation matrix (inverse of R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    return [float(np.arctan2(R[2, 1], R[2, 2])), float(np.arctan2(-R[2, 0], np.hypot(R[2, 1],
-            R[2, 2]))), float(np.arctan2(R[1, 0], R[0, 0]))]
-
-
 def urdf_inertials(root) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
     """Each link's inertial of a parsed URDF (an lxml root): link -> (mass, mass centre in the
     link's frame, inertia about the mass centre in the link's axes), SI as the file's."""
@@ -236,7 +222,7 @@ def urdf_inertials(root) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
              for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
         I = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
                       [v["ixz"], v["iyz"], v["izz"]]])
-        R = _rpy_matrix(rpy)
+        R = rpy_matrix(rpy)
         out[link.get("name")] = (float(mass.get("value", 0)) if mass is not None else 0.0,
                                  np.array(xyz), R @ I @ R.T)
     return out

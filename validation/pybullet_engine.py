@@ -49,10 +49,6 @@ from .engine import (
 #: eps |qd| / DT, 2e-14 relative for unit rates
 DT = 1e-2
 
-#: PyBullet's tolerance class: the principal-axes form of its inertias (1e-10 relative on the
-#: products of inertia) and forward dynamics by a step (see the module docstring)
-TOLERANCE = 1e-8
-
 #: joints (fixed ones included) from which PyBullet's getJointStates and getLinkState fail on
 #: a body: its shared-memory state has room for 128 degrees of freedom (tiago_dual.urdf has 129)
 MAX_JOINTS = 128

@@ -120,12 +120,6 @@ TABLE: dict[str, Quantity] = {q.name: q for q in (
 DERIVATIVES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
 
 
-def quantity(name: str) -> Quantity:
-    """The table's entry for ``name``; ValueError naming the valid ones."""
-    try:
-        return TABLE[name]
-    except KeyError:
-        raise ValueError(f"unknown quantity {name!r}; valid: {', '.join(TABLE)}") from None
 
 
 def order(names) -> list[str]:
