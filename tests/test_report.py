@@ -351,3 +351,20 @@ def test_incomplete_report_says_incomplete_never_ok(tmp_path):
     assert _colour_fraction(top[:500], WARN_BG) > MIN_BANNER_FRACTION
     assert _colour_fraction(top[:500], BAD_BG) == 0
     assert _first_row(top, WARN_BG) < _first_row(top, OK_BG)
+
+
+def test_a_model_page_holds_its_own_round_trips_only(disagreeing_run):
+    """One model's failed round trip is not the other model's verdict on its page."""
+    from dataclasses import replace
+
+    from zrp.validation.report import model_view
+
+    run = disagreeing_run
+    first, second = (m.name for m in run.models)
+    trips = [replace(t, passed=False, max_error=1.0) if t.name.startswith(f"{first}: ") else t
+             for t in run.round_trips]
+    assert {t.name.split(":")[0] for t in trips} == {first, second}
+    run = replace(run, round_trips=trips)
+    mine = model_view(run, second).round_trips
+    assert mine and all(t.name.startswith(f"{second}: ") and t.passed for t in mine)
+    assert not any(t.passed for t in model_view(run, first).round_trips)

@@ -146,6 +146,9 @@ def model_view(run: ValidationRun, model: str) -> ValidationRun:
         comparisons=comparisons,
         throughput=[t for t in run.throughput if t.model == model],
         coverage=run.coverage.restrict(involved | own),
+        # its own round trips (named "<model>: ZRP -> ... -> ZRP"): another model's failed
+        # round trip is not this model's verdict
+        round_trips=[t for t in run.round_trips if t.name.startswith(f"{model}: ")],
     )
 
 
