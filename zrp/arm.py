@@ -72,6 +72,23 @@ def _name_problem(name: object) -> str | None:
     return None
 
 
+def _checked_names(src: str, names, n: int, what: str) -> tuple[str, ...]:
+    """``names`` as a tuple of ``n`` names of joints or links (``what``: joints 1..n, links
+    2..n+1 in the paper's numbering), each a printable non-empty string, none used twice; or a
+    ModelError naming the first problem."""
+    names = tuple(names)
+    if len(names) != n:
+        raise ModelError(f"{src}: {what} names: expected {n}, got {len(names)}")
+    for j, name in enumerate(names):
+        if _name_problem(name):
+            k = j + (2 if what == "link" else 1)
+            raise ModelError(f"{src}: {what} {k}: name: {_name_problem(name)}")
+    dup = next((x for x in names if names.count(x) > 1), None)
+    if dup is not None:
+        raise ModelError(f"{src}: {what} name {dup!r} is used twice")
+    return names
+
+
 def _where(source: str, j: int | None, name: str | None, fld: str) -> str:
     """'file: joint 3 (elbow): field' prefix for error messages."""
     parts = [source]
@@ -149,16 +166,8 @@ class Arm:
         if _name_problem(self.name):
             raise ModelError(f"{src}: name: {_name_problem(self.name)}")
         names = self.joint_names
-        names = tuple(f"joint{j + 1}" for j in range(n)) if names is None else tuple(names)
-        if len(names) != n:
-            raise ModelError(f"{src}: joint names: expected {n}, got {len(names)}")
-        for j, jname in enumerate(names):
-            if _name_problem(jname):
-                raise ModelError(f"{src}: joint {j + 1}: name: {_name_problem(jname)}")
-        dup = next((x for x in names if names.count(x) > 1), None)
-        if dup is not None:
-            raise ModelError(f"{src}: joint name {dup!r} is used twice")
-        set_(self, "joint_names", names)
+        names = tuple(f"joint{j + 1}" for j in range(n)) if names is None else names
+        set_(self, "joint_names", _checked_names(src, names, n, "joint"))
         set_(self, "axes", arr(axes, (n, 3), "axis"))
         set_(self, "c", arr(self.c, (n, 3), "c"))
         set_(self, "d", arr(self.d, (n, 3), "d"))
@@ -181,9 +190,10 @@ class Arm:
         default = tuple(f"link{j + 2}" for j in range(n))
         if links is None or tuple(links) == tuple(f"link{j + 2}" for j in range(len(links))):
             links = default  # the default names of any length: e.g. replace() of the axes
-        if len(links) != n:
-            raise ModelError(f"{src}: link names: expected {n}, got {len(links)}")
-        set_(self, "link_names", links)
+        set_(self, "link_names", _checked_names(src, links, n, "link"))
+        for fld in ("base_link", "tip_link"):
+            if _name_problem(getattr(self, fld)):
+                raise ModelError(f"{src}: {fld}: {_name_problem(getattr(self, fld))}")
         if not isinstance(self.units, Units):
             raise ModelError(f"{src}: units: expected zrp.Units, got {self.units!r}")
         set_(self, "origin", arr(self.origin, (3,), "origin"))
@@ -197,6 +207,7 @@ class Arm:
 
     def _check(self) -> None:
         src = self.source
+        floor = self.moment_scale()  # of the whole arm: once, not per joint
         for j in range(self.n):
             where = lambda fld, j=j: _where(src, j, self.joint_names[j], fld)  # noqa: E731
             norm = np.linalg.norm(self.axes[j])
@@ -214,7 +225,7 @@ class Arm:
             if np.abs(inertia - inertia.T).max() > 1e-12 * scale:
                 raise ModelError(f"{where('inertia')}: not symmetric: {inertia.tolist()}")
             moments = np.linalg.eigvalsh(inertia)
-            if moments[0] < -1e-12 * max(scale, self.moment_scale()):
+            if moments[0] < -1e-12 * max(scale, floor):
                 raise ModelError(
                     f"{where('inertia')}: not positive semi-definite, principal moments "
                     f"{moments.tolist()}"
