@@ -41,6 +41,10 @@ def run_pair(arm, perturbation, directory: Path) -> tuple[ValidationRun, set, se
     zrp.converters.save_model(changed, directory / "b.xml")
     run = validate([directory / "a.urdf", directory / "b.xml"], states=STATES, progress=False,
                    engines=ENGINES)
+    # every engine on both descriptions, every quantity: a cause found with an engine missing
+    # would prove less than it says
+    assert sorted(e.kind for e in run.engines) == sorted(ENGINES * 2)
+    assert not run.incomplete, run.incomplete
     # a change that moves neither torque nor pose (a mass centre of an arm that only
     # translates) leaves every engine agreeing: then there is nothing to explain
     moves = any(d.size > 0 for d in diff_arms(arm, changed).differences)

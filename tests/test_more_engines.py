@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from zrp.converters.robots import robot, robot_path
 from zrp.validation import registry
 from zrp.validation.compare import QUANTITIES, ValidationRun
+from zrp.validation.quantities import DERIVATIVES
 from zrp.validation.run import arm_effort_scale, compare_pair, evaluate
 from zrp.validation.states import state_set
 from zrp.validation.strategies import arms
@@ -38,8 +39,17 @@ def _run(tmp_path, capsys, *args) -> tuple[ValidationRun, str]:
         html.unescape((report / "index.html").read_text())
 
 
+#: the engines that differentiate their dynamics (the others compute no derivatives)
+DIFFERENTIATE = {"zrp", "pinocchio", "mujoco"}
+
+
 def _all_pairs_agree(run: ValidationRun, kinds: list[str]) -> None:
     assert [e.kind for e in run.engines] == kinds
+    # each engine compared on what it computes, stated here rather than read from the registry
+    for q, names in run.coverage.compared.items():
+        want = set(kinds) & DIFFERENTIATE if q in DERIVATIVES else set(kinds)
+        assert sorted(n.split("[")[0] for n in names) == sorted(want), q
+    assert set(run.coverage.compared) == set(QUANTITIES) and not run.incomplete
     # every pair of engines on every quantity both compute (the derivatives: those that list
     # them in the registry)
     assert len(run.comparisons) == sum(
@@ -117,6 +127,13 @@ def test_mjcf_of_the_ur5_and_panda_read_by_three_mjcf_parsers(tmp_path, capsys):
             "mujoco": f"MuJoCo's MJCF compiler on {name}.xml",
             "drake": f"Drake's MJCF parser on {name}.xml",
             "pinocchio": f"pinocchio.buildModelFromMJCF on {name}.xml"}
+        # and the adapters said so as they loaded it, each with its own parser
+        notes = run.models[0].notes
+        for said in (f"pinocchio[{name}.xml]: {name}.xml loaded directly by "
+                     "pinocchio.buildModelFromMJCF",
+                     f"drake[{name}.xml]: {name}.xml parsed by Drake's MJCF parser",
+                     f"mujoco[{name}.xml]: {name}.xml loaded directly by MuJoCo's"):
+            assert any(n.startswith(said) for n in notes), (said, notes)
 
 
 def _disagreements(arm, seed: int) -> list[str]:

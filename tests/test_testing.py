@@ -62,6 +62,13 @@ def test_matching_descriptions_pass_and_write_the_report(pytester):
     report = pytester.path / "reports" / "test_descriptions_agree"
     assert (report / "index.html").is_file() and (report / "run.json").is_file()
     result.stdout.fnmatch_lines(["zrp: reports in reports"])
+    # passed because the engines agreed, all of them, on everything: the same 120
+    # comparisons the 1% mass change below fails 54 of
+    from zrp.validation.compare import ValidationRun
+
+    run = ValidationRun.from_json((report / "run.json").read_text())
+    assert run.verdict == "agree" and len(run.comparisons) == 120 and not run.incomplete
+    assert sorted({e.kind for e in run.engines}) == ["mujoco", "pinocchio", "zrp"]
 
 
 def test_a_one_percent_mass_change_fails_naming_the_quantities(pytester):
