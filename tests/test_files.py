@@ -349,3 +349,23 @@ def test_the_working_directory_is_not_a_report_directory(tmp_path, capsys, monke
     assert main(["validate", "--report", ".", "--no-progress"]) == 2
     assert "working directory" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_without_an_atomic_exchange_a_report_is_made_and_replaced(tmp_path, monkeypatch):
+    """Where renameat2's exchange is missing (another kernel or file system), two renames
+    stand in: a first report (no old one to move aside) and a replaced one both come out
+    whole, with nothing left beside them."""
+    import errno
+
+    def no_exchange(a, b):
+        raise OSError(errno.ENOSYS, "renameat2 is not available")
+
+    monkeypatch.setattr(files, "_exchange", no_exchange)
+    report = tmp_path / "report"
+    files.replace_directory(report, {"index.html": "first", "run.json": "{}"})
+    assert (report / "index.html").read_text() == "first"
+    (report / "notes.txt").write_text("mine")
+    files.replace_directory(report, {"index.html": "second", "run.json": "{}"})
+    assert {p.name for p in report.iterdir()} == {"index.html", "run.json", "notes.txt"}
+    assert (report / "index.html").read_text() == "second"
+    assert [p.name for p in tmp_path.iterdir()] == ["report"]

@@ -240,7 +240,11 @@ def _swap_in(new: Path, directory: Path) -> None:
             # no atomic exchange on this system or file system: two renames, a short window
             old = directory.with_name(f".{directory.name[:32]}.zrp-old-{secrets.token_hex(4)}")
             with signals_held():
-                os.rename(directory, old)
+                try:
+                    os.rename(directory, old)
+                except FileNotFoundError:  # no old report to move aside
+                    os.rename(new, directory)
+                    return
                 os.rename(new, directory)
                 os.rename(old, new)
             return
