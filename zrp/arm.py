@@ -98,6 +98,40 @@ def _where(source: str, j: int | None, name: str | None, fld: str) -> str:
     return ": ".join(parts)
 
 
+def check_axis(where: str, axis: np.ndarray) -> None:
+    """A joint axis must be a unit vector (``where``: the message prefix naming the field)."""
+    norm = np.linalg.norm(axis)
+    if norm == 0.0:
+        raise ModelError(f"{where}: zero vector {axis.tolist()}")
+    if abs(norm - 1.0) > _UNIT_TOL:
+        raise ModelError(f"{where}: must be a unit vector, got {axis.tolist()} (norm {norm:.12g})")
+
+
+def check_mass(where, mass: float, inertia: np.ndarray, floor: float) -> None:
+    """A body's mass >= 0 and its inertia symmetric positive semi-definite, to round-off
+    judged against ``floor`` (the model's :meth:`Arm.moment_scale`); ``where(field)`` gives the
+    message prefix."""
+    if mass < 0:
+        raise ModelError(f"{where('mass')}: must be >= 0, got {float(mass)!r}")
+    scale = max(np.abs(inertia).max(), 1e-300)
+    if np.abs(inertia - inertia.T).max() > 1e-12 * scale:
+        raise ModelError(f"{where('inertia')}: not symmetric: {inertia.tolist()}")
+    moments = np.linalg.eigvalsh(inertia)
+    if moments[0] < -1e-12 * max(scale, floor):
+        raise ModelError(
+            f"{where('inertia')}: not positive semi-definite, principal moments "
+            f"{moments.tolist()}"
+        )
+
+
+def triangle_violation(inertia: np.ndarray, floor: float) -> tuple[float, float, float] | None:
+    """The principal moments of ``inertia`` if they violate A + B >= C beyond round-off."""
+    a, b, c = np.linalg.eigvalsh(inertia)
+    if a + b < c - _TRIANGLE_RTOL * max(a + b + c, 1e-3 * floor):
+        return a, b, c
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class Arm:
     """A serial manipulator in the (extended) zero reference position description.
@@ -210,26 +244,8 @@ class Arm:
         floor = self.moment_scale()  # of the whole arm: once, not per joint
         for j in range(self.n):
             where = lambda fld, j=j: _where(src, j, self.joint_names[j], fld)  # noqa: E731
-            norm = np.linalg.norm(self.axes[j])
-            if norm == 0.0:
-                raise ModelError(f"{where('axis')}: zero vector {self.axes[j].tolist()}")
-            if abs(norm - 1.0) > _UNIT_TOL:
-                raise ModelError(
-                    f"{where('axis')}: must be a unit vector, got {self.axes[j].tolist()} "
-                    f"(norm {norm:.12g})"
-                )
-            if self.mass[j] < 0:
-                raise ModelError(f"{where('mass')}: must be >= 0, got {float(self.mass[j])!r}")
-            inertia = self.inertia[j]
-            scale = max(np.abs(inertia).max(), 1e-300)
-            if np.abs(inertia - inertia.T).max() > 1e-12 * scale:
-                raise ModelError(f"{where('inertia')}: not symmetric: {inertia.tolist()}")
-            moments = np.linalg.eigvalsh(inertia)
-            if moments[0] < -1e-12 * max(scale, floor):
-                raise ModelError(
-                    f"{where('inertia')}: not positive semi-definite, principal moments "
-                    f"{moments.tolist()}"
-                )
+            check_axis(where("axis"), self.axes[j])
+            check_mass(where, self.mass[j], self.inertia[j], floor)
             if self.distal[j] and not self.prismatic[j]:
                 raise ModelError(f"{where('collar')}: only prismatic joints have a collar")
             lower, upper = self.limits[j]
@@ -262,9 +278,9 @@ class Arm:
         out = []
         floor = self.moment_scale()
         for j in range(self.n):
-            moments = np.linalg.eigvalsh(self.inertia[j])
-            a, b, c = moments
-            if a + b < c - _TRIANGLE_RTOL * max(moments.sum(), 1e-3 * floor):
+            bad = triangle_violation(self.inertia[j], floor)
+            if bad is not None:
+                a, b, c = bad
                 out.append(
                     f"{self.source}: joint {j + 1} ({self.joint_names[j]}): inertia of link "
                     f"{j + 2} violates the triangle inequality: principal moments "
