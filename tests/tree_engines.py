@@ -1,0 +1,118 @@
+"""MuJoCo and Pinocchio models built directly from a robot's numbers (no converter involved).
+
+Every link's frame is base-aligned at the zero position and sits at its joint's centre; a
+floating base is MuJoCo's free joint and Pinocchio's free flyer. The two libraries then compute
+from their own models; :func:`to_pinocchio` and :func:`from_pinocchio` are the mapping between
+zrp's (MuJoCo's) floating-base coordinates and Pinocchio's, as the README states it.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from zrp.robot import Robot
+
+
+def _full(inertia: np.ndarray) -> list[float]:
+    I = inertia  # noqa: E741
+    return [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+
+
+def mujoco_model(robot: Robot) -> mujoco.MjModel:
+    """The robot as a MuJoCo model, constraints and passive forces off, its gravity."""
+    spec = mujoco.MjSpec()
+    spec.option.gravity = np.asarray(robot.gravity, float)
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    spec.compiler.balanceinertia = False
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    world = spec.worldbody
+    if robot.floating:
+        base = world.add_body(name=robot.base_link)
+        base.add_freejoint(name="root")
+        base.mass = max(robot.base_mass, 1e-9)
+        base.ipos = robot.base_com
+        base.fullinertia = _full(robot.base_inertia)
+        base.explicitinertial = True
+    else:
+        base = world
+    bodies = []
+    for j in range(robot.n):
+        p = int(robot.parents[j])
+        parent = base if p < 0 else bodies[p]
+        origin = np.zeros(3) if p < 0 else robot.centres[p]
+        body = parent.add_body(name=robot.link_names[j], pos=robot.centres[j] - origin)
+        kind = mujoco.mjtJoint.mjJNT_SLIDE if robot.prismatic[j] else mujoco.mjtJoint.mjJNT_HINGE
+        body.add_joint(name=robot.joint_names[j], type=kind, axis=robot.axes[j])
+        body.mass = robot.mass[j]
+        body.ipos = robot.com[j] - robot.centres[j]
+        body.fullinertia = _full(robot.inertia[j])
+        body.explicitinertial = True
+        bodies.append(body)
+    return spec.compile()
+
+
+def pinocchio_model(robot: Robot) -> pin.Model:
+    """The robot as a Pinocchio model (free flyer for a floating base), its gravity."""
+    model = pin.Model()
+    model.gravity = pin.Motion(np.asarray(robot.gravity, float), np.zeros(3))
+    root = 0
+    if robot.floating:
+        root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
+        model.appendBodyToJoint(root, pin.Inertia(robot.base_mass, robot.base_com,
+                                                  robot.base_inertia), pin.SE3.Identity())
+    ids = []
+    for j in range(robot.n):
+        p = int(robot.parents[j])
+        parent = root if p < 0 else ids[p]
+        origin = np.zeros(3) if p < 0 else robot.centres[p]
+        joint = (pin.JointModelPrismaticUnaligned(robot.axes[j]) if robot.prismatic[j]
+                 else pin.JointModelRevoluteUnaligned(robot.axes[j]))
+        jid = model.addJoint(parent, joint, pin.SE3(np.eye(3), robot.centres[j] - origin),
+                             robot.joint_names[j])
+        model.appendBodyToJoint(jid, pin.Inertia(robot.mass[j], robot.com[j] - robot.centres[j],
+                                                 robot.inertia[j]), pin.SE3.Identity())
+        ids.append(jid)
+    return model
+
+
+def quat_matrix(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (w, x, y, z)."""
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, np.asarray(quat, float) / np.linalg.norm(quat))
+    return m.reshape(3, 3)
+
+
+def to_pinocchio(robot: Robot, q, v, a):
+    """zrp's (MuJoCo's) q, v, a as Pinocchio's: quaternion (x, y, z, w); base velocity and
+    acceleration in base axes, spatial (Pinocchio's a is the derivative of its body-frame v:
+    the origin's acceleration in base axes less omega x v)."""
+    q, v, a = (np.array(x, float) for x in (q, v, a))
+    if not robot.floating:
+        return q, v, a
+    R = quat_matrix(q[3:7])
+    qp = np.concatenate([q[:3], q[4:7], q[3:4], q[7:]])
+    vp = v.copy()
+    ap = a.copy()
+    vp[:3] = R.T @ v[:3]
+    ap[:3] = R.T @ a[:3] - np.cross(v[3:6], vp[:3])
+    return qp, vp, ap
+
+
+def force_from_pinocchio(robot: Robot, q, tau):
+    """Pinocchio's generalized force (base force in base axes) in zrp's (world axes)."""
+    tau = np.array(tau, float)
+    if robot.floating:
+        tau[:3] = quat_matrix(q[3:7]) @ tau[:3]
+    return tau
+
+
+def matrix_from_pinocchio(robot: Robot, q, M):
+    """Pinocchio's mass matrix in zrp's coordinates: T^T M T with T = diag(R^T, 1)."""
+    M = np.array(M, float)
+    if robot.floating:
+        T = np.eye(robot.nv)
+        T[:3, :3] = quat_matrix(q[3:7]).T
+        M = T.T @ M @ T
+    return M
