@@ -20,6 +20,16 @@ def _full(inertia: np.ndarray) -> list[float]:
     return [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
 
 
+def _inertial(body, mass: float, com: np.ndarray, inertia: np.ndarray) -> None:
+    """A body's mass properties; a massless body is given none (MuJoCo refuses a zero
+    fullinertia, and a body without an inertial is massless)."""
+    if mass > 0:
+        body.mass = mass
+        body.ipos = com
+        body.fullinertia = _full(inertia)
+        body.explicitinertial = True
+
+
 def mujoco_model(robot: Robot) -> mujoco.MjModel:
     """The robot as a MuJoCo model, constraints and passive forces off, its gravity."""
     spec = mujoco.MjSpec()
@@ -28,15 +38,10 @@ def mujoco_model(robot: Robot) -> mujoco.MjModel:
     spec.compiler.balanceinertia = False
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     world = spec.worldbody
+    base = world.add_body(name=robot.base_link)
     if robot.floating:
-        base = world.add_body(name=robot.base_link)
         base.add_freejoint(name="root")
-        base.mass = max(robot.base_mass, 1e-9)
-        base.ipos = robot.base_com
-        base.fullinertia = _full(robot.base_inertia)
-        base.explicitinertial = True
-    else:
-        base = world
+    _inertial(base, robot.base_mass, robot.base_com, robot.base_inertia)
     bodies = []
     for j in range(robot.n):
         p = int(robot.parents[j])
@@ -45,10 +50,7 @@ def mujoco_model(robot: Robot) -> mujoco.MjModel:
         body = parent.add_body(name=robot.link_names[j], pos=robot.centres[j] - origin)
         kind = mujoco.mjtJoint.mjJNT_SLIDE if robot.prismatic[j] else mujoco.mjtJoint.mjJNT_HINGE
         body.add_joint(name=robot.joint_names[j], type=kind, axis=robot.axes[j])
-        body.mass = robot.mass[j]
-        body.ipos = robot.com[j] - robot.centres[j]
-        body.fullinertia = _full(robot.inertia[j])
-        body.explicitinertial = True
+        _inertial(body, robot.mass[j], robot.com[j] - robot.centres[j], robot.inertia[j])
         bodies.append(body)
     return spec.compile()
 
@@ -60,8 +62,8 @@ def pinocchio_model(robot: Robot) -> pin.Model:
     root = 0
     if robot.floating:
         root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
-        model.appendBodyToJoint(root, pin.Inertia(robot.base_mass, robot.base_com,
-                                                  robot.base_inertia), pin.SE3.Identity())
+    model.appendBodyToJoint(root, pin.Inertia(robot.base_mass, robot.base_com,
+                                              robot.base_inertia), pin.SE3.Identity())
     ids = []
     for j in range(robot.n):
         p = int(robot.parents[j])

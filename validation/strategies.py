@@ -17,6 +17,7 @@ import numpy as np
 from hypothesis import strategies as st
 
 from zrp.arm import Arm
+from zrp.robot import Frame, Robot
 
 _FINITE = {"allow_nan": False, "allow_infinity": False}
 
@@ -129,4 +130,67 @@ def arms(
         gravity=g,
         hand_axial=axial,
         hand_transverse=transverse,
+    )
+
+
+@st.composite
+def parent_arrays(draw, n: int) -> list[int]:
+    """Parents of n joints in depth-first order: each joint hangs from a joint on the path
+    from the base to the joint before it (-1: the base), so the order is MuJoCo's and
+    Pinocchio's."""
+    parents = [-1]
+    for j in range(1, n):
+        path = [j - 1]
+        while path[-1] >= 0:
+            path.append(parents[path[-1]])
+        parents.append(draw(st.sampled_from(path)))
+    return parents[:n]
+
+
+@st.composite
+def trees(
+    draw,
+    min_joints: int = 1,
+    max_joints: int = 8,
+    joint_types: str = "RP",
+    floating: bool | None = None,
+    massless: bool = True,
+    gravity: bool | None = None,
+) -> Robot:
+    """A random physically valid SI robot: a branching tree, fixed or floating base.
+
+    Args:
+        min_joints, max_joints: number of joints (the floating base not counted).
+        joint_types: "R", "P" or "RP" (mixed).
+        floating: the base floats (True), is fixed (False), or either (None).
+        massless: whether some links (never all, and never the base of a floating robot) may
+            be massless, as virtual links between joints are in real files.
+        gravity: as in :func:`arms`.
+    """
+    n = draw(st.integers(min_joints, max_joints))
+    parents = draw(parent_arrays(n))
+    axes = np.array([draw(unit_vectors()) for _ in range(n)])
+    vec = st.lists(st.floats(-0.5, 0.5, **_FINITE), min_size=3, max_size=3)
+    centres = np.array([draw(vec) for _ in range(n)])
+    com = centres + 0.5 * np.array([draw(vec) for _ in range(n)])
+    mass = np.array([10.0 ** draw(st.floats(-2.0, 1.0, **_FINITE)) for _ in range(n)])
+    if massless and n > 1:
+        mass *= np.array([draw(st.sampled_from([1.0, 1.0, 1.0, 0.0])) for _ in range(n)])
+        for leaf in set(range(n)) - set(parents):  # every joint moves some mass: H > 0
+            mass[leaf] = mass[leaf] or 1.0
+    inertia = np.array([draw(inertias(max(mass[j], 1e-300), 0.2)) if mass[j] else np.zeros((3, 3))
+                        for j in range(n)])
+    prismatic = np.array([draw(st.sampled_from(sorted(joint_types))) == "P" for _ in range(n)])
+    is_floating = draw(st.booleans()) if floating is None else floating
+    base_mass = 10.0 ** draw(st.floats(-1.0, 1.0, **_FINITE))
+    with_gravity = draw(st.booleans()) if gravity is None else gravity
+    g = 9.80665 * draw(unit_vectors()) if with_gravity else np.zeros(3)
+    leaf = n - 1
+    tool = Frame("tool", f"link{leaf + 1}", np.array(draw(vec)), draw(rotations()))
+    return Robot(
+        parents=parents, axes=axes, centres=centres, prismatic=prismatic, mass=mass, com=com,
+        inertia=inertia, joint_names=tuple(f"j{k + 1}" for k in range(n)),
+        base_mass=base_mass, base_com=np.array(draw(vec)) * 0.2,
+        base_inertia=draw(inertias(base_mass, 0.3)), floating=is_floating, frames=(tool,),
+        gravity=g, name=f"tree-{n}{''.join('P' if p else 'R' for p in prismatic)}",
     )

@@ -30,6 +30,7 @@ from .arm import Arm
 from .errors import IKError, ModelError, NonPhysicalInertiaWarning, StateError
 from .formats import load, save
 from .io import dump, dumps, loads
+from .robot import Frame, Robot
 from .units import SI, Units
 
 __version__ = "0.1.0"
@@ -51,9 +52,17 @@ from .kinematics import forward_kinematics, joint_frames, link_poses, tool_pose
 from .regressor import base_parameters, inertial_parameters, regressor
 from .simulate import SimulationResult, sampled_torque, simulate
 from .trajectory import hand_trajectory
+from .trees import (
+    center_of_mass,
+    center_of_mass_jacobian,
+    centroidal_momentum_matrix,
+    frame_jacobian,
+    frame_poses,
+)
 
 __all__ = [
-    "Arm", "IKError", "ModelError", "NonPhysicalInertiaWarning", "SI", "StateError", "Units",
+    "Arm", "Frame", "Robot", "IKError", "ModelError", "NonPhysicalInertiaWarning", "SI",
+    "StateError", "Units",
     "dump", "dumps", "examples", "load", "loads", "save",
     "bias_forces", "forward_dynamics", "mass_matrix", "mass_matrix_and_bias",
     "forward_dynamics_derivatives", "inverse_dynamics_derivatives",
@@ -63,6 +72,8 @@ __all__ = [
     "jacobian", "jacobian_dot", "forward_kinematics", "joint_frames", "link_poses", "tool_pose",
     "base_parameters", "inertial_parameters", "regressor",
     "SimulationResult", "sampled_torque", "simulate", "hand_trajectory",
+    "center_of_mass", "center_of_mass_jacobian", "centroidal_momentum_matrix", "frame_jacobian",
+    "frame_poses",
 ]
 
 # A source checkout keeps converters/ and validation/ beside zrp/; installed, pyproject.toml maps

@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 
+from . import trees
 from ._jit import (
     all_finite,
     are_states,
@@ -47,6 +48,7 @@ from .arguments import dynamics_arguments, joint_array
 from .arm import Arm
 from .articulated import _articulated_batch, _composite_rigid_body_batch
 from .errors import StateError
+from .robot import Robot
 from .spatial import cross, dot, rotate, rotate_t, rotation
 
 # An LDL^T pivot D_k below this fraction of H_kk means H is not (numerically) positive
@@ -656,6 +658,9 @@ def mass_matrix_and_bias(
     >>> H.shape, bool(abs(H - H.T).max() == 0.0)
     ((6, 6), True)
     """
+    if type(arm) is Robot:
+        return (trees.mass_matrix(arm, q),
+                trees.bias_forces(arm, q, qd, gravity=gravity, hand_wrench=hand_wrench))
     q = joint_array(arm, q, "q")
     qd = joint_array(arm, qd, "qd")
     batch, (qf, qdf), g, w = dynamics_arguments(arm, [q, qd], gravity, hand_wrench)
@@ -696,6 +701,8 @@ def mass_matrix(arm: Arm, q: np.ndarray) -> np.ndarray:
     >>> round(float(H[5, 5]), 6)  # the wrist's own inertia about its axis, lb-in-s^2
     0.01
     """
+    if type(arm) is Robot:
+        return trees.mass_matrix(arm, q)
     q = joint_array(arm, q, "q")
     batch, (qf,), _, _ = dynamics_arguments(arm, [q])
     count = qf.shape[0]
@@ -737,6 +744,8 @@ def bias_forces(
     >>> round(float(h[0]), 9)  # no gravity torque about the vertical waist axis
     0.0
     """
+    if type(arm) is Robot:
+        return trees.bias_forces(arm, q, qd, gravity=gravity, hand_wrench=hand_wrench)
     q = joint_array(arm, q, "q")
     qd = joint_array(arm, qd, "qd")
     batch, (qf, qdf), g, w = dynamics_arguments(arm, [q, qd], gravity, hand_wrench)
@@ -795,6 +804,9 @@ def forward_dynamics(
     >>> bool(np.abs(zrp.forward_dynamics(arm, q, q, h)).max() < 1e-12)  # static equilibrium
     True
     """
+    if type(arm) is Robot:
+        return trees.forward_dynamics(arm, q, qd, tau, gravity=gravity, hand_wrench=hand_wrench,
+                                      method=method)
     method = _forward_method(arm, method)
     floats, flags, n = packed_model(arm)
     if gravity is None and hand_wrench is None and are_states(q, qd, tau):

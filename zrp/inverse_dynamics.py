@@ -41,6 +41,7 @@ import math
 
 import numpy as np
 
+from . import trees
 from ._jit import (
     all_finite,
     are_states,
@@ -56,6 +57,7 @@ from ._jit import (
 from .arguments import dynamics_arguments, joint_array, vector_array
 from .arm import Arm
 from .kinematics import forward_kinematics
+from .robot import Robot
 from .rotation import rotation_matrix
 from .spatial import compose, cross, dot, rotate, rotate_t, rotation
 
@@ -418,6 +420,8 @@ def inverse_dynamics(arm: Arm, q, qd, qdd, *, gravity=None, hand_wrench=None) ->
     (about 3 us for 6 joints, against ~15 us through the general argument handling); any
     other input takes the general path, and bad values give the same errors either way.
     """
+    if type(arm) is Robot:
+        return trees.inverse_dynamics(arm, q, qd, qdd, gravity=gravity, hand_wrench=hand_wrench)
     floats, flags, n = packed_model(arm)
     if gravity is None and hand_wrench is None and are_states(q, qd, qdd):
         tau = np.empty(n)

@@ -14,19 +14,44 @@ generalized forces of size ``robot.nv``, any leading batch shape.
 
 from __future__ import annotations
 
+import warnings
+import weakref
+
 import numpy as np
 
 from ._jit import run_batch
 from .arguments import _check_range as check_range
 from .arguments import broadcast, kernel_array, vector_array
+from .arm import Arm
 from .errors import StateError
 from .kernels.tree_dynamics import aba_batch, crba_batch, paper_batch, rnea_batch
+from .kernels.tree_kinematics import centroidal_batch, frames_batch, jacobians_batch
 from .kernels.tree_model import packed
 from .robot import Robot
 
 #: forward-dynamics methods: the O(n) articulated-body recursion, or the paper's H and C + g
-#: solved by a factorisation that keeps the tree's sparsity
-METHODS = ("articulated", "paper")
+#: solved by a factorisation that keeps the tree's sparsity ("auto": the recursion)
+METHODS = ("auto", "articulated", "paper")
+
+_ROBOTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def as_robot(model: Robot | Arm) -> Robot:
+    """``model`` itself, or an arm as a tree (:meth:`Robot.from_arm`, made once per arm)."""
+    if type(model) is Robot:
+        return model
+    if not isinstance(model, Arm):
+        raise TypeError(f"expected a zrp.Robot or a zrp.Arm, got {type(model).__name__}")
+    robot = _ROBOTS.get(model)
+    if robot is None:
+        robot = _ROBOTS[model] = Robot.from_arm(model)
+    return robot
+
+
+def _no_hand(hand_wrench) -> None:
+    if hand_wrench is not None:
+        raise StateError("hand_wrench: a robot has no single hand; external forces on a "
+                         "robot's frames are not supported yet (an arm takes hand_wrench)")
 
 
 def coordinates(robot: Robot, value, name: str, size: int) -> np.ndarray:
@@ -60,7 +85,7 @@ def _states(robot: Robot, *arrays_and_names, gravity=None):
     return batch, flat, g_rows
 
 
-def inverse_dynamics(robot: Robot, q, v, a, *, gravity=None) -> np.ndarray:
+def inverse_dynamics(robot: Robot, q, v, a, *, gravity=None, hand_wrench=None) -> np.ndarray:
     """Generalized forces giving accelerations ``a`` at (q, v): the star-form recursion of
     section 3 on the tree (eqs 17-29, 40-44), MuJoCo's ``mj_inverse`` without passive forces.
 
@@ -73,6 +98,8 @@ def inverse_dynamics(robot: Robot, q, v, a, *, gravity=None) -> np.ndarray:
         ``(..., nv)``: a floating base's force (world axes) and moment (base axes) on the base
         origin, then the joints' torques and forces.
     """
+    robot = as_robot(robot)
+    _no_hand(hand_wrench)
     batch, (q, v, a), g = _states(robot, (q, "q", robot.nq), (v, "v", robot.nv),
                                   (a, "a", robot.nv), gravity=gravity)
     floats, ints = packed(robot)
@@ -81,15 +108,18 @@ def inverse_dynamics(robot: Robot, q, v, a, *, gravity=None) -> np.ndarray:
     return tau.reshape(batch + (robot.nv,))
 
 
-def bias_forces(robot: Robot, q, v, *, gravity=None) -> np.ndarray:
+def bias_forces(robot: Robot, q, v, *, gravity=None, hand_wrench=None) -> np.ndarray:
     """C(q, v) v + g(q): :func:`inverse_dynamics` at zero acceleration (MuJoCo's
     ``qfrc_bias``, Pinocchio's ``nonLinearEffects``)."""
-    return inverse_dynamics(robot, q, v, np.zeros(robot.nv), gravity=gravity)
+    robot = as_robot(robot)
+    return inverse_dynamics(robot, q, v, np.zeros(robot.nv), gravity=gravity,
+                            hand_wrench=hand_wrench)
 
 
 def mass_matrix(robot: Robot, q) -> np.ndarray:
     """The joint-space inertia H(q), ``(..., nv, nv)``, by composite rigid bodies (MuJoCo's
     ``mj_fullM``)."""
+    robot = as_robot(robot)
     batch, (q,), _ = _states(robot, (q, "q", robot.nq))
     floats, ints = packed(robot)
     H = np.empty((len(q), robot.nv, robot.nv))
@@ -97,22 +127,28 @@ def mass_matrix(robot: Robot, q) -> np.ndarray:
     return H.reshape(batch + (robot.nv, robot.nv))
 
 
-def forward_dynamics(robot: Robot, q, v, tau, *, gravity=None,
-                     method: str = "articulated") -> np.ndarray:
+def forward_dynamics(robot: Robot, q, v, tau, *, gravity=None, hand_wrench=None,
+                     method: str = "auto") -> np.ndarray:
     """Accelerations under generalized forces ``tau`` at (q, v), ``(..., nv)``.
 
     Args:
-        method: ``"articulated"``, Featherstone's articulated-body recursion, O(n); or
-            ``"paper"``, section 4's method: H and C + g (eqs 39-44), then H = L^T D L with
-            the tree's sparsity.
+        method: ``"articulated"`` (or ``"auto"``), Featherstone's articulated-body
+            recursion, O(n); or ``"paper"``, section 4's method: H and C + g (eqs 39-44),
+            then H = L^T D L with the tree's sparsity.
     """
+    if method == "crb":
+        warnings.warn('method="crb" is now method="paper" (the paper\'s H and C + g solved '
+                      'by L^T D L)', DeprecationWarning, stacklevel=3)
+        method = "paper"
     if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+        raise StateError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    robot = as_robot(robot)
+    _no_hand(hand_wrench)
     batch, (q, v, tau), g = _states(robot, (q, "q", robot.nq), (v, "v", robot.nv),
                                     (tau, "tau", robot.nv), gravity=gravity)
     floats, ints = packed(robot)
     qdd = np.empty_like(v)
-    if method == "articulated":
+    if method != "paper":
         run_batch(aba_batch, (floats, ints, q, v, tau, g, qdd), len(q))
     else:
         H = np.empty((robot.nv, robot.nv))
@@ -120,3 +156,104 @@ def forward_dynamics(robot: Robot, q, v, tau, *, gravity=None,
         if failed >= 0:
             raise StateError(f"the mass matrix is not positive definite at state {failed}")
     return qdd.reshape(batch + (robot.nv,))
+
+
+# ------------------------------------------------------------------------------------------
+# kinematics
+# ------------------------------------------------------------------------------------------
+
+
+def frame_rows(robot: Robot, names) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kernels' rows (link, offset from the link's O in its axes, rotation row major) of
+    the frames or links called ``names``; a link without a frame of its name has its frame at
+    its joint's centre in base axes (the base link's is the base frame)."""
+    links, offsets, rotations = [], [], []
+    frames = {f.name: f for f in robot.frames}
+    for name in names:
+        f = frames.get(name)
+        if f is None:
+            j = robot.link_index(name)  # a ModelError listing the links if it is none
+            links.append(j)
+            offsets.append(np.zeros(3))
+            rotations.append(np.eye(3).ravel())
+            continue
+        j = robot.link_index(f.link)
+        centre = robot.centres[j] if j >= 0 else np.zeros(3)
+        links.append(j)
+        offsets.append(f.position - centre)
+        rotations.append(np.asarray(f.rotation, float).ravel())
+    return (np.array(links, dtype=np.int64), np.array(offsets, float).reshape(-1, 3),
+            np.array(rotations, float).reshape(-1, 9))
+
+
+def _names(robot: Robot, frames) -> tuple[list[str], bool]:
+    if frames is None:
+        return [f.name for f in robot.frames], False
+    if isinstance(frames, str):
+        return [frames], True
+    return list(frames), False
+
+
+def frame_poses(robot: Robot, q, frames=None) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations ``(..., k, 3, 3)`` and origins ``(..., k, 3)`` of frames in world axes (eq 3
+    on the tree).
+
+    Args:
+        frames: a frame or link name (then no ``k`` axis), a list of them, or None for every
+            frame in ``robot.frames``.
+    """
+    names, single = _names(robot, frames)
+    robot = as_robot(robot)
+    batch, (q,), _ = _states(robot, (q, "q", robot.nq))
+    floats, ints = packed(robot)
+    links, offsets, rotations = frame_rows(robot, names)
+    R = np.empty((len(q), len(names), 9))
+    p = np.empty((len(q), len(names), 3))
+    run_batch(frames_batch, (floats, ints, links, offsets, rotations, q, R, p), len(q))
+    R = R.reshape(batch + (len(names), 3, 3))
+    p = p.reshape(batch + (len(names), 3))
+    return (R[..., 0, :, :], p[..., 0, :]) if single else (R, p)
+
+
+def frame_jacobian(robot: Robot, q, frames=None) -> np.ndarray:
+    """Jacobians of frame origins, ``(..., k, 6, nv)`` (see :func:`frame_poses` for
+    ``frames``): rows the origin's velocity then the angular velocity, world axes (eq 4a)."""
+    names, single = _names(robot, frames)
+    robot = as_robot(robot)
+    batch, (q,), _ = _states(robot, (q, "q", robot.nq))
+    floats, ints = packed(robot)
+    links, offsets, _ = frame_rows(robot, names)
+    J = np.empty((len(q), len(names), 6, robot.nv))
+    run_batch(jacobians_batch, (floats, ints, links, offsets, q, J), len(q))
+    J = J.reshape(batch + (len(names), 6, robot.nv))
+    return J[..., 0, :, :] if single else J
+
+
+def _centroidal(robot: Robot, q):
+    robot = as_robot(robot)
+    batch, (q,), _ = _states(robot, (q, "q", robot.nq))
+    floats, ints = packed(robot)
+    com = np.empty((len(q), 3))
+    Jc = np.empty((len(q), 3, robot.nv))
+    Ag = np.empty((len(q), 6, robot.nv))
+    run_batch(centroidal_batch, (floats, ints, q, com, Jc, Ag), len(q))
+    return (com.reshape(batch + (3,)), Jc.reshape(batch + (3, robot.nv)),
+            Ag.reshape(batch + (6, robot.nv)))
+
+
+def center_of_mass(robot: Robot, q) -> np.ndarray:
+    """The whole robot's mass centre (the base link included) in world coordinates,
+    ``(..., 3)`` (MuJoCo's ``subtree_com`` of the base body, Pinocchio's ``com``)."""
+    return _centroidal(robot, q)[0]
+
+
+def center_of_mass_jacobian(robot: Robot, q) -> np.ndarray:
+    """d com / d v, ``(..., 3, nv)`` (Pinocchio's ``jacobianCenterOfMass``)."""
+    return _centroidal(robot, q)[1]
+
+
+def centroidal_momentum_matrix(robot: Robot, q) -> np.ndarray:
+    """A_g(q), ``(..., 6, nv)``: A_g v is the linear momentum, then the angular momentum
+    about the mass centre, in world axes (Pinocchio's ``ccrba``, Orin and Goswami's
+    centroidal momentum matrix)."""
+    return _centroidal(robot, q)[2]

@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 
 from .._jit import kernel
-from ..spatial import cross, dot, rotate, rotate_t, rotation
+from ..spatial import compose, cross, dot, rotate, rotate_t, rotation
 
 
 @kernel
@@ -190,3 +190,33 @@ def inward_forces(parent, prismatic, u, R, L, F, T, tau, off):
         p = parent[j]
         add3(F, p, fx, fy, fz)
         add3(T, p, nx, ny, nz)
+
+
+@kernel
+def base_pose(floating, q, RA, PA, n):
+    """Row n (the base link's) of the absolute rotations RA and positions PA: the free joint's
+    (q[0:3], quaternion q[3:7]) or the world frame for a fixed base."""
+    if floating:
+        Rb = quaternion_rotation(q, 3)
+        for m in range(9):
+            RA[n, m] = Rb[m]
+        set3(PA, n, q[0], q[1], q[2])
+    else:
+        for m in range(9):
+            RA[n, m] = 1.0 if m % 4 == 0 else 0.0
+        set3(PA, n, 0.0, 0.0, 0.0)
+
+
+@kernel
+def outward_poses(parent, R, L, RA, PA):
+    """Every link's absolute rotation RA[j] = RA[parent] R[j] (eq 3 on a tree) and the world
+    position PA[j] = PA[parent] + RA[parent] L[j] of its O_j, from the base link's (row -1)
+    outward."""
+    for j in range(parent.shape[0]):
+        p = parent[j]
+        Rp = RA[p]
+        Rj = compose(Rp, R[j])
+        for m in range(9):
+            RA[j, m] = Rj[m]
+        x, y, z = rotate(Rp, L[j, 0], L[j, 1], L[j, 2])
+        set3(PA, j, PA[p, 0] + x, PA[p, 1] + y, PA[p, 2] + z)
