@@ -19,12 +19,19 @@ import weakref
 
 import numpy as np
 
-from ._jit import run_batch
+from ._jit import are_states, run_batch
 from .arguments import _check_range as check_range
 from .arguments import broadcast, kernel_array, vector_array
 from .arm import Arm
 from .errors import StateError
-from .kernels.tree_dynamics import aba_batch, crba_batch, paper_batch, rnea_batch
+from .kernels.tree_dynamics import (
+    aba_batch,
+    aba_one,
+    crba_batch,
+    paper_batch,
+    rnea_batch,
+    rnea_one,
+)
 from .kernels.tree_kinematics import centroidal_batch, frames_batch, jacobians_batch
 from .kernels.tree_model import packed
 from .robot import Robot
@@ -99,10 +106,14 @@ def inverse_dynamics(robot: Robot, q, v, a, *, gravity=None, hand_wrench=None) -
         origin, then the joints' torques and forces.
     """
     robot = as_robot(robot)
+    floats, ints = packed(robot)
+    if gravity is None and hand_wrench is None and are_states(q, v, a):
+        tau = np.empty(robot.nv)
+        if rnea_one(floats, ints, q, v, a, tau):  # one state: one compiled call
+            return tau
     _no_hand(hand_wrench)
     batch, (q, v, a), g = _states(robot, (q, "q", robot.nq), (v, "v", robot.nv),
                                   (a, "a", robot.nv), gravity=gravity)
-    floats, ints = packed(robot)
     tau = np.empty_like(v)
     run_batch(rnea_batch, (floats, ints, q, v, a, g, tau), len(q))
     return tau.reshape(batch + (robot.nv,))
@@ -143,10 +154,14 @@ def forward_dynamics(robot: Robot, q, v, tau, *, gravity=None, hand_wrench=None,
     if method not in METHODS:
         raise StateError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     robot = as_robot(robot)
+    floats, ints = packed(robot)
+    if method != "paper" and gravity is None and hand_wrench is None and are_states(q, v, tau):
+        qdd = np.empty(robot.nv)
+        if aba_one(floats, ints, q, v, tau, qdd):
+            return qdd
     _no_hand(hand_wrench)
     batch, (q, v, tau), g = _states(robot, (q, "q", robot.nq), (v, "v", robot.nv),
                                     (tau, "tau", robot.nv), gravity=gravity)
-    floats, ints = packed(robot)
     qdd = np.empty_like(v)
     if method != "paper":
         run_batch(aba_batch, (floats, ints, q, v, tau, g, qdd), len(q))

@@ -23,7 +23,8 @@ import math
 
 import numpy as np
 
-from .._jit import kernel, row
+from .._jit import in_range, kernel, row
+from ..arm import MAX_MAGNITUDE
 from ..spatial import cross, dot, rotate, rotate_t
 from .passes import (
     inward_forces,
@@ -49,10 +50,11 @@ def base_views(base):
 
 
 @kernel
-def rnea_state(floats, ints, q, qd, qdd, g, tau, ws):
-    """tau for one state (rows of q, qd, qdd, tau; g the gravity (3,)), with the workspace
-    ``ws`` of :func:`zrp.kernels.tree_model.workspace`."""
-    parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = unpack(floats, ints)
+def rnea_state(model, q, qd, qdd, g, tau, ws):
+    """tau for one state (rows of q, qd, qdd, tau; g the gravity (3,)) of the unpacked
+    ``model`` (:func:`zrp.kernels.tree_model.unpack`), with the workspace ``ws`` of
+    :func:`zrp.kernels.tree_model.workspace`."""
+    parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = model
     R, L, W, AL, A, V, F, T = ws
     n = u.shape[0]
     if floating:
@@ -93,9 +95,10 @@ def rnea_state(floats, ints, q, qd, qdd, g, tau, ws):
 @kernel
 def rnea_batch(floats, ints, q, qd, qdd, g, tau, start, stop):
     """:func:`rnea_state` over the states start..stop-1 (``g``: one row or one per state)."""
-    ws = workspace((ints.shape[0] - 1) // 2)
+    model = unpack(floats, ints)  # once: taking the arrays apart costs more than a state
+    ws = workspace(model[3].shape[0])
     for i in range(start, stop):
-        rnea_state(floats, ints, q[i], qd[i], qdd[i], row(g, i), tau[i], ws)
+        rnea_state(model, q[i], qd[i], qdd[i], row(g, i), tau[i], ws)
 
 
 # ------------------------------------------------------------------------------------------
@@ -181,9 +184,9 @@ def sym_times(I, k, x, y, z):
 
 
 @kernel
-def crba_state(floats, ints, q, H, ws, CM, CH, CI):
+def crba_state(model, q, H, ws, CM, CH, CI):
     """H for one state (q a row, H (nv, nv))."""
-    parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = unpack(floats, ints)
+    parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = model
     R, L = ws[0], ws[1]
     n = u.shape[0]
     ov = 6 if floating else 0
@@ -276,12 +279,13 @@ def composites(n):
 def crba_batch(floats, ints, q, H, start, stop):
     """:func:`crba_state` over the states start..stop-1; H (N, nv, nv), zeroed first (an entry
     between joints on different branches is 0)."""
-    n = (ints.shape[0] - 1) // 2
+    model = unpack(floats, ints)
+    n = model[3].shape[0]
     ws = workspace(n)
     CM, CH, CI = composites(n)
     for i in range(start, stop):
         H[i] = 0.0
-        crba_state(floats, ints, q[i], H[i], ws, CM, CH, CI)
+        crba_state(model, q[i], H[i], ws, CM, CH, CI)
 
 
 # ------------------------------------------------------------------------------------------
@@ -349,16 +353,17 @@ def paper_batch(floats, ints, q, qd, tau, g, qdd, H, start, stop):
     """qdd = H^-1 (tau - (C + g)) for the states start..stop-1 (section 4): C + g by the
     inverse dynamics at qdd = 0, H by :func:`crba_state`, solved with :func:`ltdl`. ``H`` is a
     work array (nv, nv). Returns the first state whose H is not positive definite, or -1."""
-    n = (ints.shape[0] - 1) // 2
+    model = unpack(floats, ints)
+    n = model[3].shape[0]
     ws = workspace(n)
     CM, CH, CI = composites(n)
     lam = dof_parents(ints)
     zero = np.zeros(qd.shape[1])
     bias = np.empty(qd.shape[1])
     for i in range(start, stop):
-        rnea_state(floats, ints, q[i], qd[i], zero, row(g, i), bias, ws)
+        rnea_state(model, q[i], qd[i], zero, row(g, i), bias, ws)
         H[:, :] = 0.0
-        crba_state(floats, ints, q[i], H, ws, CM, CH, CI)
+        crba_state(model, q[i], H, ws, CM, CH, CI)
         if not ltdl(H, lam):
             return i
         for r in range(bias.shape[0]):
@@ -374,88 +379,116 @@ def paper_batch(floats, ints, q, qd, tau, g, qdd, H, start, stop):
 
 @kernel
 def aba_workspace(n):
-    """Articulated inertias (rows of 21: the 6 x 6 symmetric blocks A = omega-omega (6),
-    B = omega-v (9, row major), C = v-v (6)), bias forces P (6: moment, force), velocity
-    products Cv (6), U = I^A S (6), D, u, spatial accelerations Ac (6), one row per link and
-    the base's last."""
-    return (np.empty((n + 1, 21)), np.empty((n + 1, 6)), np.empty((n + 1, 6)),
-            np.empty((n + 1, 6)), np.empty(n + 1), np.empty(n + 1), np.empty((n + 1, 6)))
+    """Work arrays of the articulated-body recursion: per link (the base link's last) the
+    articulated inertia IA (6 x 6, rows and columns (omega, v): [[A, B], [B^T, C]]), the bias
+    force P (moment, force), the velocity product Cv, U = IA S, D = S^T U, u = tau - S^T P,
+    the spatial acceleration Ac; and scratch for one link (Ia, pa, four 3 x 3 blocks)."""
+    return (np.empty((n + 1, 6, 6)), np.empty((n + 1, 6)), np.empty((n + 1, 6)),
+            np.empty((n + 1, 6)), np.empty(n + 1), np.empty(n + 1), np.empty((n + 1, 6)),
+            np.empty((6, 6)), np.empty(6), np.empty((4, 3, 3)))
 
 
 @kernel
 def spatial_inertia(c, mass, inertia, j, IA, k):
-    """Row k of IA set to a link's spatial inertia about O (its data in row j): A = I_O,
-    B = [h] (h = m c: the moment of a force... n = I_O omega + h x v), C = m 1."""
+    """IA[k] := a link's spatial inertia about O (its data in row j): the moment is
+    I_O omega + h x v and the force m v - h x omega, h = m c, I_O = I_G + m (|c|^2 1 - c c^T)."""
     m = mass[j]
-    hx = m * c[j, 0]
-    hy = m * c[j, 1]
-    hz = m * c[j, 2]
-    # I_O = I_G + m (|c|^2 1 - c c^T)
-    cc = c[j, 0] * c[j, 0] + c[j, 1] * c[j, 1] + c[j, 2] * c[j, 2]
-    IA[k, 0] = inertia[j, 0] + m * cc - hx * c[j, 0]
-    IA[k, 1] = inertia[j, 1] + m * cc - hy * c[j, 1]
-    IA[k, 2] = inertia[j, 2] + m * cc - hz * c[j, 2]
-    IA[k, 3] = inertia[j, 3] - hx * c[j, 1]
-    IA[k, 4] = inertia[j, 4] - hx * c[j, 2]
-    IA[k, 5] = inertia[j, 5] - hy * c[j, 2]
-    # B = [h]: n gets h x v
-    IA[k, 6] = 0.0
-    IA[k, 7] = -hz
-    IA[k, 8] = hy
-    IA[k, 9] = hz
-    IA[k, 10] = 0.0
-    IA[k, 11] = -hx
-    IA[k, 12] = -hy
-    IA[k, 13] = hx
-    IA[k, 14] = 0.0
-    IA[k, 15] = m
-    IA[k, 16] = m
-    IA[k, 17] = m
-    IA[k, 18] = 0.0
-    IA[k, 19] = 0.0
-    IA[k, 20] = 0.0
+    cx = c[j, 0]
+    cy = c[j, 1]
+    cz = c[j, 2]
+    hx = m * cx
+    hy = m * cy
+    hz = m * cz
+    cc = cx * cx + cy * cy + cz * cz
+    X = IA[k]
+    X[0, 0] = inertia[j, 0] + m * cc - hx * cx
+    X[1, 1] = inertia[j, 1] + m * cc - hy * cy
+    X[2, 2] = inertia[j, 2] + m * cc - hz * cz
+    X[0, 1] = X[1, 0] = inertia[j, 3] - hx * cy
+    X[0, 2] = X[2, 0] = inertia[j, 4] - hx * cz
+    X[1, 2] = X[2, 1] = inertia[j, 5] - hy * cz
+    # B = [h] and its transpose
+    X[0, 3] = X[3, 0] = 0.0
+    X[0, 4] = X[4, 0] = -hz
+    X[0, 5] = X[5, 0] = hy
+    X[1, 3] = X[3, 1] = hz
+    X[1, 4] = X[4, 1] = 0.0
+    X[1, 5] = X[5, 1] = -hx
+    X[2, 3] = X[3, 2] = -hy
+    X[2, 4] = X[4, 2] = hx
+    X[2, 5] = X[5, 2] = 0.0
+    for a in range(3, 6):
+        for b in range(3, 6):
+            X[a, b] = m if a == b else 0.0
 
 
 @kernel
-def sym6(I, k, a, b):
-    """Entry (a, b) of the 6 x 6 symmetric matrix in row k of I (see :func:`aba_workspace`)."""
-    if a < 3 and b < 3:
-        if a == b:
-            return I[k, a]
-        return I[k, 2 + a + b] if a + b < 3 else I[k, 5]
-    if a >= 3 and b >= 3:
-        a -= 3
-        b -= 3
-        if a == b:
-            return I[k, 15 + a]
-        return I[k, 17 + a + b] if a + b < 3 else I[k, 20]
-    if a < 3:
-        return I[k, 6 + 3 * a + b - 3]
-    return I[k, 6 + 3 * b + a - 3]
+def rotate_block(Rj, X, r, s, out):
+    """out := R X[r:r+3, s:s+3] R^T (R row major)."""
+    for a in range(3):
+        for b in range(3):
+            t = 0.0
+            for k in range(3):
+                rk = Rj[3 * a + k]
+                t += rk * (X[r + k, s] * Rj[3 * b] + X[r + k, s + 1] * Rj[3 * b + 1]
+                           + X[r + k, s + 2] * Rj[3 * b + 2])
+            out[a, b] = t
 
 
 @kernel
-def times6(I, k, x):
-    """I[k] x for a 6-vector x (omega, v) -> (moment, force)."""
-    out = np.empty(6)
-    for a in range(6):
-        s = 0.0
-        for b in range(6):
-            s += sym6(I, k, a, b) * x[b]
-        out[a] = s
-    return out
+def times_skew(M, lx, ly, lz, out):
+    """out := M [l] for a 3 x 3 M and the cross-product matrix [l]."""
+    for a in range(3):
+        m0 = M[a, 0]
+        m1 = M[a, 1]
+        m2 = M[a, 2]
+        out[a, 0] = m1 * lz - m2 * ly
+        out[a, 1] = m2 * lx - m0 * lz
+        out[a, 2] = m0 * ly - m1 * lx
 
 
 @kernel
-def aba_state(floats, ints, q, qd, tau, g, qdd, ws, aw):
-    """qdd for one state by the articulated-body recursion (three passes)."""
-    parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = unpack(floats, ints)
+def inertia_to_parent(Rj, lx, ly, lz, Ia, IA, p, blocks):
+    """Add to IA[p] the articulated inertia Ia (about O_j, link j's axes) seen from the
+    parent: rotated block by block, then moved from O_j to O_p = O_j - L:
+    A' = A - B[L] + [L]B^T - [L]C[L], B' = B + [L]C, C' = C."""
+    Ar = blocks[0]
+    Br = blocks[1]
+    Cr = blocks[2]
+    Tm = blocks[3]
+    rotate_block(Rj, Ia, 0, 0, Ar)
+    rotate_block(Rj, Ia, 0, 3, Br)
+    rotate_block(Rj, Ia, 3, 3, Cr)
+    X = IA[p]
+    # [L] C = -(C [L])^T since both are... C symmetric, [L]^T = -[L]
+    times_skew(Cr, lx, ly, lz, Tm)  # C [L]
+    for a in range(3):
+        for b in range(3):
+            X[3 + a, 3 + b] += Cr[a, b]
+            lc = -Tm[b, a]  # ([L] C)_ab
+            X[a, 3 + b] += Br[a, b] + lc
+            X[3 + b, a] += Br[a, b] + lc
+    # [L] C [L] = -(C [L])^T [L]: times_skew of -(Tm^T)
+    for a in range(3):
+        for b in range(3):
+            Cr[a, b] = -Tm[b, a]
+    times_skew(Cr, lx, ly, lz, Tm)  # [L] C [L]
+    times_skew(Br, lx, ly, lz, Cr)  # B [L]
+    for a in range(3):
+        for b in range(3):
+            X[a, b] += Ar[a, b] - Cr[a, b] - Cr[b, a] - Tm[a, b]
+
+
+@kernel
+def aba_state(model, q, qd, tau, g, qdd, ws, aw):
+    """qdd for one state by the articulated-body recursion (three passes), spatial vectors
+    (omega, v of O) in each link's axes, gravity as the base's acceleration."""
+    parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = model
     R, L, W, AL, A, V, F, T = ws
-    IA, P, Cv, U, Dd, uu, Ac = aw
+    IA, P, Cv, U, Dd, uu, Ac, Ia, pa, blocks = aw
     n = u.shape[0]
-    oq = 7 if floating else 0
     ov = 6 if floating else 0
-    outward_positions(prismatic, u, lever, q, oq, R, L)
+    outward_positions(prismatic, u, lever, q, 7 if floating else 0, R, L)
     # pass 1, outward: velocities (W angular, V of O), velocity products, bias forces
     if floating:
         Rb = quaternion_rotation(q, 3)
@@ -479,7 +512,6 @@ def aba_state(floats, ints, q, qd, tau, g, qdd, ws, aw):
         zx = rate * u[j, 0]
         zy = rate * u[j, 1]
         zz = rate * u[j, 2]
-        Rj = R[j]
         if prismatic[j]:
             vx += zx
             vy += zy
@@ -488,21 +520,21 @@ def aba_state(floats, ints, q, qd, tau, g, qdd, ws, aw):
             wx += zx
             wy += zy
             wz += zz
+        Rj = R[j]
         wx, wy, wz = rotate_t(Rj, wx, wy, wz)
         vx, vy, vz = rotate_t(Rj, vx, vy, vz)
         set3(W, j, wx, wy, wz)
         set3(V, j, vx, vy, vz)
-        # c = v x (S qd): revolute (w x z, v x z), prismatic (0, w x z); z is unchanged by R^T
+        # c = v x (S qd): revolute (w x z, v x z), prismatic (0, w x z); R^T z = z
+        a, b, d = cross(wx, wy, wz, zx, zy, zz)
         if prismatic[j]:
             Cv[j, 0] = 0.0
             Cv[j, 1] = 0.0
             Cv[j, 2] = 0.0
-            a, b, d = cross(wx, wy, wz, zx, zy, zz)
             Cv[j, 3] = a
             Cv[j, 4] = b
             Cv[j, 5] = d
         else:
-            a, b, d = cross(wx, wy, wz, zx, zy, zz)
             Cv[j, 0] = a
             Cv[j, 1] = b
             Cv[j, 2] = d
@@ -510,79 +542,53 @@ def aba_state(floats, ints, q, qd, tau, g, qdd, ws, aw):
             Cv[j, 3] = a
             Cv[j, 4] = b
             Cv[j, 5] = d
-    for j in range(n + 1):
+    last = n + 1 if floating else n
+    for j in range(last):
         if j < n:
             spatial_inertia(c, mass, inertia, j, IA, j)
-        elif floating:
+        else:
             bc, bm, bI = base_views(base)
             spatial_inertia(bc, bm, bI, 0, IA, n)
-        else:
-            continue
-        # p = v x* (I v): (w x n + v x f, w x f)
-        vel = np.array([W[j, 0], W[j, 1], W[j, 2], V[j, 0], V[j, 1], V[j, 2]])
-        h = times6(IA, j, vel)
-        a1, b1, c1 = cross(W[j, 0], W[j, 1], W[j, 2], h[0], h[1], h[2])
-        a2, b2, c2 = cross(V[j, 0], V[j, 1], V[j, 2], h[3], h[4], h[5])
+        # p = v x* (I v) = (w x n + v x f, w x f)
+        X = IA[j]
+        for a in range(6):
+            pa[a] = (X[a, 0] * W[j, 0] + X[a, 1] * W[j, 1] + X[a, 2] * W[j, 2]
+                     + X[a, 3] * V[j, 0] + X[a, 4] * V[j, 1] + X[a, 5] * V[j, 2])
+        a1, b1, c1 = cross(W[j, 0], W[j, 1], W[j, 2], pa[0], pa[1], pa[2])
+        a2, b2, c2 = cross(V[j, 0], V[j, 1], V[j, 2], pa[3], pa[4], pa[5])
         P[j, 0] = a1 + a2
         P[j, 1] = b1 + b2
         P[j, 2] = c1 + c2
-        a1, b1, c1 = cross(W[j, 0], W[j, 1], W[j, 2], h[3], h[4], h[5])
+        a1, b1, c1 = cross(W[j, 0], W[j, 1], W[j, 2], pa[3], pa[4], pa[5])
         P[j, 3] = a1
         P[j, 4] = b1
         P[j, 5] = c1
     # pass 2, inward: articulated inertias and bias forces
     for j in range(n - 1, -1, -1):
         col = 3 if prismatic[j] else 0
+        ux = u[j, 0]
+        uy = u[j, 1]
+        uz = u[j, 2]
+        X = IA[j]
         for a in range(6):
-            U[j, a] = (sym6(IA, j, a, col) * u[j, 0] + sym6(IA, j, a, col + 1) * u[j, 1]
-                       + sym6(IA, j, a, col + 2) * u[j, 2])
-        D = U[j, col] * u[j, 0] + U[j, col + 1] * u[j, 1] + U[j, col + 2] * u[j, 2]
+            U[j, a] = X[a, col] * ux + X[a, col + 1] * uy + X[a, col + 2] * uz
+        D = U[j, col] * ux + U[j, col + 1] * uy + U[j, col + 2] * uz
         Dd[j] = D
-        uu[j] = tau[ov + j] - (P[j, col] * u[j, 0] + P[j, col + 1] * u[j, 1]
-                               + P[j, col + 2] * u[j, 2])
+        uu[j] = tau[ov + j] - (P[j, col] * ux + P[j, col + 1] * uy + P[j, col + 2] * uz)
         p = parent[j]
         if p < 0 and not floating:
             continue
-        # Ia = IA - U U^T / D, pa = P + Ia c + U u / D, both about O_j in link j's axes
-        Ia = np.empty((6, 6))
+        # Ia = IA - U U^T / D, pa = P + Ia c + U u / D, about O_j in link j's axes
         for a in range(6):
+            ua = U[j, a] / D
             for b in range(6):
-                Ia[a, b] = sym6(IA, j, a, b) - U[j, a] * U[j, b] / D
-        pa = np.empty(6)
+                Ia[a, b] = X[a, b] - ua * U[j, b]
         for a in range(6):
-            s = P[j, a] + U[j, a] * uu[j] / D
+            t = P[j, a] + U[j, a] * uu[j] / D
             for b in range(6):
-                s += Ia[a, b] * Cv[j, b]
-            pa[a] = s
-        # to the parent: rotate (R X R^T per block), then move from O_j to O_p (lever L):
-        # A' = A - B[L] + [L]B^T - [L]C[L], B' = B + [L]C, C' = C
-        Rj = R[j]
-        Rm = np.empty((3, 3))
-        for a in range(3):
-            for b in range(3):
-                Rm[a, b] = Rj[3 * a + b]
-        Ar = Rm @ Ia[0:3, 0:3] @ Rm.T
-        Br = Rm @ Ia[0:3, 3:6] @ Rm.T
-        Cr = Rm @ Ia[3:6, 3:6] @ Rm.T
-        Lx = np.array([[0.0, -L[j, 2], L[j, 1]], [L[j, 2], 0.0, -L[j, 0]],
-                       [-L[j, 1], L[j, 0], 0.0]])
-        Ap = Ar - Br @ Lx + Lx @ Br.T - Lx @ Cr @ Lx
-        Bp = Br + Lx @ Cr
-        IA[p, 0] += Ap[0, 0]
-        IA[p, 1] += Ap[1, 1]
-        IA[p, 2] += Ap[2, 2]
-        IA[p, 3] += 0.5 * (Ap[0, 1] + Ap[1, 0])
-        IA[p, 4] += 0.5 * (Ap[0, 2] + Ap[2, 0])
-        IA[p, 5] += 0.5 * (Ap[1, 2] + Ap[2, 1])
-        for a in range(3):
-            for b in range(3):
-                IA[p, 6 + 3 * a + b] += Bp[a, b]
-        IA[p, 15] += Cr[0, 0]
-        IA[p, 16] += Cr[1, 1]
-        IA[p, 17] += Cr[2, 2]
-        IA[p, 18] += 0.5 * (Cr[0, 1] + Cr[1, 0])
-        IA[p, 19] += 0.5 * (Cr[0, 2] + Cr[2, 0])
-        IA[p, 20] += 0.5 * (Cr[1, 2] + Cr[2, 1])
+                t += Ia[a, b] * Cv[j, b]
+            pa[a] = t
+        inertia_to_parent(R[j], L[j, 0], L[j, 1], L[j, 2], Ia, IA, p, blocks)
         fx, fy, fz, mx, my, mz = to_parent(R, L, j, pa[3], pa[4], pa[5], pa[0], pa[1], pa[2])
         P[p, 0] += mx
         P[p, 1] += my
@@ -590,19 +596,22 @@ def aba_state(floats, ints, q, qd, tau, g, qdd, ws, aw):
         P[p, 3] += fx
         P[p, 4] += fy
         P[p, 5] += fz
-    # pass 3, outward: accelerations (spatial, gravity as the base's: a' = a - (0, g))
+    # pass 3, outward: accelerations a' = a - (0, g), gravity as the base's acceleration
     if floating:
         gx, gy, gz = rotate_t(Rb, g[0], g[1], g[2])
-        M6 = np.empty((6, 6))
+        x, y, z = rotate_t(Rb, tau[0], tau[1], tau[2])
         for a in range(6):
             for b in range(6):
-                M6[a, b] = sym6(IA, n, a, b)
-        x, y, z = rotate_t(Rb, tau[0], tau[1], tau[2])
-        rhs = np.array([tau[3] - P[n, 0], tau[4] - P[n, 1], tau[5] - P[n, 2],
-                        x - P[n, 3], y - P[n, 4], z - P[n, 5]])
-        ab = np.linalg.solve(M6, rhs)
+                Ia[a, b] = IA[n, a, b]
+        pa[0] = tau[3] - P[n, 0]
+        pa[1] = tau[4] - P[n, 1]
+        pa[2] = tau[5] - P[n, 2]
+        pa[3] = x - P[n, 3]
+        pa[4] = y - P[n, 4]
+        pa[5] = z - P[n, 5]
+        solve6(Ia, pa)
         for a in range(6):
-            Ac[n, a] = ab[a]
+            Ac[n, a] = pa[a]
     else:
         gx = gy = gz = 0.0
         Ac[n, 0] = 0.0
@@ -613,27 +622,29 @@ def aba_state(floats, ints, q, qd, tau, g, qdd, ws, aw):
         Ac[n, 5] = -g[2]
     for j in range(n):
         p = parent[j]
-        # X a_p: (R^T alpha_p, R^T (a_p + alpha_p x L))
+        # X a_p = (R^T alpha_p, R^T (a_p + alpha_p x L)), plus c
         ex, ey, ez = cross(Ac[p, 0], Ac[p, 1], Ac[p, 2], L[j, 0], L[j, 1], L[j, 2])
         Rj = R[j]
         a1, b1, c1 = rotate_t(Rj, Ac[p, 0], Ac[p, 1], Ac[p, 2])
         a2, b2, c2 = rotate_t(Rj, Ac[p, 3] + ex, Ac[p, 4] + ey, Ac[p, 5] + ez)
-        acc = (a1 + Cv[j, 0], b1 + Cv[j, 1], c1 + Cv[j, 2], a2 + Cv[j, 3], b2 + Cv[j, 4],
-               c2 + Cv[j, 5])
-        s = 0.0
+        Ac[j, 0] = a1 + Cv[j, 0]
+        Ac[j, 1] = b1 + Cv[j, 1]
+        Ac[j, 2] = c1 + Cv[j, 2]
+        Ac[j, 3] = a2 + Cv[j, 3]
+        Ac[j, 4] = b2 + Cv[j, 4]
+        Ac[j, 5] = c2 + Cv[j, 5]
+        t = 0.0
         for a in range(6):
-            s += U[j, a] * acc[a]
-        x = (uu[j] - s) / Dd[j]
+            t += U[j, a] * Ac[j, a]
+        x = (uu[j] - t) / Dd[j]
         qdd[ov + j] = x
         col = 3 if prismatic[j] else 0
-        for a in range(6):
-            Ac[j, a] = acc[a]
         Ac[j, col] += x * u[j, 0]
         Ac[j, col + 1] += x * u[j, 1]
         Ac[j, col + 2] += x * u[j, 2]
     if floating:
         # omega-dot is the spatial acceleration's angular part; the origin's acceleration in
-        # world axes is R (a_lin + omega x v) with gravity added back
+        # world axes is R (a_lin + omega x v), gravity added back
         a, b, d = cross(W[n, 0], W[n, 1], W[n, 2], V[n, 0], V[n, 1], V[n, 2])
         x, y, z = rotate(Rb, Ac[n, 3] + gx + a, Ac[n, 4] + gy + b, Ac[n, 5] + gz + d)
         qdd[0] = x
@@ -642,14 +653,83 @@ def aba_state(floats, ints, q, qd, tau, g, qdd, ws, aw):
         qdd[3] = Ac[n, 0]
         qdd[4] = Ac[n, 1]
         qdd[5] = Ac[n, 2]
-    _ = math
+
+
+@kernel
+def solve6(M, b):
+    """b := M^-1 b for the symmetric positive definite 6 x 6 M (Cholesky, in place in M)."""
+    for k in range(6):
+        d = M[k, k]
+        for m in range(k):
+            d -= M[k, m] * M[k, m]
+        d = math.sqrt(d)
+        M[k, k] = d
+        for r in range(k + 1, 6):
+            t = M[r, k]
+            for m in range(k):
+                t -= M[r, m] * M[k, m]
+            M[r, k] = t / d
+    for k in range(6):
+        t = b[k]
+        for m in range(k):
+            t -= M[k, m] * b[m]
+        b[k] = t / M[k, k]
+    for k in range(5, -1, -1):
+        t = b[k]
+        for m in range(k + 1, 6):
+            t -= M[m, k] * b[m]
+        b[k] = t / M[k, k]
 
 
 @kernel
 def aba_batch(floats, ints, q, qd, tau, g, qdd, start, stop):
     """:func:`aba_state` over the states start..stop-1."""
-    n = (ints.shape[0] - 1) // 2
+    model = unpack(floats, ints)
+    n = model[3].shape[0]
     ws = workspace(n)
     aw = aba_workspace(n)
     for i in range(start, stop):
-        aba_state(floats, ints, q[i], qd[i], tau[i], row(g, i), qdd[i], ws, aw)
+        aba_state(model, q[i], qd[i], tau[i], row(g, i), qdd[i], ws, aw)
+
+
+# ------------------------------------------------------------------------------------------
+# single states: one compiled call checks the arguments and computes
+# ------------------------------------------------------------------------------------------
+
+
+@kernel
+def valid_state(model, q, v, x):
+    """Whether q, v and x (a, tau) are one state of the model: sizes nq, nv, nv, every value
+    within :data:`zrp.arm.MAX_MAGNITUDE` (not NaN), a floating base's quaternion not zero.
+    Anything else goes the general way, whose checks name the argument."""
+    floating = model[2]
+    n = model[3].shape[0]
+    nv = n + 6 if floating else n
+    if q.shape[0] != (n + 7 if floating else n) or v.shape[0] != nv or x.shape[0] != nv:
+        return False
+    if not (in_range(q, MAX_MAGNITUDE) and in_range(v, MAX_MAGNITUDE)
+            and in_range(x, MAX_MAGNITUDE)):
+        return False
+    return not floating or q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6] > 1e-24
+
+
+@kernel
+def rnea_one(floats, ints, q, v, a, tau):
+    """tau of one state with the model's gravity; False (tau untouched) if the state is not
+    :func:`valid_state`."""
+    model = unpack(floats, ints)
+    if not valid_state(model, q, v, a):
+        return False
+    rnea_state(model, q, v, a, model[9], tau, workspace(model[3].shape[0]))
+    return True
+
+
+@kernel
+def aba_one(floats, ints, q, v, tau, qdd):
+    """qdd of one state by :func:`aba_state`, or False as :func:`rnea_one`."""
+    model = unpack(floats, ints)
+    if not valid_state(model, q, v, tau):
+        return False
+    n = model[3].shape[0]
+    aba_state(model, q, v, tau, model[9], qdd, workspace(n), aba_workspace(n))
+    return True

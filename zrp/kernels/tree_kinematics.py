@@ -23,10 +23,10 @@ from .tree_model import unpack
 
 
 @kernel
-def poses(floats, ints, q, RA, PA):
+def poses(model, q, RA, PA):
     """Absolute rotations RA and O positions PA of every link (rows; the base link's last)
-    for the state q."""
-    parent, prismatic, floating, u, lever, _, _, _, _, _ = unpack(floats, ints)
+    for the state q of the unpacked ``model``."""
+    parent, prismatic, floating, u, lever, _, _, _, _, _ = model
     n = u.shape[0]
     R = np.empty((n + 1, 9))
     L = np.empty((n + 1, 3))
@@ -38,11 +38,12 @@ def poses(floats, ints, q, RA, PA):
 @kernel
 def frames_batch(floats, ints, links, offsets, rotations, q, Rout, pout, start, stop):
     """Rotations Rout (N, k, 9) and origins pout (N, k, 3) of k frames."""
-    n = (ints.shape[0] - 1) // 2
+    model = unpack(floats, ints)
+    n = model[3].shape[0]
     RA = np.empty((n + 1, 9))
     PA = np.empty((n + 1, 3))
     for i in range(start, stop):
-        poses(floats, ints, q[i], RA, PA)
+        poses(model, q[i], RA, PA)
         for f in range(links.shape[0]):
             j = links[f]
             Rf = compose(RA[j], rotations[f])
@@ -95,12 +96,13 @@ def point_jacobian(parent, prismatic, u, floating, RA, PA, j, px, py, pz, Jw):
 @kernel
 def jacobians_batch(floats, ints, links, offsets, q, J, start, stop):
     """Jacobians J (N, k, 6, nv) of k frame origins."""
-    parent, prismatic, floating, u, _, _, _, _, _, _ = unpack(floats, ints)
+    model = unpack(floats, ints)
+    parent, prismatic, floating, u, _, _, _, _, _, _ = model
     n = u.shape[0]
     RA = np.empty((n + 1, 9))
     PA = np.empty((n + 1, 3))
     for i in range(start, stop):
-        poses(floats, ints, q[i], RA, PA)
+        poses(model, q[i], RA, PA)
         for f in range(links.shape[0]):
             j = links[f]
             x, y, z = rotate(RA[j], offsets[f, 0], offsets[f, 1], offsets[f, 2])
@@ -109,10 +111,10 @@ def jacobians_batch(floats, ints, links, offsets, q, J, start, stop):
 
 
 @kernel
-def mass_centres(floats, ints, RA, PA, G):
+def mass_centres(model, RA, PA, G):
     """G (n + 1, 3): every link's mass centre in world coordinates (the base link's last);
     returns the whole robot's mass centre and mass."""
-    _, _, _, u, _, c, mass, _, base, _ = unpack(floats, ints)
+    _, _, _, u, _, c, mass, _, base, _ = model
     n = u.shape[0]
     total = 0.0
     sx = 0.0
@@ -142,7 +144,8 @@ def centroidal_batch(floats, ints, q, com, Jc, Ag, start, stop):
     momentum matrix Ag (N, 6, nv): linear momentum, then angular momentum about the mass
     centre, world axes (Pinocchio's ``ccrba``). The base link counts with its mass whether the
     base floats or not."""
-    parent, prismatic, floating, u, _, _, mass, inertia, base, _ = unpack(floats, ints)
+    model = unpack(floats, ints)
+    parent, prismatic, floating, u, _, _, mass, inertia, base, _ = model
     bI = base[4:10].reshape((1, 6))
     n = u.shape[0]
     nv = Ag.shape[2]
@@ -151,8 +154,8 @@ def centroidal_batch(floats, ints, q, com, Jc, Ag, start, stop):
     G = np.empty((n + 1, 3))
     Jw = np.empty((6, nv))
     for i in range(start, stop):
-        poses(floats, ints, q[i], RA, PA)
-        gx, gy, gz, total = mass_centres(floats, ints, RA, PA, G)
+        poses(model, q[i], RA, PA)
+        gx, gy, gz, total = mass_centres(model, RA, PA, G)
         com[i, 0] = gx
         com[i, 1] = gy
         com[i, 2] = gz
