@@ -85,11 +85,59 @@ def outward_positions(prismatic, u, lever, q, off, R, L):
 
 
 @kernel
-def outward_motion(parent, prismatic, u, R, L, qd, qdd, off, W, AL, A):
-    """Angular velocities W, angular accelerations AL and accelerations A of O_j (classical)
-    of every link, from the base link's (row -1, set by the caller) outward."""
-    for j in range(u.shape[0]):
+def acceleration_tensor(W, AL, j, WT):
+    """WT[j] := [W] = [alpha] + [omega]^2 of link j (row major), so that for two points of
+    the link a_B = a_A + [W] (B - A): the two lever-arm terms of eqs 42 and 44 in one
+    product (6m + 9a, then 9m + 9a per point instead of two cross products)."""
+    wx = W[j, 0]
+    wy = W[j, 1]
+    wz = W[j, 2]
+    wxy = wx * wy
+    wxz = wx * wz
+    wyz = wy * wz
+    wxx = wx * wx
+    wyy = wy * wy
+    wzz = wz * wz
+    WT[j, 0] = -(wyy + wzz)
+    WT[j, 1] = wxy - AL[j, 2]
+    WT[j, 2] = wxz + AL[j, 1]
+    WT[j, 3] = wxy + AL[j, 2]
+    WT[j, 4] = -(wxx + wzz)
+    WT[j, 5] = wyz - AL[j, 0]
+    WT[j, 6] = wxz - AL[j, 1]
+    WT[j, 7] = wyz + AL[j, 0]
+    WT[j, 8] = -(wxx + wyy)
+
+
+@kernel
+def outward_motion(parent, prismatic, u, R, L, qd, qdd, off, still, W, AL, A, WT):
+    """Angular velocities W, angular accelerations AL, accelerations A of O_j (classical) and
+    acceleration tensors WT of every link, from the base link's (row -1: W, AL, A set by the
+    caller, WT here) outward. ``still``: the base link does not move (a fixed base), so a
+    joint on it needs neither its parent's rotation nor its levers (eqs 40, 41 on link 1)."""
+    n = u.shape[0]
+    if not still:
+        acceleration_tensor(W, AL, n, WT)
+    for j in range(n):
         p = parent[j]
+        ux = u[j, 0]
+        uy = u[j, 1]
+        uz = u[j, 2]
+        rate = qd[off + j]
+        acc = qdd[off + j]
+        if still and p < 0:
+            # on the fixed base: omega = qd u, alpha = qdd u, a = R^T a_base
+            if prismatic[j]:
+                set3(W, j, 0.0, 0.0, 0.0)
+                set3(AL, j, 0.0, 0.0, 0.0)
+                set3(A, j, A[p, 0] + acc * ux, A[p, 1] + acc * uy, A[p, 2] + acc * uz)
+            else:
+                set3(W, j, rate * ux, rate * uy, rate * uz)
+                set3(AL, j, acc * ux, acc * uy, acc * uz)
+                x, y, z = rotate_t(R[j], A[p, 0], A[p, 1], A[p, 2])
+                set3(A, j, x, y, z)
+            acceleration_tensor(W, AL, j, WT)
+            continue
         wx = W[p, 0]
         wy = W[p, 1]
         wz = W[p, 2]
@@ -99,32 +147,38 @@ def outward_motion(parent, prismatic, u, R, L, qd, qdd, off, W, AL, A):
         lx = L[j, 0]
         ly = L[j, 1]
         lz = L[j, 2]
-        # acceleration of O_j's place as a point of the parent: a_p + alpha x L + w x (w x L)
-        ex, ey, ez = cross(wx, wy, wz, lx, ly, lz)
-        fx, fy, fz = cross(wx, wy, wz, ex, ey, ez)
-        gx, gy, gz = cross(bx, by, bz, lx, ly, lz)
-        px = A[p, 0] + gx + fx
-        py = A[p, 1] + gy + fy
-        pz = A[p, 2] + gz + fz
-        ux = u[j, 0]
-        uy = u[j, 1]
-        uz = u[j, 2]
-        rate = qd[off + j]
-        acc = qdd[off + j]
-        cx, cy, cz = cross(wx, wy, wz, rate * ux, rate * uy, rate * uz)
+        # acceleration of O_j's place as a point of the parent: a_p + [W_p] L   (eqs 42, 44)
+        Wp = WT[p]
+        px = A[p, 0] + Wp[0] * lx + Wp[1] * ly + Wp[2] * lz
+        py = A[p, 1] + Wp[3] * lx + Wp[4] * ly + Wp[5] * lz
+        pz = A[p, 2] + Wp[6] * lx + Wp[7] * ly + Wp[8] * lz
+        zx = rate * ux
+        zy = rate * uy
+        zz = rate * uz
         if prismatic[j]:
+            # R = I: omega, alpha carry over; a + qdd u + 2 omega x qd u   (eq 43)
+            cx, cy, cz = cross(wx, wy, wz, zx, zy, zz)
             set3(W, j, wx, wy, wz)
             set3(AL, j, bx, by, bz)
             set3(A, j, px + acc * ux + 2.0 * cx, py + acc * uy + 2.0 * cy,
                  pz + acc * uz + 2.0 * cz)
-        else:
-            Rj = R[j]
-            x, y, z = rotate_t(Rj, wx + rate * ux, wy + rate * uy, wz + rate * uz)
-            set3(W, j, x, y, z)
-            x, y, z = rotate_t(Rj, bx + acc * ux + cx, by + acc * uy + cy, bz + acc * uz + cz)
-            set3(AL, j, x, y, z)
-            x, y, z = rotate_t(Rj, px, py, pz)
-            set3(A, j, x, y, z)
+            for m in range(9):
+                WT[j, m] = Wp[m]
+            continue
+        Rj = R[j]
+        # omega_j = R^T omega_p + qd u; alpha_j = R^T alpha_p + qdd u + omega_j x qd u
+        # (eqs 40, 41; R^T u = u, so R^T (omega_p x u) = (omega_j - qd u) x u)
+        x, y, z = rotate_t(Rj, wx, wy, wz)
+        wx = x + zx
+        wy = y + zy
+        wz = z + zz
+        set3(W, j, wx, wy, wz)
+        x, y, z = rotate_t(Rj, bx, by, bz)
+        cx, cy, cz = cross(wx, wy, wz, zx, zy, zz)
+        set3(AL, j, x + acc * ux + cx, y + acc * uy + cy, z + acc * uz + cz)
+        x, y, z = rotate_t(Rj, px, py, pz)
+        set3(A, j, x, y, z)
+        acceleration_tensor(W, AL, j, WT)
 
 
 @kernel
@@ -136,10 +190,10 @@ def inertia_times(I, j, x, y, z):
 
 
 @kernel
-def link_load(c, mass, inertia, j, W, AL, A, F, T, k):
+def link_load(c, mass, inertia, j, W, AL, A, WT, F, T, k):
     """Row k of F, T: the inertia load of a link (its data in row j of c, mass, inertia; its
-    motion in row k of W, AL, A) about O: F = m a_G (eq 25; gravity is in a), T = [I] alpha
-    + omega x [I] omega + c x F (eq 26, moved from G to O)."""
+    motion in row k of W, AL, A, WT) about O: F = m a_G with a_G = a + [W] c (eqs 25, 44;
+    gravity is in a), T = [I] alpha + omega x [I] omega + c x F (eq 26, moved from G to O)."""
     wx = W[k, 0]
     wy = W[k, 1]
     wz = W[k, 2]
@@ -150,12 +204,10 @@ def link_load(c, mass, inertia, j, W, AL, A, F, T, k):
     cy = c[j, 1]
     cz = c[j, 2]
     m = mass[j]
-    ex, ey, ez = cross(wx, wy, wz, cx, cy, cz)
-    fx, fy, fz = cross(wx, wy, wz, ex, ey, ez)
-    gx, gy, gz = cross(bx, by, bz, cx, cy, cz)
-    Fx = m * (A[k, 0] + gx + fx)
-    Fy = m * (A[k, 1] + gy + fy)
-    Fz = m * (A[k, 2] + gz + fz)
+    Wk = WT[k]
+    Fx = m * (A[k, 0] + Wk[0] * cx + Wk[1] * cy + Wk[2] * cz)
+    Fy = m * (A[k, 1] + Wk[3] * cx + Wk[4] * cy + Wk[5] * cz)
+    Fz = m * (A[k, 2] + Wk[6] * cx + Wk[7] * cy + Wk[8] * cz)
     set3(F, k, Fx, Fy, Fz)
     hx, hy, hz = inertia_times(inertia, j, wx, wy, wz)
     ix, iy, iz = inertia_times(inertia, j, bx, by, bz)
@@ -176,18 +228,21 @@ def to_parent(R, L, j, fx, fy, fz, nx, ny, nz):
 
 
 @kernel
-def inward_forces(parent, prismatic, u, R, L, F, T, tau, off):
+def inward_forces(parent, prismatic, u, R, L, F, T, tau, off, still):
     """From the leaves inward: add each link's F, T (its own load, set before) to its
     parent's, and tau[off + j] = u . T_j (revolute) or u . F_j (prismatic), eq 29. The base
-    link's row (-1) ends with the whole tree's load about the base origin."""
+    link's row (-1) ends with the whole tree's load about the base origin, unless ``still``
+    (a fixed base, whose load no one asks for)."""
     for j in range(u.shape[0] - 1, -1, -1):
         if prismatic[j]:
             tau[off + j] = dot(u[j, 0], u[j, 1], u[j, 2], F[j, 0], F[j, 1], F[j, 2])
         else:
             tau[off + j] = dot(u[j, 0], u[j, 1], u[j, 2], T[j, 0], T[j, 1], T[j, 2])
+        p = parent[j]
+        if still and p < 0:
+            continue
         fx, fy, fz, nx, ny, nz = to_parent(R, L, j, F[j, 0], F[j, 1], F[j, 2], T[j, 0], T[j, 1],
                                            T[j, 2])
-        p = parent[j]
         add3(F, p, fx, fy, fz)
         add3(T, p, nx, ny, nz)
 

@@ -55,7 +55,7 @@ def rnea_state(model, q, qd, qdd, g, tau, ws):
     ``model`` (:func:`zrp.kernels.tree_model.unpack`), with the workspace ``ws`` of
     :func:`zrp.kernels.tree_model.workspace`."""
     parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = model
-    R, L, W, AL, A, V, F, T = ws
+    R, L, W, AL, A, V, F, T, WT = ws
     n = u.shape[0]
     if floating:
         Rb = quaternion_rotation(q, 3)
@@ -72,16 +72,13 @@ def rnea_state(model, q, qd, qdd, g, tau, ws):
         oq = 0
         ov = 0
     outward_positions(prismatic, u, lever, q, oq, R, L)
-    outward_motion(parent, prismatic, u, R, L, qd, qdd, ov, W, AL, A)
+    outward_motion(parent, prismatic, u, R, L, qd, qdd, ov, not floating, W, AL, A, WT)
     for j in range(n):
-        link_load(c, mass, inertia, j, W, AL, A, F, T, j)
+        link_load(c, mass, inertia, j, W, AL, A, WT, F, T, j)
     if floating:
         bc, bm, bI = base_views(base)
-        link_load(bc, bm, bI, 0, W, AL, A, F, T, n)
-    else:
-        set3(F, n, 0.0, 0.0, 0.0)
-        set3(T, n, 0.0, 0.0, 0.0)
-    inward_forces(parent, prismatic, u, R, L, F, T, tau, ov)
+        link_load(bc, bm, bI, 0, W, AL, A, WT, F, T, n)
+    inward_forces(parent, prismatic, u, R, L, F, T, tau, ov, not floating)
     if floating:
         x, y, z = rotate(Rb, F[n, 0], F[n, 1], F[n, 2])  # a world-axes force on the origin
         tau[0] = x
@@ -484,7 +481,7 @@ def aba_state(model, q, qd, tau, g, qdd, ws, aw):
     """qdd for one state by the articulated-body recursion (three passes), spatial vectors
     (omega, v of O) in each link's axes, gravity as the base's acceleration."""
     parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = model
-    R, L, W, AL, A, V, F, T = ws
+    R, L, W, AL, A, V, F, T, WT = ws
     IA, P, Cv, U, Dd, uu, Ac, Ia, pa, blocks = aw
     n = u.shape[0]
     ov = 6 if floating else 0

@@ -81,7 +81,8 @@ def unpack(floats, ints):
 def workspace(n):
     """The per-call work arrays of the passes, one row per link and one more (row n) for the
     base link: R (joint rotations, row major), L (levers), W, AL, A (angular velocity, angular
-    acceleration, acceleration of O), V (velocity of O), F, T (force, moment about O)."""
+    acceleration, acceleration of O), V (velocity of O), F, T (force, moment about O), WT
+    (acceleration tensors [alpha] + [omega]^2, row major)."""
     return (np.empty((n + 1, 9)), np.empty((n + 1, 3)), np.empty((n + 1, 3)),
             np.empty((n + 1, 3)), np.empty((n + 1, 3)), np.empty((n + 1, 3)),
-            np.empty((n + 1, 3)), np.empty((n + 1, 3)))
+            np.empty((n + 1, 3)), np.empty((n + 1, 3)), np.empty((n + 1, 9)))
