@@ -53,6 +53,7 @@ import numpy as np
 from zrp.arm import Arm
 from zrp.errors import ModelError, one_line
 from zrp.io import utf8
+from zrp.robot import Robot
 
 from .tree import (
     Chain,
@@ -64,11 +65,13 @@ from .tree import (
     check_names,
     fmt,
     fmt_vec,
+    is_serial,
     link_names,
     principal_axes,
     read_limit,
     read_source,
     rigid,
+    robot_from_tree,
     triangle_notes,
     write_limit,
 )
@@ -554,27 +557,34 @@ def mjcf_tree(source):
     return bodies, spec.modelname or "arm", gravity, src, notes, m, names, joint_ids
 
 
-def _check_dropped(m, chain: Chain, names: list[str], joint_ids: list[int], src: str) -> None:
-    """Warn about what the ZRP description cannot hold; refuse loops through the chain."""
-    import mujoco
-
+def _dropped(m, joints, joint_ids, bodies, names: list[str]) -> list[str]:
+    """What the ZRP description has no place for among these joints and bodies: armature,
+    damping, friction loss, stiffness, gravity compensation."""
     dropped = []
     for field_name, what in (("dof_armature", "armature"), ("dof_damping", "damping"),
                              ("dof_frictionloss", "friction loss")):
         values = getattr(m, field_name)[m.jnt_dofadr[joint_ids]]
-        dropped += [f"{what} {v:.6g} of joint {chain.joints[k]!r}"
+        dropped += [f"{what} {v:.6g} of joint {joints[k]!r}"
                     for k, v in enumerate(values) if v != 0]
-    dropped += [f"stiffness {m.jnt_stiffness[jid]:.6g} of joint {chain.joints[k]!r}"
+    dropped += [f"stiffness {m.jnt_stiffness[jid]:.6g} of joint {joints[k]!r}"
                 for k, jid in enumerate(joint_ids) if m.jnt_stiffness[jid] != 0]
+    dropped += [f"gravity compensation of body {b!r}" for b in bodies
+                if m.body_gravcomp[names.index(b)] != 0]
+    return dropped
+
+
+def _check_dropped(m, chain: Chain, names: list[str], joint_ids: list[int], src: str) -> None:
+    """Warn about what the ZRP description cannot hold; refuse loops through the chain."""
+    import mujoco
+
     group = {}
     for k, bodies in enumerate(chain.links):
         for b in bodies:
             group[b] = k
-    dropped += [f"gravity compensation of body {b!r}" for b in group
-                if m.body_gravcomp[names.index(b)] != 0]
+    dropped = _dropped(m, chain.joints, joint_ids, group, names)
     if dropped:
         warnings.warn(f"{src}: the ZRP description has no place for: {'; '.join(dropped)}; "
-                      f"dropped", ConversionWarning, stacklevel=4)
+                      f"dropped", ConversionWarning, stacklevel=5)
     in_chain = set(joint_ids)
     for e in range(m.neq):
         if not m.eq_active0[e]:
@@ -616,25 +626,45 @@ def _check_dropped(m, chain: Chain, names: list[str], joint_ids: list[int], src:
             )
 
 
+def _world_base(bodies: list[TreeBody]) -> str | None:
+    """The one body fixed at the world's origin that everything else hangs from (the base
+    link :func:`to_mjcf` writes), or None: the world's frame under the name the file gives it."""
+    top = [b for b in bodies if b.parent == 0]
+    if len(top) == 1 and not top[0].joints and np.array_equal(top[0].frame, np.eye(4)):
+        return top[0].name
+    return None
+
+
+def _kinematics(m):
+    """MuJoCo's data at ``qpos0`` (the zero position), kinematics computed."""
+    import mujoco
+
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_kinematics(m, d)
+    return d
+
+
 def import_mjcf(source, *, base_body: str | None = None, tip_body: str | None = None,
                 base_link: str | None = None, tip_link: str | None = None) -> tuple[Arm, Chain]:
     """:func:`from_mjcf` that also returns the chain it found."""
-    import mujoco
-
     base = base_body if base_body is not None else base_link
     tip = tip_body if tip_body is not None else tip_link
-    bodies, name, gravity, src, notes, m, names, joint_ids = mjcf_tree(source)
-    top = [b for b in bodies if b.parent == 0]
-    if base is None and len(top) == 1 and not top[0].joints and \
-            np.array_equal(top[0].frame, np.eye(4)):
-        base = top[0].name  # the world's frame, under the name the file gives it
+    return _import_chain(mjcf_tree(source), base, tip)
+
+
+def _import_chain(tree, base: str | None, tip: str | None) -> tuple[Arm, Chain]:
+    """:func:`import_mjcf` of a compiled :func:`mjcf_tree`."""
+    import mujoco
+
+    bodies, name, gravity, src, notes, m, names, joint_ids = tree
+    if base is None:
+        base = _world_base(bodies)
     tip_frame = tip_name = None
     if tip is not None and tip not in names:
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, tip)
         if site >= 0:
-            d = mujoco.MjData(m)
-            d.qpos[:] = m.qpos0
-            mujoco.mj_kinematics(m, d)
+            d = _kinematics(m)
             tip_frame = rigid(d.site_xmat[site].reshape(3, 3), d.site_xpos[site])
             tip, tip_name = names[m.site_bodyid[site]], tip
     arm, chain = arm_from_tree(bodies, base=base, tip=tip, name=name, gravity=gravity,
@@ -642,6 +672,73 @@ def import_mjcf(source, *, base_body: str | None = None, tip_body: str | None = 
                                notes=tuple(notes))
     _check_dropped(m, chain, names, [joint_ids[j] for j in chain.joints], src)
     return arm, chain
+
+
+def import_robot_mjcf(source) -> tuple[Robot, tuple[str, ...]]:
+    """:func:`robot_from_mjcf` that also returns the notes on what was done."""
+    return _import_robot(mjcf_tree(source))
+
+
+def _import_robot(tree) -> tuple[Robot, tuple[str, ...]]:
+    """:func:`import_robot_mjcf` of a compiled :func:`mjcf_tree`."""
+    import mujoco
+
+    bodies, name, gravity, src, notes, m, names, joint_ids = tree
+    d = _kinematics(m)
+    sites = tuple((m.site(k).name, int(m.site_bodyid[k]),
+                   rigid(d.site_xmat[k].reshape(3, 3), d.site_xpos[k]))
+                  for k in range(m.nsite) if m.site(k).name)
+    robot, notes = robot_from_tree(bodies, name=name, gravity=gravity, source=src, kind="body",
+                                   base=_world_base(bodies), sites=sites, notes=tuple(notes))
+    joints = list(robot.joint_names)
+    dropped = _dropped(m, joints, [joint_ids[j] for j in joints], names, names)
+    for e in range(m.neq):
+        if m.eq_active0[e]:
+            ename = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_EQUALITY, e) or f"<equality {e}>"
+            kind = mujoco.mjtEq(int(m.eq_type[e])).name[5:].lower()
+            dropped.append(f"equality constraint {ename!r} ({kind})")
+    if dropped:
+        warnings.warn(f"{src}: the ZRP description has no place for: {'; '.join(dropped)}; "
+                      f"dropped", ConversionWarning, stacklevel=3)
+    return robot, notes
+
+
+def robot_from_mjcf(source) -> Robot:
+    """The whole MJCF model as a :class:`zrp.Robot` (SI), read at ``qpos0`` as
+    :func:`from_mjcf` reads a chain.
+
+    The rules are :func:`zrp.converters.tree.robot_from_tree`'s: a body hanging from the
+    world with a ``<freejoint>`` is the floating base (its ``qpos`` is the base's pose in the
+    world); else the world body, or the one body fixed at the world's origin, is the fixed
+    base. Joints in MuJoCo's order; a body with several joints is massless links between
+    them; bodies without joints and sites are frames. Armature, damping, friction loss,
+    stiffness, gravity compensation and equality constraints are dropped with a
+    :class:`ConversionWarning`.
+
+    Raises:
+        ModelError: MuJoCo's compiler refuses the file, ball joints, free joints that are not
+            the base's.
+    """
+    return import_robot_mjcf(source)[0]
+
+
+def load_mjcf(source, *, floating_base: bool = False) -> Arm | Robot:
+    """What :func:`zrp.load` reads from an MJCF: the arm :func:`from_mjcf` gives when the model
+    is one serial chain on a fixed base, else the whole :func:`robot_from_mjcf`.
+
+    Raises:
+        ModelError: ``floating_base`` for a model without a free joint (an MJCF says itself
+            whether its base floats), or what the readers refuse.
+    """
+    tree = mjcf_tree(source)
+    bodies, src = tree[0], tree[3]
+    if is_serial(bodies) and not floating_base:
+        return _import_chain(tree, None, None)[0]
+    robot = _import_robot(tree)[0]
+    if floating_base and not robot.floating:
+        raise ModelError(f"{src}: floating_base: an MJCF model says itself whether its base "
+                         f"floats; add a <freejoint/> to the body hanging from the world")
+    return robot
 
 
 def from_mjcf(source, *, base_body: str | None = None, tip_body: str | None = None,

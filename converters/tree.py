@@ -35,6 +35,9 @@ import numpy as np
 
 from zrp.arm import Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
+from zrp.robot import Frame, Robot
+from zrp.rotation import rpy_matrix  # noqa: F401  (the converters' name for it)
+from zrp.units import SI, Units
 
 #: written for a joint limit that is not known where a format needs a number (URDF prismatic
 #: joints must have ``<limit lower upper>``): the largest double, as Pinocchio uses for
@@ -117,17 +120,6 @@ class Chain:
 
 
 # -- rotations ------------------------------------------------------------------------------
-
-
-def rpy_matrix(rpy) -> np.ndarray:
-    """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = (float(x) for x in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
 
 
 def matrix_rpy(R: np.ndarray) -> np.ndarray:
@@ -372,6 +364,7 @@ def arm_from_tree(
     tip_frame: np.ndarray | None = None,
     tip_name: str | None = None,
     notes: tuple[str, ...] = (),
+    units: Units = SI,
 ) -> tuple[Arm, Chain]:
     """The ZRP arm (SI) of the chain from ``base`` to ``tip`` (see the module docstring).
 
@@ -384,6 +377,7 @@ def arm_from_tree(
         kind: "link" or "body", for messages.
         tip_frame, tip_name: the hand frame and its name when it is not the tip body's (a site).
         notes: passed on to the chain record.
+        units: the units the tree's numbers are in (a file's: SI; a :class:`zrp.Robot`'s own).
 
     Raises:
         ModelError: naming the element (see :func:`find_chain`).
@@ -437,6 +431,7 @@ def arm_from_tree(
         gravity=R_b.T @ np.asarray(gravity, dtype=float),
         hand_axial=R_h[:, 2] / np.linalg.norm(R_h[:, 2]),
         hand_transverse=R_h[:, 0] / np.linalg.norm(R_h[:, 0]),
+        units=units,
         source=source,
     )
     for msg in arm.triangle_violations():
@@ -444,6 +439,318 @@ def arm_from_tree(
     if notes:
         chain = replace(chain, notes=chain.notes + tuple(notes))
     return arm, chain
+
+
+# -- the whole tree -------------------------------------------------------------------------
+
+#: joint kinds a :class:`zrp.Robot` cannot hold yet (the one place they are refused)
+_NOT_YET = {"ball": "ball joints", "planar": "planar joints"}
+#: the 6-DoF joints: a floating base when the root's, refused anywhere else
+FREE_KINDS = ("free", "floating")
+
+
+def _check_kind(jt: TreeJoint, source: str) -> None:
+    """A joint of the tree must be one a :class:`zrp.Robot` holds (revolute or prismatic; a
+    free joint only as the floating base, which :func:`robot_from_tree` takes first)."""
+    if jt.kind in _NOT_YET:
+        raise ModelError(f"{source}: {jt.element}: a {jt.kind} joint; {_NOT_YET[jt.kind]} are "
+                         f"not supported yet")
+    if jt.kind in FREE_KINDS:
+        raise ModelError(f"{source}: {jt.element}: a {jt.kind} joint below the root; a floating "
+                         f"base is the free joint of the one body hanging from the world (or a "
+                         f"URDF's root link, with floating_base=True)")
+    if jt.kind not in MOVING_KINDS:
+        raise ModelError(f"{source}: {jt.element}: unknown joint kind {jt.kind!r}")
+
+
+def _free_base(bodies: list[TreeBody], children: list[list[int]], source: str) -> int | None:
+    """The body carrying the file's floating base: the root's child whose only joint is free
+    (MJCF ``<freejoint>``, a URDF ``floating`` joint from a world link), or None."""
+    free = [c for c in children[0] if any(jt.kind in FREE_KINDS for jt in bodies[c].joints)]
+    if not free:
+        return None
+    c = free[0]
+    jt = next(jt for jt in bodies[c].joints if jt.kind in FREE_KINDS)
+    if len(free) > 1:
+        raise ModelError(f"{source}: {jt.element}: several bodies with a free joint hang from "
+                         f"the root ({', '.join(repr(bodies[k].name) for k in free)}); zrp "
+                         f"describes one robot with one floating base")
+    if len(bodies[c].joints) > 1:
+        raise ModelError(f"{source}: {jt.element}: body {bodies[c].name!r} has other joints "
+                         f"beside its free joint; a floating base is one free joint")
+    for k in children[0]:
+        for i in _subtree(k, children) if k != c else ():
+            for other in bodies[i].joints:
+                raise ModelError(f"{source}: {other.element}: moves a body beside the floating "
+                                 f"base {bodies[c].name!r}; zrp describes one robot, every "
+                                 f"joint below its base")
+    return c
+
+
+def is_serial(bodies: list[TreeBody]) -> bool:
+    """Whether the tree is one serial chain on a fixed base: every body has at most one child
+    and no joint is free (what :func:`zrp.load` returns as an :class:`Arm`)."""
+    return all(len(c) <= 1 for c in _children(bodies)) and not any(
+        jt.kind in FREE_KINDS for b in bodies for jt in b.joints)
+
+
+def robot_from_tree(
+    bodies: list[TreeBody],
+    *,
+    name: str,
+    gravity: np.ndarray,
+    source: str,
+    kind: str = "link",
+    floating_base: bool = False,
+    base: str | None = None,
+    sites: tuple[tuple[str, int, np.ndarray], ...] = (),
+    notes: tuple[str, ...] = (),
+) -> tuple[Robot, tuple[str, ...]]:
+    """The whole tree as a :class:`zrp.Robot` (SI), and notes on what was done.
+
+    The rules (see :mod:`zrp.robot` for the description):
+
+    - the base link is the root body (``base``: a body everything outside whose subtree is
+      fixed to, MJCF's one body fixed at the world's origin); when a body hanging from the root
+      carries a free joint (MJCF ``<freejoint>``), that body is the base and it floats, and
+      bodies fixed to the world beside it are left out (a note says which); a URDF's root
+      floats with ``floating_base``. Coordinates are the base body's frame at the zero
+      position; for a file's floating base, gravity is in the file's world axes (the world in
+      which MuJoCo's ``qpos`` gives the free joint's pose);
+    - joints depth-first in the file's order, within a body in its order: MuJoCo's dof order
+      (for a URDF, also MuJoCo's; Pinocchio orders a link's children by joint name);
+    - a joint's parent is the joint moving the nearest ancestor body that moves; a body with
+      several joints is massless links ``f"{body}_{joint}"`` between them, its last joint moving
+      the body itself (as :func:`arm_from_tree` does);
+    - a body without joints is folded into the link carrying it, masses combined exactly, and
+      keeps its name as a :class:`zrp.robot.Frame` at its frame; a moving link whose body frame
+      is not at its joint centre in base axes has a Frame of its own name, so that
+      :meth:`zrp.Robot.chain` gives back exactly what :func:`arm_from_tree` gives from the file;
+      ``sites`` (name, body index, world pose) are Frames too, unless a body has the name;
+    - ball and planar joints, and free joints anywhere but at the base, are refused
+      (:func:`_check_kind`); mimic joints are independent joints (a note says so); a defect in
+      any element is refused (the robot uses every element), but a ``<mimic>`` of a joint the
+      file lacks, which is dropped, is a :class:`ConversionWarning`.
+
+    Args:
+        bodies: the tree (world coordinates at the zero position), bodies[0] its root.
+        name, gravity, source, kind: as for :func:`arm_from_tree`.
+        floating_base: give the base a free joint (a URDF's root; a file's own free joint
+            floats anyway).
+        base: the base body when it is not the root (see above).
+        sites: further named frames.
+        notes: passed on (the reader's own, e.g. an inertia read back exactly).
+
+    Raises:
+        ModelError: naming the element.
+    """
+    children = _children(bodies)
+    free = _free_base(bodies, children, source)
+    notes = list(notes)
+    if free is not None:
+        base_i, floating = free, True
+        outside = [bodies[k].name for k in range(len(bodies)) if k not in
+                   set(_subtree(free, children))]
+        if len(outside) > 1 or bodies[0].inertial is not None and bodies[0].inertial.mass > 0:
+            notes.append(f"fixed to the world, not part of the floating robot, left out: "
+                         f"{', '.join(outside)}")
+    else:
+        base_i = 0 if base is None else _find(bodies, base, f"base_{kind}", source, kind)
+        floating = floating_base
+    below = _subtree(base_i, children)
+    R_b, t_b = bodies[base_i].frame[:3, :3], bodies[base_i].frame[:3, 3]
+
+    def point(x):
+        return R_b.T @ (x - t_b)
+
+    def pose(T):
+        return R_b.T @ T[:3, :3], point(T[:3, 3])
+
+    names = {jt.name for b in bodies for jt in b.joints}
+    for i in below[1:]:
+        for jt in bodies[i].joints:
+            _check_kind(jt, source)
+    dropped = []  # defects of elements the robot does not use: said, not refused
+    for i in below:
+        b = bodies[i]
+        if b.defect is not None:
+            raise ModelError(f"{source}: {b.defect}")
+        for jt in b.joints:
+            if jt.defect is None:
+                continue
+            if jt.mimic is not None and jt.mimic not in names:
+                dropped.append(jt.defect)
+            else:
+                raise ModelError(f"{source}: {jt.defect}")
+    if dropped:
+        warnings.warn(f"{source}: dropped, as the robot's joints are independent: "
+                      + "; ".join(dropped), ConversionWarning, stacklevel=3)
+
+    base_name = bodies[base_i].name
+    link_of = {base_i: -1}  # body -> index of the link carrying it (-1: the base link)
+    joints: list[tuple[TreeJoint, int, TreeBody, bool]] = []  # joint, parent, owner, intermediate
+    parts: list[list[Inertial]] = []
+    base_parts: list[Inertial] = []
+    for i in below:
+        b = bodies[i]
+        carrier = -1 if i == base_i else link_of[b.parent]
+        for k, jt in enumerate(b.joints if i != base_i else ()):
+            joints.append((jt, carrier, b, k < len(b.joints) - 1))
+            parts.append([])
+            carrier = len(joints) - 1
+        link_of[i] = carrier
+        if b.inertial is not None:
+            (base_parts if carrier < 0 else parts[carrier]).append(b.inertial)
+    frames: list[Frame] = []
+    if free is None:  # the rest is fixed to a base below the root (MJCF: the world)
+        for i in range(len(bodies)):
+            if i in link_of:
+                continue
+            for jt in bodies[i].joints:
+                raise ModelError(f"{source}: {jt.element}: above the base {kind} {base_name!r}")
+            R, p = pose(bodies[i].frame)
+            frames.append(Frame(bodies[i].name, base_name, p, R))
+            link_of[i] = -1
+            if bodies[i].inertial is not None:
+                base_parts.append(bodies[i].inertial)
+    link_names = [f"{b.name}_{jt.name}" if mid else b.name for jt, _, b, mid in joints]
+    n = len(joints)
+    centres = np.array([point(jt.anchor) for jt, *_ in joints]).reshape(n, 3)
+    axes = np.array([R_b.T @ jt.axis for jt, *_ in joints]).reshape(n, 3)
+    if n:
+        axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    mass, com, inertia = np.zeros(n), centres.copy(), np.zeros((n, 3, 3))
+
+    def lumped(group: list[Inertial]):
+        m, G, I = combine(group)
+        if G is None:  # massless: keep where the file put it, as arm_from_tree does
+            G = group[0].com
+        I = R_b.T @ I @ R_b
+        return m, point(G), 0.5 * (I + I.T)
+
+    for j, group in enumerate(parts):
+        if group:
+            mass[j], com[j], inertia[j] = lumped(group)
+    base_mass, base_com, base_inertia = (lumped(base_parts) if base_parts else
+                                         (0.0, np.zeros(3), np.zeros((3, 3))))
+    eye = np.eye(3)
+    for i in below[1:]:
+        b = bodies[i]
+        R, p = pose(b.frame)
+        carrier = link_of[i]
+        if not b.joints:
+            frames.append(Frame(b.name, link_names[carrier] if carrier >= 0 else base_name, p, R))
+        elif not (np.array_equal(R, eye) and np.array_equal(p, centres[carrier])):
+            frames.append(Frame(b.name, b.name, p, R))  # the link's own frame
+    taken = {base_name, *link_names, *(f.name for f in frames)}
+    for site, i, T in sites:
+        if site in taken or i not in link_of:
+            continue
+        R, p = pose(T)
+        carrier = link_of[i]
+        frames.append(Frame(site, link_names[carrier] if carrier >= 0 else base_name, p, R))
+        taken.add(site)
+    mimics = [f"{jt.name} (mimics {jt.mimic})" for jt, *_ in joints if jt.mimic is not None]
+    if mimics:
+        notes.append("mimic joints read as independent joints: " + ", ".join(mimics))
+    robot = Robot(
+        parents=np.array([p for _, p, _, _ in joints], dtype=np.int64),
+        axes=axes,
+        centres=centres,
+        prismatic=np.array([jt.kind == "prismatic" for jt, *_ in joints], dtype=bool),
+        mass=mass,
+        com=com,
+        inertia=inertia,
+        distal=np.array([jt.kind == "prismatic" and jt.distal for jt, *_ in joints], dtype=bool),
+        limits=np.array([jt.limits for jt, *_ in joints], dtype=float).reshape(n, 2),
+        joint_names=tuple(jt.name for jt, *_ in joints),
+        link_names=tuple(link_names),
+        base_link=base_name,
+        base_mass=base_mass,
+        base_com=base_com,
+        base_inertia=base_inertia,
+        floating=floating,
+        frames=tuple(frames),
+        name=name,
+        # a floating base's world is the file's: MuJoCo's qpos (p, quat) of the free joint is
+        # the base's pose in it, so gravity stays in world axes
+        gravity=np.asarray(gravity, dtype=float) if free is not None else
+        R_b.T @ np.asarray(gravity, dtype=float),
+        source=source,
+    )
+    for msg in robot.triangle_violations():
+        warnings.warn(msg, NonPhysicalInertiaWarning, stacklevel=3)
+    return robot, tuple(notes)
+
+
+def robot_bodies(robot: Robot) -> list[TreeBody]:
+    """The robot as a tree of bodies (its coordinates, its units): one body per link, the base
+    link first, each moving link's frame its own Frame or its joint centre in base axes.
+
+    The inverse of :func:`robot_from_tree` as far as the chain rules of :func:`find_chain` see:
+    the bodies a file fixes to a link are folded into it (their names are frames of the
+    robot, which :func:`chain_from_robot` takes as base or tip).
+    """
+    own = {f.name: f for f in robot.frames if f.name == f.link}
+    bodies = [TreeBody(robot.base_link, -1, np.eye(4), f"link {robot.base_link!r}",
+                       inertial=Inertial(robot.base_mass, robot.base_com.copy(),
+                                         robot.base_inertia.copy()))]
+    for j in range(robot.n):
+        link, joint = robot.link_names[j], robot.joint_names[j]
+        f = own.get(link)
+        frame = rigid(np.eye(3), robot.centres[j]) if f is None else rigid(f.rotation, f.position)
+        bodies.append(TreeBody(
+            link, int(robot.parents[j]) + 1, frame, f"link {link!r}",
+            joints=[TreeJoint(joint, "prismatic" if robot.prismatic[j] else "revolute",
+                              robot.axes[j].copy(), robot.centres[j].copy(), f"joint {joint!r}",
+                              limits=tuple(robot.limits[j]), distal=bool(robot.distal[j]))],
+            inertial=Inertial(float(robot.mass[j]), robot.com[j].copy(),
+                              robot.inertia[j].copy()),
+        ))
+    return bodies
+
+
+def chain_from_robot(robot: Robot, *, base: str | None = None,
+                     tip: str | None = None) -> tuple[Arm, Chain]:
+    """:func:`arm_from_robot` that also returns the chain it took.
+
+    The chain rules are :func:`find_chain`'s, applied to :func:`robot_bodies`: a frame as the
+    tip is the hand frame on the link carrying it (as an MJCF site is); a frame as the base
+    is the base frame of the link carrying it. Without a tip: the only leaf link, or the one
+    frame on it (a tool frame), if it carries one.
+    """
+    bodies = robot_bodies(robot)
+    links = {b.name: i for i, b in enumerate(bodies)}
+    frames = {f.name: f for f in robot.frames if f.name not in links}
+    if base is not None and base not in links:
+        if base not in frames:
+            raise ModelError(f"{robot.source}: base_link: no link or frame named {base!r}; "
+                             f"links: {', '.join(map(repr, links))}")
+        f = frames[base]
+        bodies[links[f.link]] = replace(bodies[links[f.link]], name=base,
+                                        frame=rigid(f.rotation, f.position))
+    if tip is None:
+        children = _children(bodies)
+        below = _subtree(0 if base is None else next(
+            i for i, b in enumerate(bodies) if b.name == base), children)
+        leaves = [bodies[k].name for k in below if not children[k]]
+        if len(leaves) == 1:
+            on_leaf = [f.name for f in frames.values() if f.link == leaves[0]]
+            tip = on_leaf[0] if len(on_leaf) == 1 else leaves[0]
+    tip_frame = tip_name = None
+    if tip is not None and tip not in links and tip in frames:
+        f = frames[tip]
+        tip_frame, tip_name, tip = rigid(f.rotation, f.position), tip, f.link
+    return arm_from_tree(bodies, base=base, tip=tip, name=robot.name, gravity=robot.gravity,
+                         source=robot.source, kind="link", tip_frame=tip_frame,
+                         tip_name=tip_name, units=robot.units)
+
+
+def arm_from_robot(robot: Robot, *, base: str | None = None, tip: str | None = None) -> Arm:
+    """The serial arm from link (or frame) ``base`` to link or frame ``tip`` of a robot
+    (:meth:`zrp.Robot.chain`): the arm :func:`arm_from_tree` makes of the same chain of the
+    file the robot was read from (see :func:`chain_from_robot`)."""
+    return chain_from_robot(robot, base=base, tip=tip)[0]
 
 
 def read_limit(lower: float, upper: float) -> tuple[float, float]:

@@ -42,6 +42,7 @@ import numpy as np
 
 from zrp.arm import Arm
 from zrp.errors import ModelError
+from zrp.robot import Robot
 
 from .tree import (
     UNLIMITED,
@@ -54,10 +55,12 @@ from .tree import (
     check_names,
     fmt,
     fmt_vec,
+    is_serial,
     link_names,
     matrix_rpy,
     read_limit,
     read_source,
+    robot_from_tree,
     triangle_notes,
     write_limit,
 )
@@ -443,6 +446,43 @@ def from_urdf(source, *, base_link: str | None = None, tip_link: str | None = No
             ambiguous tip, a zero axis; the message names the element and its line.
     """
     return import_urdf(source, base_link=base_link, tip_link=tip_link)[0]
+
+
+def import_robot_urdf(source, *, floating_base: bool = False) -> tuple[Robot, tuple[str, ...]]:
+    """:func:`robot_from_urdf` that also returns the notes on what was done."""
+    bodies, name, gravity, src = urdf_tree(source)
+    return robot_from_tree(bodies, name=name, gravity=gravity, source=src, kind="link",
+                           floating_base=floating_base)
+
+
+def robot_from_urdf(source, *, floating_base: bool = False) -> Robot:
+    """The whole URDF as a :class:`zrp.Robot` (SI): every link, its base the root link.
+
+    The rules are :func:`zrp.converters.tree.robot_from_tree`'s: joints depth-first in the
+    file's order (MuJoCo's URDF order; Pinocchio orders a link's children by joint name,
+    urdfdom's map), fixed links folded into their links and kept as frames, mimic joints
+    independent.
+
+    Args:
+        source: a path, or the URDF text itself.
+        floating_base: give the root link a free joint (URDF has no element for one).
+
+    Raises:
+        ModelError: as :func:`from_urdf`, and for planar joints and floating joints below the
+            root.
+    """
+    return import_robot_urdf(source, floating_base=floating_base)[0]
+
+
+def load_urdf(source, *, floating_base: bool = False) -> Arm | Robot:
+    """What :func:`zrp.load` reads from a URDF: the arm :func:`from_urdf` gives when the file is
+    one serial chain on a fixed base, else the whole :func:`robot_from_urdf`."""
+    bodies, name, gravity, src = urdf_tree(source)
+    if not floating_base and is_serial(bodies):
+        return arm_from_tree(bodies, base=None, tip=None, name=name, gravity=gravity,
+                             source=src, kind="link")[0]
+    return robot_from_tree(bodies, name=name, gravity=gravity, source=src, kind="link",
+                           floating_base=floating_base)[0]
 
 
 # -- Pinocchio ------------------------------------------------------------------------------

@@ -403,7 +403,8 @@ class Robot:
         # the arm's links have no frames of their own: a link without a Frame has its frame at
         # its joint's centre in base axes (the base link's frame is the base frame)
         tool = Frame(arm.tip_link, arm.link_names[-1], arm.hand_point, arm.hand_rotation)
-        frames = () if arm.tip_link in (arm.base_link, *arm.link_names) else (tool,)
+        # a tip named as the last link is that link's own frame (its tool frame all the same)
+        frames = () if arm.tip_link in (arm.base_link, *arm.link_names[:-1]) else (tool,)
         return cls(
             parents=np.arange(n) - 1, axes=arm.axes, centres=centres, prismatic=arm.prismatic,
             mass=arm.mass, com=arm.mass_centres, inertia=arm.inertia, distal=arm.distal,
@@ -426,6 +427,28 @@ class Robot:
         from .converters.tree import arm_from_robot
 
         return arm_from_robot(self, base=base, tip=tip)
+
+    def isclose(self, other: Robot, rtol: float = 1e-12, atol: float = 0.0) -> bool:
+        """Same tree (parents, joint types, base, frames' names and links) and every numeric
+        field to a relative tolerance (scale: the largest entry), as :meth:`Arm.isclose`."""
+        if (self.n != other.n or self.units != other.units or self.floating != other.floating
+                or not np.array_equal(self.parents, other.parents)
+                or not np.array_equal(self.prismatic, other.prismatic)
+                or [(f.name, f.link) for f in self.frames] !=
+                [(f.name, f.link) for f in other.frames]):
+            return False
+        pairs = [(getattr(self, k), getattr(other, k)) for k in (
+            "axes", "centres", "mass", "com", "inertia", "base_com", "base_inertia", "gravity")]
+        pairs += [(np.array([self.base_mass]), np.array([other.base_mass]))]
+        pairs += [(np.array([f.position for f in self.frames]).reshape(-1, 3),
+                   np.array([f.position for f in other.frames]).reshape(-1, 3)),
+                  (np.array([f.rotation for f in self.frames]).reshape(-1, 3),
+                   np.array([f.rotation for f in other.frames]).reshape(-1, 3))]
+        for a, b in pairs:
+            scale = max(np.abs(a).max(initial=0.0), np.abs(b).max(initial=0.0), 1e-300)
+            if np.abs(a - b).max(initial=0.0) > atol + rtol * scale:
+                return False
+        return True
 
     def __repr__(self) -> str:
         kind = "floating" if self.floating else "fixed"

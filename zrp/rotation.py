@@ -46,3 +46,14 @@ def rotation_from_hand_vectors(axial: np.ndarray, transverse: np.ndarray) -> np.
     axial = np.asarray(axial, dtype=float)
     transverse = np.asarray(transverse, dtype=float)
     return np.stack([transverse, np.cross(axial, transverse), axial], axis=-1)
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = (float(x) for x in rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
