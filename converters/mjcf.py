@@ -732,13 +732,12 @@ def load_mjcf(source, *, floating_base: bool = False) -> Arm | Robot:
     """
     tree = mjcf_tree(source)
     bodies, src = tree[0], tree[3]
-    if is_serial(bodies) and not floating_base:
-        return _import_chain(tree, None, None)[0]
-    robot = _import_robot(tree)[0]
-    if floating_base and not robot.floating:
+    if floating_base and not any(jt.kind == "free" for b in bodies for jt in b.joints):
         raise ModelError(f"{src}: floating_base: an MJCF model says itself whether its base "
                          f"floats; add a <freejoint/> to the body hanging from the world")
-    return robot
+    if is_serial(bodies):
+        return _import_chain(tree, None, None)[0]
+    return _import_robot(tree)[0]
 
 
 def from_mjcf(source, *, base_body: str | None = None, tip_body: str | None = None,

@@ -30,6 +30,7 @@ from .arm import Arm
 from .errors import IKError, ModelError, NonPhysicalInertiaWarning, StateError
 from .formats import load, save
 from .io import dump, dumps, loads
+from .robot import Frame, Robot
 from .units import SI, Units
 
 __version__ = "0.1.0"
@@ -53,7 +54,8 @@ from .simulate import SimulationResult, sampled_torque, simulate
 from .trajectory import hand_trajectory
 
 __all__ = [
-    "Arm", "IKError", "ModelError", "NonPhysicalInertiaWarning", "SI", "StateError", "Units",
+    "Arm", "Frame", "IKError", "ModelError", "NonPhysicalInertiaWarning", "Robot", "SI",
+    "StateError", "Units",
     "dump", "dumps", "examples", "load", "loads", "save",
     "bias_forces", "forward_dynamics", "mass_matrix", "mass_matrix_and_bias",
     "forward_dynamics_derivatives", "inverse_dynamics_derivatives",

@@ -2,16 +2,21 @@
 read.
 
 =======  ======================  ==========================================================
-format   suffixes                read by / written by
+format   suffixes                read by (a chain; the whole model) / written by
 =======  ======================  ==========================================================
-zrp      ``.toml``               :func:`zrp.io.load` / :func:`zrp.io.dumps`
-urdf     ``.urdf``               ``zrp.converters.urdf.import_urdf`` / ``zrp.converters.to_urdf``
-mjcf     ``.xml``, ``.mjcf``     ``zrp.converters.mjcf.import_mjcf`` / ``zrp.converters.to_mjcf``
+zrp      ``.toml``               :func:`read_toml`; :func:`zrp.io.load` / :func:`zrp.io.dumps`
+urdf     ``.urdf``               ``zrp.converters.urdf.import_urdf``; ``load_urdf`` /
+                                 ``zrp.converters.to_urdf``
+mjcf     ``.xml``, ``.mjcf``     ``zrp.converters.mjcf.import_mjcf``; ``load_mjcf`` /
+                                 ``zrp.converters.to_mjcf``
 =======  ======================  ==========================================================
 
-URDF and MJCF describe trees of links: their readers take the chain's ``base_link`` and
+URDF and MJCF describe trees of links: their chain readers take the chain's ``base_link`` and
 ``tip_link`` (bodies in MJCF) and say which chain they took (a ``zrp.converters.Chain``); they are
-written in SI. Adding a format is one entry here and its reader and writer.
+written in SI. A ZRP file is one chain, unless it is in the tree form (:mod:`zrp.io`). The
+model readers give the whole model (:func:`load`): a :class:`zrp.Robot`, or an :class:`zrp.Arm`
+where the file is one serial chain on a fixed base. Adding a format is one entry here and its
+readers and writer.
 
 >>> import zrp
 >>> zrp.load(zrp.examples.path()).n                  # the paper's arm, by suffix
@@ -22,6 +27,7 @@ written in SI. Adding a format is one entry here and its reader and writer.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import warnings
@@ -30,6 +36,7 @@ from pathlib import Path
 
 from .arm import Arm
 from .errors import ModelError, NonPhysicalInertiaWarning, one_line
+from .robot import Robot
 
 
 @dataclass(frozen=True)
@@ -42,7 +49,10 @@ class FileFormat:
         suffixes: file suffixes, lower case, the first the one written by default.
         reader: ``"module:function"``, ``(path, *, base_link, tip_link) -> (Arm, Chain | None)``.
         writer: ``"module:function"``, ``arm -> text``.
-        chains: whether the file is a tree that base and tip links choose a chain of.
+        chains: whether every file of the format is a tree that base and tip links choose a
+            chain of.
+        model_reader: ``"module:function"``, ``(path, *, floating_base) -> Arm | Robot``: the
+            whole model (:func:`load`).
     """
 
     name: str
@@ -51,13 +61,16 @@ class FileFormat:
     reader: str
     writer: str
     chains: bool
+    model_reader: str
 
     def read(self, path: Path, base_link: str | None = None, tip_link: str | None = None):
         """``(arm, chain)`` from ``path`` (chain None for a format without chains, whose one
         chain's ends, if given, must be the file's own names)."""
         if self.chains:
             return _call(self.reader)(path, base_link=base_link, tip_link=tip_link)
-        arm, chain = _call(self.reader)(path)
+        arm, chain = _call(self.reader)(path, base_link=base_link, tip_link=tip_link)
+        if chain is not None:  # a tree file: the chain it took
+            return arm, chain
         for what, given, own in (("base", base_link, arm.base_link),
                                  ("tip", tip_link, arm.tip_link)):
             if given is not None and given != own:
@@ -66,8 +79,11 @@ class FileFormat:
                                  f"link {given!r}")
         return arm, chain
 
-    def dumps(self, arm: Arm) -> str:
-        """The arm as text of this format."""
+    def dumps(self, arm: Arm | Robot) -> str:
+        """The arm (a robot: ZRP files only, for now) as text of this format."""
+        if isinstance(arm, Robot) and self.name != "zrp":
+            raise ModelError(f"{arm.source}: a whole robot is written as ZRP TOML only, for now; "
+                             f"write a chain of it (robot.chain(base, tip)) as {self.title}")
         return _call(self.writer)(arm)
 
 
@@ -77,19 +93,37 @@ def _call(target: str):
 
 
 def read_toml(path: Path, *, base_link: str | None = None, tip_link: str | None = None):
-    """The ZRP TOML reader in the table's form: ``(arm, None)``."""
+    """The ZRP TOML chain reader in the table's form: ``(arm, None)`` for a file in the serial
+    form, the chain from ``base_link`` to ``tip_link`` and its ``Chain`` for the tree form."""
     from .io import load as load_toml
 
-    return load_toml(path), None
+    model = load_toml(path)
+    if isinstance(model, Robot):
+        from .converters.tree import chain_from_robot
+
+        return chain_from_robot(model, base=base_link, tip=tip_link)
+    return model, None
+
+
+def load_toml(path: Path, *, floating_base: bool = False) -> Arm | Robot:
+    """The ZRP TOML model reader: the file's arm or robot; ``floating_base`` frees its base."""
+    from .io import load as load_file
+
+    model = load_file(path)
+    if floating_base:
+        model = (model if isinstance(model, Robot) else Robot.from_arm(model)).replace(
+            floating=True)
+    return model
 
 
 #: every format, in the order they are listed to users
 FORMATS: tuple[FileFormat, ...] = (
-    FileFormat("zrp", "ZRP", (".toml",), "zrp.formats:read_toml", "zrp.io:dumps", False),
+    FileFormat("zrp", "ZRP", (".toml",), "zrp.formats:read_toml", "zrp.io:dumps", False,
+               "zrp.formats:load_toml"),
     FileFormat("urdf", "URDF", (".urdf",), "zrp.converters.urdf:import_urdf",
-               "zrp.converters.urdf:to_urdf", True),
+               "zrp.converters.urdf:to_urdf", True, "zrp.converters.urdf:load_urdf"),
     FileFormat("mjcf", "MJCF", (".xml", ".mjcf"), "zrp.converters.mjcf:import_mjcf",
-               "zrp.converters.mjcf:to_mjcf", True),
+               "zrp.converters.mjcf:to_mjcf", True, "zrp.converters.mjcf:load_mjcf"),
 )
 
 #: suffix -> format
@@ -179,36 +213,63 @@ def read(path: str | os.PathLike, *, base_link: str | None = None,
     path, base, tip = split_chain(path)
     base_link = base if base is not None else base_link
     tip_link = tip if tip is not None else tip_link
+    fmt = _existing(path)
+    with _strictly(strict):
+        return fmt.read(path, base_link, tip_link)
+
+
+def _existing(path: Path) -> FileFormat:
+    """The format of a file that must exist (zrp's TOML reader says so itself)."""
     fmt = of(path)
     if fmt.chains and not path.is_file():
         raise ModelError(f"{path}: no such file")
+    return fmt
+
+
+@contextlib.contextmanager
+def _strictly(strict: bool):
+    """With ``strict``, a :class:`zrp.NonPhysicalInertiaWarning` is a ModelError."""
     with warnings.catch_warnings():
         if strict:
             warnings.simplefilter("error", NonPhysicalInertiaWarning)
         try:
-            return fmt.read(path, base_link, tip_link)
+            yield
         except NonPhysicalInertiaWarning as w:
             raise ModelError(f"{w} (strict)") from None
 
 
 def load(path: str | os.PathLike, *, strict: bool = False, base_link: str | None = None,
-         tip_link: str | None = None) -> Arm:
-    """An arm from a ZRP (``.toml``), URDF (``.urdf``) or MJCF (``.xml``, ``.mjcf``) file.
+         tip_link: str | None = None, floating_base: bool = False) -> Arm | Robot:
+    """The model in a ZRP (``.toml``), URDF (``.urdf``) or MJCF (``.xml``, ``.mjcf``) file.
+
+    Without a chain, the whole model: a :class:`zrp.Robot`, or the :class:`zrp.Arm` the chain
+    readers give where the file is one serial chain on a fixed base (a URDF or MJCF without
+    branches or a free joint, a ZRP file in the serial form). With a chain
+    (``PATH::BASE..TIP``, or ``base_link``/``tip_link``), the arm of that chain (:func:`read`).
 
     Args:
         path: the file; its suffix says the format.
         strict: turn the triangle-inequality warning into a :class:`zrp.ModelError`.
-        base_link, tip_link: URDF/MJCF: the chain's first and last link (body); default:
-            the reader's (the root, and the one leaf of a serial chain).
+        base_link, tip_link: the chain's first and last link (body) or frame.
+        floating_base: give the base a free joint (a URDF's root link; an MJCF says itself,
+            with a ``<freejoint>``): a Robot.
 
     Raises:
         ModelError: naming the file, and the joint and field of the first problem found.
     """
-    return read(path, base_link=base_link, tip_link=tip_link, strict=strict)[0]
+    file, base, tip = split_chain(path)
+    if (base, tip, base_link, tip_link) != (None,) * 4:
+        if floating_base:
+            raise ModelError(f"{file}: floating_base: a chain's base is fixed; load the whole "
+                             f"robot (no base_link, tip_link or ::BASE..TIP) to float it")
+        return read(path, base_link=base_link, tip_link=tip_link, strict=strict)[0]
+    fmt = _existing(file)
+    with _strictly(strict):
+        return _call(fmt.model_reader)(file, floating_base=floating_base)
 
 
-def dumps(arm: Arm, fmt: str) -> str:
-    """The arm as text of the format named ``fmt``."""
+def dumps(arm: Arm | Robot, fmt: str) -> str:
+    """The arm (or robot) as text of the format named ``fmt``."""
     return named(fmt).dumps(arm)
 
 
@@ -250,12 +311,15 @@ def read_back(arm, text: str, fmt: FileFormat, dst: Path) -> None:
     same_limits = (a.shape == b.shape and np.array_equal(np.isinf(a), np.isinf(b)) and
                    np.allclose(np.where(np.isinf(a), 0.0, a), np.where(np.isinf(b), 0.0, b),
                                rtol=READ_BACK_RTOL, atol=0.0))
-    if not (back.isclose(arm, rtol=READ_BACK_RTOL) and same_limits):
-        raise refuse("reads back as another arm (a value the format cannot hold)")
+    if type(back) is not type(arm) or not (back.isclose(arm, rtol=READ_BACK_RTOL) and
+                                           same_limits):
+        raise refuse(f"reads back as another {'robot' if isinstance(arm, Robot) else 'arm'} (a "
+                     f"value the format cannot hold)")
 
 
-def save(arm: Arm, path: str | os.PathLike) -> None:
-    """Write an arm to a file, the format by suffix; URDF and MJCF in SI. The file is written
+def save(arm: Arm | Robot, path: str | os.PathLike) -> None:
+    """Write an arm (a robot: to ZRP TOML) to a file, the format by suffix; URDF and MJCF in
+    SI. The file is written
     whole or not at all (through a temporary file renamed onto it), and only once zrp's reader
     reads the text back as the same arm (:func:`read_back`).
 

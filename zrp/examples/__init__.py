@@ -1,4 +1,4 @@
-"""Arms shipped with zrp."""
+"""Arms and robots shipped with zrp."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..arm import Arm
 from ..errors import NonPhysicalInertiaWarning
+from ..robot import Robot
 
 
 def path(name: str = "puma_type") -> Path:
@@ -31,6 +32,21 @@ def puma_type(*, quiet: bool = True) -> Arm:
         if quiet:
             warnings.simplefilter("ignore", NonPhysicalInertiaWarning)
         return load(path("puma_type"))
+
+
+def torso() -> Robot:
+    """A two-armed torso on a floating base (SI): a pelvis, a torso joint, two arms of three
+    joints with hand frames; the tree form of the ZRP file (``zrp/examples/torso.toml``).
+
+    >>> robot = torso()
+    >>> robot.nq, robot.nv, robot.parents.tolist()
+    (14, 13, [-1, 0, 1, 2, 0, 4, 5])
+    >>> robot.chain("pelvis", "left_hand").joint_names
+    ('torso_yaw', 'left_shoulder_pitch', 'left_shoulder_roll', 'left_elbow')
+    """
+    from ..io import load
+
+    return load(path("torso"))
 
 
 def random_chain(n: int, seed: int = 0, joint_types: str = "R") -> Arm:
