@@ -61,7 +61,7 @@ from .trees import (
 )
 
 __all__ = [
-    "Arm", "Frame", "Robot", "IKError", "ModelError", "NonPhysicalInertiaWarning", "SI",
+    "Arm", "Frame", "IKError", "ModelError", "NonPhysicalInertiaWarning", "Robot", "SI",
     "StateError", "Units",
     "dump", "dumps", "examples", "load", "loads", "save",
     "bias_forces", "forward_dynamics", "mass_matrix", "mass_matrix_and_bias",
