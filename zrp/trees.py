@@ -164,12 +164,17 @@ def forward_dynamics(robot: Robot, q, v, tau, *, gravity=None, hand_wrench=None,
                                     (tau, "tau", robot.nv), gravity=gravity)
     qdd = np.empty_like(v)
     if method != "paper":
-        run_batch(aba_batch, (floats, ints, q, v, tau, g, qdd), len(q))
+        failed = run_batch(aba_batch, (floats, ints, q, v, tau, g, qdd), len(q))
     else:
         H = np.empty((robot.nv, robot.nv))
         failed = paper_batch(floats, ints, q, v, tau, g, qdd, H, 0, len(q))
-        if failed >= 0:
-            raise StateError(f"the mass matrix is not positive definite at state {failed}")
+    if failed >= 0:
+        where = f" (state {np.unravel_index(failed, batch)})" if batch else ""
+        raise StateError(
+            f"{robot.source}: the mass matrix H is not positive definite at q = "
+            f"{np.round(q[failed], 12).tolist()}{where}; every joint needs mass beyond it "
+            f"that its motion moves (a massless leaf, or a floating base that turns freely "
+            f"about an axis, cannot be accelerated)")
     return qdd.reshape(batch + (robot.nv,))
 
 

@@ -479,7 +479,9 @@ def inertia_to_parent(Rj, lx, ly, lz, Ia, IA, p, blocks):
 @kernel
 def aba_state(model, q, qd, tau, g, qdd, ws, aw):
     """qdd for one state by the articulated-body recursion (three passes), spatial vectors
-    (omega, v of O) in each link's axes, gravity as the base's acceleration."""
+    (omega, v of O) in each link's axes, gravity as the base's acceleration. Returns False
+    (qdd not finished) where a joint's articulated inertia D = S^T I^A S, or the floating
+    base's, is not positive: H is not positive definite there."""
     parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = model
     R, L, W, AL, A, V, F, T, WT = ws
     IA, P, Cv, U, Dd, uu, Ac, Ia, pa, blocks = aw
@@ -570,6 +572,8 @@ def aba_state(model, q, qd, tau, g, qdd, ws, aw):
         for a in range(6):
             U[j, a] = X[a, col] * ux + X[a, col + 1] * uy + X[a, col + 2] * uz
         D = U[j, col] * ux + U[j, col + 1] * uy + U[j, col + 2] * uz
+        if not D > 0.0:
+            return False
         Dd[j] = D
         uu[j] = tau[ov + j] - (P[j, col] * ux + P[j, col + 1] * uy + P[j, col + 2] * uz)
         p = parent[j]
@@ -606,7 +610,8 @@ def aba_state(model, q, qd, tau, g, qdd, ws, aw):
         pa[3] = x - P[n, 3]
         pa[4] = y - P[n, 4]
         pa[5] = z - P[n, 5]
-        solve6(Ia, pa)
+        if not solve6(Ia, pa):
+            return False
         for a in range(6):
             Ac[n, a] = pa[a]
     else:
@@ -650,15 +655,19 @@ def aba_state(model, q, qd, tau, g, qdd, ws, aw):
         qdd[3] = Ac[n, 0]
         qdd[4] = Ac[n, 1]
         qdd[5] = Ac[n, 2]
+    return True
 
 
 @kernel
 def solve6(M, b):
-    """b := M^-1 b for the symmetric positive definite 6 x 6 M (Cholesky, in place in M)."""
+    """b := M^-1 b for the symmetric positive definite 6 x 6 M (Cholesky, in place in M);
+    False if M is not positive definite."""
     for k in range(6):
         d = M[k, k]
         for m in range(k):
             d -= M[k, m] * M[k, m]
+        if not d > 0.0:
+            return False
         d = math.sqrt(d)
         M[k, k] = d
         for r in range(k + 1, 6):
@@ -676,17 +685,21 @@ def solve6(M, b):
         for m in range(k + 1, 6):
             t -= M[m, k] * b[m]
         b[k] = t / M[k, k]
+    return True
 
 
 @kernel
 def aba_batch(floats, ints, q, qd, tau, g, qdd, start, stop):
-    """:func:`aba_state` over the states start..stop-1."""
+    """:func:`aba_state` over the states start..stop-1; the first state whose H is not
+    positive definite, or -1."""
     model = unpack(floats, ints)
     n = model[3].shape[0]
     ws = workspace(n)
     aw = aba_workspace(n)
     for i in range(start, stop):
-        aba_state(model, q[i], qd[i], tau[i], row(g, i), qdd[i], ws, aw)
+        if not aba_state(model, q[i], qd[i], tau[i], row(g, i), qdd[i], ws, aw):
+            return i
+    return -1
 
 
 # ------------------------------------------------------------------------------------------
@@ -723,10 +736,10 @@ def rnea_one(floats, ints, q, v, a, tau):
 
 @kernel
 def aba_one(floats, ints, q, v, tau, qdd):
-    """qdd of one state by :func:`aba_state`, or False as :func:`rnea_one`."""
+    """qdd of one state by :func:`aba_state`, or False as :func:`rnea_one` (and where H is
+    not positive definite: the general path says so)."""
     model = unpack(floats, ints)
     if not valid_state(model, q, v, tau):
         return False
     n = model[3].shape[0]
-    aba_state(model, q, v, tau, model[9], qdd, workspace(n), aba_workspace(n))
-    return True
+    return aba_state(model, q, v, tau, model[9], qdd, workspace(n), aba_workspace(n))
