@@ -420,16 +420,25 @@ def spatial_inertia(c, mass, inertia, j, IA, k):
 
 
 @kernel
-def rotate_block(Rj, X, r, s, out):
-    """out := R X[r:r+3, s:s+3] R^T (R row major)."""
-    for a in range(3):
+def rotate_block(Rj, X, r, s, Y, out, symmetric):
+    """out := R X[r:r+3, s:s+3] R^T (R row major), through Y = X R^T (54m + 36a; a symmetric
+    block's lower triangle is mirrored: 45m + 30a)."""
+    for k in range(3):
+        x0 = X[r + k, s]
+        x1 = X[r + k, s + 1]
+        x2 = X[r + k, s + 2]
         for b in range(3):
-            t = 0.0
-            for k in range(3):
-                rk = Rj[3 * a + k]
-                t += rk * (X[r + k, s] * Rj[3 * b] + X[r + k, s + 1] * Rj[3 * b + 1]
-                           + X[r + k, s + 2] * Rj[3 * b + 2])
-            out[a, b] = t
+            Y[k, b] = x0 * Rj[3 * b] + x1 * Rj[3 * b + 1] + x2 * Rj[3 * b + 2]
+    for a in range(3):
+        r0 = Rj[3 * a]
+        r1 = Rj[3 * a + 1]
+        r2 = Rj[3 * a + 2]
+        for b in range(a if symmetric else 0, 3):
+            out[a, b] = r0 * Y[0, b] + r1 * Y[1, b] + r2 * Y[2, b]
+    if symmetric:
+        out[1, 0] = out[0, 1]
+        out[2, 0] = out[0, 2]
+        out[2, 1] = out[1, 2]
 
 
 @kernel
@@ -453,9 +462,9 @@ def inertia_to_parent(Rj, lx, ly, lz, Ia, IA, p, blocks):
     Br = blocks[1]
     Cr = blocks[2]
     Tm = blocks[3]
-    rotate_block(Rj, Ia, 0, 0, Ar)
-    rotate_block(Rj, Ia, 0, 3, Br)
-    rotate_block(Rj, Ia, 3, 3, Cr)
+    rotate_block(Rj, Ia, 0, 0, Tm, Ar, True)
+    rotate_block(Rj, Ia, 0, 3, Tm, Br, False)
+    rotate_block(Rj, Ia, 3, 3, Tm, Cr, True)
     X = IA[p]
     # [L] C = -(C [L])^T since both are... C symmetric, [L]^T = -[L]
     times_skew(Cr, lx, ly, lz, Tm)  # C [L]
