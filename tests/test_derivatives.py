@@ -401,3 +401,42 @@ def test_a_run_with_one_engine_that_differentiates_leaves_the_derivatives_out():
     assert "forward_dynamics_derivatives" not in run.engines[0].quantities
     assert ("inverse_dynamics_derivatives not compared: zrp alone of this run's engines "
             "computes it") in run.models[0].notes
+
+
+def test_an_rk4_mjcf_and_its_toml_agree_in_every_engine(tmp_path, capsys):
+    """MuJoCo's mjd_* functions refuse RK4 ("RK4 integrator is not supported"); the adapter
+    differentiates a copy with Euler's integrator (the dynamics do not depend on it), so an
+    MJCF with integrator="RK4" is compared on the derivatives too, and the file's own model
+    keeps its integrator."""
+    import json
+
+    import zrp.converters
+    from zrp.validation.mujoco_engine import from_file
+    from zrp.validation.registry import engines
+
+    from zrp.cli import main
+
+    arm = zrp.examples.random_chain(4, seed=1)
+    zrp.save(arm, tmp_path / "arm.toml")
+    xml = tmp_path / "arm.xml"
+    zrp.converters.save_model(arm, xml)
+    text = xml.read_text()
+    assert text.count("<option ") == 1
+    xml.write_text(text.replace("<option ", '<option integrator="RK4" '))
+    out = tmp_path / "run.json"
+    code = main(["validate", str(xml), str(tmp_path / "arm.toml"), "--states", "40",
+                 "--json", str(out), "--no-progress", "--report", str(tmp_path / "r")])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    run = json.loads(out.read_text())
+    assert run["verdict"] == "agree" and not run["coverage"]["gaps"]
+    kinds = [s.name for s in engines()[0]]
+    assert run["coverage"]["requested"] == [f"{k}[{m}]" for m in ("arm.xml", "arm.toml")
+                                            for k in kinds]
+    for q in DERIVATIVES:
+        assert "mujoco[arm.xml]" in run["coverage"]["compared"][q]
+        mine = [c for c in run["comparisons"] if c["quantity"] == q
+                and "mujoco[arm.xml]" in (c["engine_a"], c["engine_b"])]
+        assert mine and all(c["passed"] and c["max_rel"] > 0.0 for c in mine)
+    engine = from_file(xml, joint_names=list(arm.joint_names), tip_link=arm.tip_link)
+    assert engine.mj_model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4

@@ -9,7 +9,9 @@ offset (MuJoCo may fuse a URDF's fixed-joint links into their parent), and the p
 Everything but rigid-body dynamics is switched off (``opt.disableflags``: contacts,
 constraints, equality, limits, friction loss, springs, dampers, actuation) and armature, joint
 damping, friction loss, stiffness, gravity compensation and fluid forces are zeroed; a user's
-model that had any of them gets a note saying so. MuJoCo is called once per state. What MuJoCo
+model that had any of them gets a note saying so. The derivatives are taken on a copy of the
+model with Euler's integrator (the ``mjd_*`` functions refuse RK4; the dynamics they
+differentiate do not depend on the integrator). MuJoCo is called once per state. What MuJoCo
 warns about while computing (a nearly singular mass matrix, say) is kept in the engine's
 ``warnings`` (:func:`zrp.converters.mjcf.mujoco_warnings`) instead of being printed and appended to
 ``MUJOCO_LOG.TXT`` in the working directory.
@@ -18,6 +20,7 @@ warns about while computing (a nearly singular mass matrix, say) is kept in the 
 from __future__ import annotations
 
 import contextlib
+import copy
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -49,6 +52,10 @@ FD_STEP = 1e-6
 #: 1 + h d qdd / d(q, qd), so a small h loses digits to the 1 and a large one nothing (the
 #: derivative of one Euler step is exact in h); 1 ms keeps the 1 from swamping them
 _FD_TIMESTEP = 1e-3
+#: the integrator of the model the derivatives are taken on: the mjd_* functions refuse RK4
+#: ("RK4 integrator is not supported"), and the continuous-time dynamics they differentiate
+#: (mj_inverse, qacc of mj_forward) do not depend on the integrator
+_FD_INTEGRATOR = mujoco.mjtIntegrator.mjINT_EULER
 
 
 def rigid_body_only(m: mujoco.MjModel, name: str = "mujoco") -> list[str]:
@@ -114,6 +121,19 @@ class MujocoEngine:
         self._hand_R = np.asarray(R, float)
         self._hand_p = np.asarray(p, float)
         self.base = base or BaseFrame()
+        self._fd_pair: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+
+    def _fd(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """A copy of the model with the integrator and step the derivatives are taken with
+        (:data:`_FD_INTEGRATOR`, :data:`_FD_TIMESTEP`), and its data; made on first use, so
+        that it holds every change made to the model before (gravity, mass properties). The
+        file's own model keeps its integrator (an MJCF's ``integrator="RK4"``)."""
+        if self._fd_pair is None:
+            m = copy.copy(self.mj_model)  # MjModel's copy is a deep one
+            m.opt.integrator = _FD_INTEGRATOR
+            m.opt.timestep = _FD_TIMESTEP
+            self._fd_pair = (m, mujoco.MjData(m))
+        return self._fd_pair
 
     @contextlib.contextmanager
     def _watch(self):
@@ -122,8 +142,8 @@ class MujocoEngine:
             yield
         self.warnings.extend(w for w in dict.fromkeys(said) if w not in self.warnings)
 
-    def _set(self, q, qd=None):
-        d = self.data
+    def _set(self, q, qd=None, d=None):
+        d = self.data if d is None else d
         d.qpos[self._iq] = q + self._q0
         if qd is not None:
             d.qvel[self._iv] = qd
@@ -184,15 +204,16 @@ class MujocoEngine:
 
     def inverse_dynamics_derivatives(self, q, qd, qdd):
         """d tau / d q, d tau / d qd by MuJoCo's finite differences (``mjd_inverseFD``,
-        one-sided, step :data:`FD_STEP`); MuJoCo's (input, output) layout transposed."""
+        one-sided, step :data:`FD_STEP`, on the copy of :meth:`_fd`); MuJoCo's (input,
+        output) layout transposed."""
         q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
-        m, d = self.mj_model, self.data
+        m, d = self._fd()
         DfDq, DfDv = np.zeros((m.nv, m.nv)), np.zeros((m.nv, m.nv))
         ix = np.ix_(self._iv, self._iv)
         out = np.empty((2, len(q), self.n, self.n))
         with self._watch():
             for i in range(len(q)):
-                self._set(q[i], qd[i])
+                self._set(q[i], qd[i], d)
                 d.qacc[self._iv] = qdd[i]
                 mujoco.mjd_inverseFD(m, d, FD_STEP, False, DfDq, DfDv, None, None, None, None,
                                      None)
@@ -202,13 +223,11 @@ class MujocoEngine:
     def forward_dynamics_derivatives(self, q, qd, tau):
         """d qdd / d q, d qdd / d qd by MuJoCo's finite differences of one semi-implicit Euler
         step (``mjd_transitionFD``, centred, step :data:`FD_STEP`; the velocity rows of A are
-        1 + h d qdd / d (q, qd)), and d qdd / d tau = M^-1 (``mj_solveM``, exact)."""
+        1 + h d qdd / d (q, qd)), and d qdd / d tau = M^-1 (``mj_solveM``, exact); on the
+        copy of :meth:`_fd`, whose Euler step of :data:`_FD_TIMESTEP` is the one meant."""
         q, qd, tau = states_2d(q, qd, tau, n=self.n)
-        m, d = self.mj_model, self.data
+        m, d = self._fd()
         nv = m.nv
-        saved = (m.opt.integrator, m.opt.timestep)
-        m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-        m.opt.timestep = _FD_TIMESTEP
         A = np.zeros((2 * nv + m.na, 2 * nv + m.na))
         minv = np.zeros((nv, nv))
         ix = np.ix_(self._iv, self._iv)
@@ -216,7 +235,7 @@ class MujocoEngine:
         try:
             with self._watch():
                 for i in range(len(q)):
-                    self._set(q[i], qd[i])
+                    self._set(q[i], qd[i], d)
                     d.qfrc_applied[self._iv] = tau[i]
                     mujoco.mj_forward(m, d)
                     mujoco.mjd_transitionFD(m, d, FD_STEP, True, A, None, None, None)
@@ -225,7 +244,6 @@ class MujocoEngine:
                     mujoco.mj_solveM(m, d, minv, np.eye(nv))
                     out[2, i] = minv[ix]
         finally:
-            m.opt.integrator, m.opt.timestep = saved
             d.qfrc_applied[:] = 0.0
         return out[0], out[1], out[2]
 
