@@ -9,7 +9,7 @@ zrp (one batched call, both cores)         Pinocchio
 =========================================  ==============================================
 ``inverse_dynamics``                       ``rnea`` per state from Python; ``rneaInParallel``
 ``mass_matrix``                            ``crba`` per state from Python
-``forward_dynamics`` auto, crb, articulated ``aba`` per state from Python; ``abaInParallel``
+``forward_dynamics`` auto, paper, articulated ``aba`` per state from Python; ``abaInParallel``
 =========================================  ==============================================
 
 ``*InParallel`` is Pinocchio's own threaded batch (C++, 2 threads, no Python per state).
@@ -67,7 +67,7 @@ H_BYTES = 16e6
 COLUMNS = {
     "id": "zrp ID", "rnea": "rnea loop", "rnea_par": "rneaInPar",
     "H": "zrp H", "crba": "crba loop",
-    "fd_auto": "zrp FD auto", "fd_crb": "FD crb", "fd_articulated": "FD artic.",
+    "fd_auto": "zrp FD auto", "fd_paper": "FD paper", "fd_articulated": "FD artic.",
     "aba": "aba loop", "aba_par": "abaInPar",
 }
 
@@ -141,17 +141,17 @@ def bench_size(n: int, states: int, repeat: int, seed: int) -> tuple[dict, dict,
             pin.aba(model, data, pq[i], pqd[i], ptau[i])
 
     # compile (or load the numba cache) before timing
-    for method in ("crb", "articulated"):
+    for method in ("paper", "articulated"):
         zrp.forward_dynamics(arm, q[:2], qd[:2], tau[:2], method=method)
     zrp.mass_matrix(arm, q[:2])
     k_loop = {name: subset(f, states) for name, f in (("rnea", rnea), ("crba", crba),
                                                        ("aba", aba))}
-    k_crb = subset(lambda k: zrp.forward_dynamics(arm, q[:k], qd[:k], tau[:k], method="crb"),
+    k_paper = subset(lambda k: zrp.forward_dynamics(arm, q[:k], qd[:k], tau[:k], method="paper"),
                    states)
-    if k_crb < states:
-        notes.append(f"n = {n}: FD crb timed on {k_crb} states"
+    if k_paper < states:
+        notes.append(f"n = {n}: FD paper timed on {k_paper} states"
                      + (" (one core: batches below 4096 states are not split)"
-                        if k_crb < 4096 else ""))
+                        if k_paper < 4096 else ""))
     k_H = int(min(states, max(8, H_BYTES / (8.0 * n * n))))
     if k_H < states:
         notes.append(f"n = {n}: zrp H timed on {k_H} states ({H_BYTES / 1e6:.0f} MB of H"
@@ -170,9 +170,9 @@ def bench_size(n: int, states: int, repeat: int, seed: int) -> tuple[dict, dict,
         timer.run("fd_articulated",
                   lambda: zrp.forward_dynamics(arm, q, qd, tau, method="articulated"), states,
                   cores(states))
-        timer.run("fd_crb", lambda: zrp.forward_dynamics(arm, q[:k_crb], qd[:k_crb],
-                                                         tau[:k_crb], method="crb"), k_crb,
-                  cores(k_crb))
+        timer.run("fd_paper", lambda: zrp.forward_dynamics(arm, q[:k_paper], qd[:k_paper],
+                                                         tau[:k_paper], method="paper"), k_paper,
+                  cores(k_paper))
         timer.run("aba", lambda: aba(k_loop["aba"]), k_loop["aba"], 1)
         if parallel:
             timer.run("aba_par", lambda: pin.abaInParallel(THREADS, pool, Q, QD, TAU, out),
@@ -183,7 +183,7 @@ def bench_size(n: int, states: int, repeat: int, seed: int) -> tuple[dict, dict,
     H = zrp.mass_matrix(arm, q[:k])
     pin_qdd = np.array([pin.aba(model, data, pq[i], pqd[i], ptau[i]) for i in range(k)])
     agreement = {}
-    for method in ("articulated", "crb"):
+    for method in ("articulated", "paper"):
         mine = zrp.forward_dynamics(arm, q[:k], qd[:k], tau[:k], method=method)
         agreement[f"FD {method} vs aba"] = float(relative_errors(mine, pin_qdd, weight=H)[0].max())
     pin_H = np.array([pin.crba(model, data, pq[i]) for i in range(k)])
@@ -232,7 +232,7 @@ def plot(results: dict[int, dict], path: Path, load: str) -> None:
     sizes = sorted(results)
     panels = (("inverse dynamics", ("id", "rnea", "rnea_par")),
               ("mass matrix", ("H", "crba")),
-              ("forward dynamics", ("fd_auto", "fd_crb", "aba", "aba_par")))
+              ("forward dynamics", ("fd_auto", "fd_paper", "aba", "aba_par")))
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
     for ax, (title, names) in zip(axes, panels, strict=True):
         for name in names:

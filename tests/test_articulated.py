@@ -8,6 +8,8 @@ chains below have condition numbers up to ~1e9).
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pin_direct
 import pinocchio as pin
@@ -49,15 +51,15 @@ def _pin_aba(arm, q, qd, tau, wrench=None) -> np.ndarray:
 
 
 def _check(arm, q, qd, tau, wrench=None) -> None:
-    """articulated == crb == pinocchio.aba, H-weighted, to RTOL."""
+    """articulated == paper == pinocchio.aba, H-weighted, to RTOL."""
     kwargs = {} if wrench is None else {"hand_wrench": wrench}
     art = zrp.forward_dynamics(arm, q, qd, tau, method="articulated", **kwargs)
-    crb = zrp.forward_dynamics(arm, q, qd, tau, method="crb", **kwargs)
+    paper = zrp.forward_dynamics(arm, q, qd, tau, method="paper", **kwargs)
     ref = _pin_aba(arm, q, qd, tau, wrench)
     H = zrp.mass_matrix(arm, q)
     assert _weighted(H, art, ref) <= RTOL
-    assert _weighted(H, art, crb) <= RTOL
-    assert _weighted(H, crb, ref) <= RTOL
+    assert _weighted(H, art, paper) <= RTOL
+    assert _weighted(H, paper, ref) <= RTOL
 
 
 @pytest.mark.parametrize("joint_types", ["R", "P", "RP"])
@@ -100,12 +102,12 @@ def test_auto_picks_by_the_number_of_joints(puma, monkeypatch):
     q, qd, _ = random_states(puma, 3, seed=1)
     tau = np.ones_like(q)
     art = zrp.forward_dynamics(puma, q, qd, tau, method="articulated")
-    crb = zrp.forward_dynamics(puma, q, qd, tau, method="crb")
-    assert not np.array_equal(art, crb)  # two computations, equal to round-off only
+    paper = zrp.forward_dynamics(puma, q, qd, tau, method="paper")
+    assert not np.array_equal(art, paper)  # two computations, equal to round-off only
     monkeypatch.setattr(direct_dynamics, "ARTICULATED_FROM", puma.n)
     assert np.array_equal(zrp.forward_dynamics(puma, q, qd, tau), art)
     monkeypatch.setattr(direct_dynamics, "ARTICULATED_FROM", puma.n + 1)
-    assert np.array_equal(zrp.forward_dynamics(puma, q, qd, tau), crb)
+    assert np.array_equal(zrp.forward_dynamics(puma, q, qd, tau), paper)
 
 
 def test_batches_equal_single_states(puma):
@@ -122,11 +124,26 @@ def test_batches_equal_single_states(puma):
 
 
 def test_unknown_method_is_named(puma):
-    with pytest.raises(zrp.StateError, match="method must be one of auto, crb, articulated"):
+    with pytest.raises(zrp.StateError, match="method must be one of auto, paper, articulated"):
         zrp.forward_dynamics(puma, np.zeros(6), np.zeros(6), np.zeros(6), method="aba")
 
 
-@pytest.mark.parametrize("method", ["crb", "articulated"])
+def test_crb_is_the_deprecated_name_of_the_papers_method(puma):
+    """"crb" named the paper's LDL^T path, while the composite-rigid-body recursion is
+    mass_matrix's: it still works, with a DeprecationWarning pointing at the caller."""
+    q, qd, _ = random_states(puma, 3, seed=1)
+    tau = np.ones_like(q)
+    paper = zrp.forward_dynamics(puma, q, qd, tau, method="paper")
+    with pytest.warns(DeprecationWarning, match=re.escape(
+            "forward_dynamics(..., method='crb') is deprecated; use method='paper'")) as said:
+        old = zrp.forward_dynamics(puma, q, qd, tau, method="crb")
+    assert np.array_equal(old, paper) and said[0].filename == __file__
+    with pytest.warns(DeprecationWarning):
+        one = zrp.forward_dynamics(puma, q[0], qd[0], tau[0], method="crb")
+    assert np.array_equal(one, zrp.forward_dynamics(puma, q[0], qd[0], tau[0], method="paper"))
+
+
+@pytest.mark.parametrize("method", ["paper", "articulated"])
 @pytest.mark.parametrize("batch", [(), (2,)])
 def test_massless_chain_is_refused(massless_hand, method, batch):
     zeros = np.zeros(batch + (6,))
@@ -149,9 +166,9 @@ def test_operation_count_grows_linearly():
         steps = {tuple(y - x for x, y in zip(a, b, strict=True))
                  for a, b in zip(counts[:-1], counts[1:], strict=True)}
         assert len(steps) == 1, steps
-    crb = count_operations("forward_dynamics", random_chain(12, seed=3), method="crb")
+    paper = count_operations("forward_dynamics", random_chain(12, seed=3), method="paper")
     art = count_operations("forward_dynamics", random_chain(12, seed=3), method="articulated")
-    assert art.m < crb.m  # at 12 joints the O(n^3) method already costs more
+    assert art.m < paper.m  # at 12 joints the O(n^3) method already costs more
 
 
 # -- the mass matrix by the composite-rigid-body recursion --------------------------------------

@@ -151,7 +151,7 @@ def test_direct_dynamics_counts_and_results(puma):
     rng = np.random.default_rng(4)
     state = {k: rng.standard_normal(6) for k in ("q", "qd", "tau")}
     hc = count_operations("mass_matrix_and_bias", puma, state=state)
-    fd = count_operations("forward_dynamics", puma, state=state, method="crb")
+    fd = count_operations("forward_dynamics", puma, state=state, method="paper")
     assert hc.t == 12 and fd.t == 12
     assert 0 < hc.m < fd.m and 0 < hc.a < fd.a  # forward dynamics also solves eq 39
     # the paper's direct dynamics before integration (H, C + g and the solution of eq 39)
@@ -162,7 +162,7 @@ def test_direct_dynamics_counts_and_results(puma):
                                atol=RTOL_COUNTED * np.abs(H).max())
     np.testing.assert_allclose(hc.result[1], h, rtol=RTOL_COUNTED,
                                atol=RTOL_COUNTED * np.abs(h).max())
-    for method in ("crb", "articulated"):
+    for method in ("paper", "articulated"):
         counted = count_operations("forward_dynamics", puma, state=state, method=method)
         qdd = zrp.forward_dynamics(puma, state["q"], state["qd"], state["tau"], method=method)
         np.testing.assert_allclose(counted.result, qdd, rtol=RTOL_COUNTED,

@@ -23,7 +23,7 @@ def test_fast_path_equals_the_batch(puma, state):
     tau = zrp.inverse_dynamics(puma, q, qd, qdd)
     batch = zrp.inverse_dynamics(puma, q[None], qd[None], qdd[None])[0]
     assert tau.shape == (6,) and np.abs(tau - batch).max() <= EXACT
-    for method in ("auto", "crb", "articulated"):
+    for method in ("auto", "paper", "articulated"):
         qdd_back = zrp.forward_dynamics(puma, q, qd, tau, method=method)
         batch = zrp.forward_dynamics(puma, q[None], qd[None], tau[None], method=method)[0]
         assert qdd_back.shape == (6,) and np.abs(qdd_back - batch).max() <= EXACT

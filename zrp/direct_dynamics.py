@@ -15,7 +15,7 @@ do not depend on qdd. Eqs 25-29 then run inward and give, row by row, the n x (n
 Gravity enters as an upward acceleration -g of the base (so W_k + F_k = -m_k a*_Gk, a standard
 saving, exact), and a wrench applied to the hand enters as the load N*, T* the hand passes
 on at the hand point, so that eq 39's g(q) includes "gravity and end-effector loading".
-``forward_dynamics(..., method="crb")`` solves eq 39 by an LDL^T decomposition of H (the
+``forward_dynamics(..., method="paper")`` solves eq 39 by an LDL^T decomposition of H (the
 paper's observation 3), in compiled code, without forming an inverse; ``method="articulated"``
 (and ``"auto"``, the default) computes the same accelerations in O(n) by the articulated-body
 recursion of :mod:`zrp.articulated`, which never forms H.
@@ -28,6 +28,7 @@ states inside compiled code; large batches are split over the machine's cores
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -53,16 +54,20 @@ from .spatial import cross, dot, rotate, rotate_t, rotation
 # definite: a massless chain, or a conditioning so poor (> 1e13) that qdd carries no digits.
 _PIVOT_RTOL = 1e-13
 
-#: The methods of :func:`forward_dynamics`: "crb" is the paper's (H and C + g by eqs 40-44 and
-#: 25-29, then LDL^T, O(n^3)); "articulated" the O(n) articulated-body recursion of
+#: The methods of :func:`forward_dynamics`: "paper" is the paper's (H and C + g by eqs 40-44
+#: and 25-29, then LDL^T, O(n^3)); "articulated" the O(n) articulated-body recursion of
 #: :mod:`zrp.articulated`; "auto" picks by the number of joints.
-FORWARD_METHODS = ("auto", "crb", "articulated")
-#: "auto" uses the articulated-body recursion from this many joints on, the crb method below.
-#: Measured on one core (2-core Xeon, random chains, 4,000 states, best of 15), us per state,
-#: crb vs articulated: n = 1: 0.20 vs 0.05; 2: 0.28 vs 0.18; 3: 0.38 vs 0.27; 4: 0.50 vs 0.38;
-#: 6: 0.76 vs 0.61; 8: 2.6 vs 2.5; 16: 6.3 vs 2.9; 48: 66 vs 15 (load average 7: other work on
-#: the cores, ratios within one run). The articulated recursion is the faster from
-#: one joint on (H alone, which it never forms, costs about as much as the whole recursion).
+FORWARD_METHODS = ("auto", "paper", "articulated")
+#: The former name of "paper", still accepted with a DeprecationWarning: it said "composite
+#: rigid body", which is :func:`mass_matrix`'s recursion, not the paper's eqs 39-44.
+_DEPRECATED_METHODS = {"crb": "paper"}
+#: "auto" uses the articulated-body recursion from this many joints on, the paper's method
+#: below. Measured on one core (2-core Xeon, random chains, 4,000 states, best of 15), us per
+#: state, paper vs articulated: n = 1: 0.20 vs 0.05; 2: 0.28 vs 0.18; 3: 0.38 vs 0.27;
+#: 4: 0.50 vs 0.38; 6: 0.76 vs 0.61; 8: 2.6 vs 2.5; 16: 6.3 vs 2.9; 48: 66 vs 15 (load
+#: average 7: other work on the cores, ratios within one run). The articulated recursion is
+#: the faster from one joint on (H alone, which it never forms, costs about as much as the
+#: whole recursion).
 ARTICULATED_FROM = 1
 
 
@@ -760,7 +765,7 @@ def forward_dynamics(
 ) -> np.ndarray:
     """Joint accelerations qdd from H(q) qdd + C + g = tau  (eq 39).
 
-    ``method="crb"`` is the paper's: H and C + g come from :func:`mass_matrix_and_bias`'s
+    ``method="paper"`` is the paper's: H and C + g come from :func:`mass_matrix_and_bias`'s
     recursion and the system is solved by an LDL^T decomposition of H (a triangular
     decomposition, section 4 observation 3) in compiled code, state by state, without forming
     an inverse; O(n^3). ``method="articulated"`` is Featherstone's articulated-body recursion
@@ -773,8 +778,9 @@ def forward_dynamics(
         tau: actuator forces or torques f, shape ``(..., n)``.
         gravity: acceleration of gravity, base axes, ``(..., 3)``; default ``arm.gravity``.
         hand_wrench: (force, moment) applied to the hand at h, base axes, ``(..., 6)``.
-        method: ``"auto"``, ``"crb"`` or ``"articulated"`` (above); the methods agree to
-            round-off.
+        method: ``"auto"``, ``"paper"`` or ``"articulated"`` (above); the methods agree to
+            round-off. (``"crb"``, the former name of ``"paper"``, is accepted with a
+            DeprecationWarning.)
 
     Returns:
         qdd, shape ``(..., n)``.
@@ -810,9 +816,16 @@ def forward_dynamics(
 
 
 def _forward_method(arm: Arm, method: str) -> str:
-    """"crb" or "articulated" for ``method`` on ``arm``, or a StateError."""
+    """"paper" or "articulated" for ``method`` on ``arm``, or a StateError; a former name
+    (:data:`_DEPRECATED_METHODS`) with a DeprecationWarning."""
+    if method in _DEPRECATED_METHODS:
+        new = _DEPRECATED_METHODS[method]
+        warnings.warn(f"forward_dynamics(..., method={method!r}) is deprecated; use "
+                      f"method={new!r} (the paper's H and C + g, eqs 39-44, and LDL^T)",
+                      DeprecationWarning, stacklevel=3)
+        return new
     if method == "auto":
-        return "articulated" if arm.n >= ARTICULATED_FROM else "crb"
+        return "articulated" if arm.n >= ARTICULATED_FROM else "paper"
     if method not in FORWARD_METHODS:
         raise StateError(f"method must be one of {', '.join(FORWARD_METHODS)}; got {method!r}")
     return method

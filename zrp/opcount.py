@@ -568,8 +568,8 @@ def opcount_command(args) -> int:
     for name, label, kwargs in (
             ("mass_matrix", "zrp.mass_matrix (H, composite rigid body)", {}),
             ("mass_matrix_and_bias", "zrp.mass_matrix_and_bias (H, C + g)", {}),
-            ("forward_dynamics", "zrp.forward_dynamics crb (H, C + g, LDL^T)",
-             {"method": "crb"}),
+            ("forward_dynamics", "zrp.forward_dynamics paper (H, C + g, LDL^T)",
+             {"method": "paper"}),
             ("forward_dynamics", "zrp.forward_dynamics articulated (O(n))",
              {"method": "articulated"})):
         try:
