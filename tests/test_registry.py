@@ -74,9 +74,11 @@ def test_entry_point_engine_appears_in_the_run_and_the_report(twin):
     # an entry computes the derivatives only when it lists them
     core = [q for q in QUANTITIES if q not in DERIVATIVES]
     assert info.quantities == core
-    # compared with every other engine on every quantity, and it agrees (it is Pinocchio)
+    # compared with every other engine on every quantity both compute (zrp-paper computes
+    # three), and it agrees (it is Pinocchio)
     mine = [c for c in run.comparisons if "twin[puma-type]" in (c.engine_a, c.engine_b)]
-    assert len(mine) == len(core) * (len(names) - 1) and run.passed
+    assert len(mine) == sum(q in e.quantities for e in run.engines if e.kind != "twin"
+                            for q in core) and run.passed
     assert all(c.max_rel < 1e-12 for c in mine if c.pair.startswith("pinocchio")
                or c.pair.endswith("pinocchio[puma-type]"))
     # its tolerance class holds its forward dynamics comparisons, and only those (against
@@ -114,6 +116,45 @@ def test_zrp_engines_lists_them(twin, capsys):
     assert any(line.split()[:3] == ["mujoco", "MuJoCo", registry.get("mujoco")
                                     .library_version()] for line in lines)
     assert any(line.startswith("twin ") and "forward_dynamics 1e-08" in line for line in lines)
+
+
+def test_the_papers_method_is_an_engine_of_every_run(tmp_path, capsys):
+    """zrp-paper: H and C + g by eqs 39-44 and qdd by LDL^T, listed by ``zrp engines`` and
+    compared in a default run against every other engine on forward dynamics, the mass matrix
+    and the bias forces (zrp's own engine takes the articulated-body and composite-rigid-body
+    recursions for the first two), with no library to install and nothing missing."""
+    import json
+
+    assert main(["engines"]) == 0
+    row = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("zrp-paper "))
+    assert row.split()[:4] == ["zrp-paper", "zrp", zrp.__version__, "-"]
+    assert "forward_dynamics, mass_matrix, bias_forces" in row
+    spec = registry.get("zrp-paper")
+    assert spec.distribution is None and spec.extra is None
+    out = tmp_path / "run.json"
+    assert main(["validate", "--states", "50", "--json", str(out), "--report",
+                 str(tmp_path / "r"), "--no-progress"]) == 0
+    capsys.readouterr()
+    run = json.loads(out.read_text())
+    assert run["verdict"] == "agree" and not run["coverage"]["gaps"]
+    others = [e for e in run["coverage"]["requested"] if e != "zrp-paper[puma-type]"]
+    for q in spec.quantities:
+        mine = {c["engine_a"] for c in run["comparisons"] if c["quantity"] == q
+                and c["engine_b"] == "zrp-paper[puma-type]"}
+        assert mine == set(others), q  # every other engine, zrp's own included
+    # the paper's recursion, not a copy of zrp's: round-off apart from the other recursions
+    arm = zrp.examples.puma_type()
+    q, qd = np.random.default_rng(1).standard_normal((2, 4, 6))
+    tau = np.ones_like(q)
+    paper = spec.from_arm(arm, name="zrp-paper", model_name=arm.name)
+    mine = registry.get("zrp").from_arm(arm, name="zrp", model_name=arm.name)
+    H = paper.mass_matrix(q)
+    assert not np.array_equal(H, mine.mass_matrix(q))
+    np.testing.assert_allclose(H, mine.mass_matrix(q), rtol=0, atol=1e-14 * np.abs(H).max())
+    assert not np.array_equal(paper.forward_dynamics(q, qd, tau), mine.forward_dynamics(q, qd, tau))
+    np.testing.assert_array_equal(
+        paper.forward_dynamics(q, qd, tau),
+        zrp.forward_dynamics(arm.to_si(), q, qd, tau, method="paper"))
 
 
 def test_validate_names_engines_it_cannot_use(tmp_path, capsys):

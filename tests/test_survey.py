@@ -234,7 +234,8 @@ def _require_chromium() -> None:
 
 def test_survey_on_an_existing_scheduler(tmp_path, capsys):
     """--scheduler sends the chains to a running Dask cluster (here one in this process); a ZRP
-    file is one chain, the arm itself; the engines are zrp's own three unless named."""
+    file is one chain, the arm itself; the engines are those zrp's own dependencies install
+    (zrp, Pinocchio, MuJoCo and the paper's method) unless named."""
     from distributed import LocalCluster
 
     import zrp
@@ -252,7 +253,7 @@ def test_survey_on_an_existing_scheduler(tmp_path, capsys):
     data = json.loads((out / "survey.json").read_text())
     (row,) = data["chains"]
     assert row["verdict"] == "agree" and row["spec"]["base"] is None
-    assert row["engines"] == ["zrp", "pinocchio", "mujoco"]
+    assert row["engines"] == ["zrp", "pinocchio", "mujoco", "zrp-paper"]
     run = ValidationRun.from_json((out / row["report"]).with_name("run.json").read_text())
     assert run.models[0].name == "puma.toml" and run.verdict == "agree"
 

@@ -43,14 +43,17 @@ def test_default_run_agrees(tmp_path, capsys):
     for q in QUANTITIES:
         line = next(x for x in out if x.startswith(q))
         assert re.fullmatch(rf"{q} +agree +{pairs(q)} pairs, max \d\.\d\de-\d+", line), line
-    # then the engines compared (the derivatives by those that compute them), the round trips,
-    # the report and the verdict
+    # then the engines compared (the derivatives by those that compute them, the paper's
+    # method on the quantities of eq 39), the round trips, the report and the verdict
     deriv = [k for k in INSTALLED if "forward_dynamics_derivatives" in get(k).quantities]
     assert deriv[:3] == ["zrp", "pinocchio", "mujoco"]
-    assert len(out) == 2 + len(QUANTITIES) + 5, captured.out
-    assert out[-5:-3] == [
-        "compared on inverse_dynamics, forward_dynamics, mass_matrix, bias_forces, hand_pose, "
-        "hand_jacobian: " + ", ".join(f"{k}[puma-type]" for k in INSTALLED),
+    rigid = [k for k in INSTALLED if k != "zrp-paper"]
+    assert len(out) == 2 + len(QUANTITIES) + 6, captured.out
+    assert out[-6:-3] == [
+        "compared on inverse_dynamics, hand_pose, hand_jacobian: "
+        + ", ".join(f"{k}[puma-type]" for k in rigid),
+        "compared on forward_dynamics, mass_matrix, bias_forces: "
+        + ", ".join(f"{k}[puma-type]" for k in [*rigid, "zrp-paper"]),
         "compared on inverse_dynamics_derivatives, forward_dynamics_derivatives: "
         + ", ".join(f"{k}[puma-type]" for k in deriv)]
     # (the looser tolerances named: PyBullet's single precision, MuJoCo's finite differences)

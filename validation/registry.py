@@ -115,6 +115,12 @@ def _zrp(arm, *, name: str, model_name: str):
     return ZrpEngine(arm, name=name, model=model_name)
 
 
+def _zrp_paper(arm, *, name: str, model_name: str):
+    from .zrp_engine import ZrpPaperEngine
+
+    return ZrpPaperEngine(arm, name=name, model=model_name)
+
+
 def builtin() -> list[EngineSpec]:
     """The engines shipped with zrp, in report order."""
     return [
@@ -162,6 +168,14 @@ def builtin() -> list[EngineSpec]:
                            "getLinkState reports link poses in single precision (6e-8 "
                            "relative per entry)",
             extra="pybullet"),
+        # the paper's direct dynamics (eqs 39-44 and LDL^T), which "zrp" computes by other
+        # recursions: compared in every run, as zrp itself, with no library to install
+        EngineSpec(
+            "zrp-paper", "zrp", None, _zrp_paper,
+            "the paper's method on the arm, converted to SI: H and C + g by eqs 39-44 "
+            "(zrp.mass_matrix_and_bias), qdd by the LDL^T solve of H "
+            "(zrp.forward_dynamics, method=\"paper\")",
+            quantities=("forward_dynamics", "mass_matrix", "bias_forces")),
     ]
 
 

@@ -1,5 +1,5 @@
 """zrp as an :class:`zrp.validation.engine.Engine`: the arm converted to SI, zrp's batched
-functions.
+functions; and the paper's own direct dynamics as an engine of its own (``zrp-paper``).
 
 zrp computes in the arm's own units; converting the arm once with :meth:`zrp.Arm.to_si` (all
 factors in :mod:`zrp.units`) makes its results SI like every other engine's, with nothing to
@@ -15,30 +15,38 @@ import numpy as np
 import zrp
 from zrp.arm import Arm
 from zrp.derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
-from zrp.direct_dynamics import bias_forces, forward_dynamics, mass_matrix
+from zrp.direct_dynamics import bias_forces, forward_dynamics, mass_matrix, mass_matrix_and_bias
 from zrp.inverse_dynamics import inverse_dynamics
 from zrp.jacobian import jacobian
 from zrp.kinematics import tool_pose
 
 
-class ZrpEngine:
-    """zrp's own algorithms on ``arm`` (see :mod:`zrp.validation.engine` for the conventions).
+class _OnArm:
+    """An engine computing with zrp's functions on ``arm``, converted to SI once.
 
     Args:
         arm: the arm, in any units (converted to SI here).
-        name: engine name in the run, e.g. ``"zrp[a.toml]"``.
+        name: engine name in the run, e.g. ``"zrp[a.toml]"``; default: the registry's name.
         model: the model's name.
         notes: how the arm was obtained (e.g. imported from a URDF by ``zrp.converters.from_urdf``).
     """
 
-    def __init__(self, arm: Arm, *, name: str = "zrp", model: str | None = None,
+    #: the engine's registry name (:mod:`zrp.validation.registry`)
+    kind = "zrp"
+
+    def __init__(self, arm: Arm, *, name: str | None = None, model: str | None = None,
                  notes: list[str] | None = None):
         self.arm = arm.to_si()
-        self.name = name
+        self.name = self.kind if name is None else name
         self.version = zrp.__version__
         self.model = arm.name if model is None else model
         self.n = arm.n
         self.notes = list(notes or [])
+
+
+class ZrpEngine(_OnArm):
+    """zrp's own algorithms on ``arm`` (see :mod:`zrp.validation.engine` for the conventions;
+    arguments as for :class:`_OnArm`)."""
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         return inverse_dynamics(self.arm, q, qd, qdd)
@@ -63,3 +71,35 @@ class ZrpEngine:
 
     def forward_dynamics_derivatives(self, q, qd, tau) -> tuple[np.ndarray, ...]:
         return forward_dynamics_derivatives(self.arm, q, qd, tau)
+
+
+class ZrpPaperEngine(_OnArm):
+    """The paper's direct dynamics on ``arm``: H and C + g from one outward pass (eqs 40-44)
+    and one inward pass (eqs 25-29) carrying the qdd coefficients
+    (:func:`zrp.mass_matrix_and_bias`), and qdd from eq 39 by the LDL^T decomposition of H
+    (``forward_dynamics(..., method="paper")``).
+
+    zrp's own engine computes H by the composite-rigid-body recursion and qdd by the
+    articulated-body one (``method="auto"`` takes it at every size), so without this engine no
+    run would compare eqs 39-44 against the other libraries. It computes the quantities of
+    eq 39 only (forward dynamics, the mass matrix, the bias forces); the registry lists them.
+    Arguments as for :class:`ZrpEngine`.
+    """
+
+    def __init__(self, arm: Arm, *, name: str = "zrp-paper", model: str | None = None,
+                 notes: list[str] | None = None):
+        self.arm = arm.to_si()
+        self.name = name
+        self.version = zrp.__version__
+        self.model = arm.name if model is None else model
+        self.n = arm.n
+        self.notes = list(notes or [])
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return forward_dynamics(self.arm, q, qd, tau, method="paper")
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        return mass_matrix_and_bias(self.arm, q, np.zeros_like(np.asarray(q, dtype=float)))[0]
+
+    def bias_forces(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return mass_matrix_and_bias(self.arm, q, qd)[1]
