@@ -21,8 +21,8 @@ from zrp.jacobian import jacobian
 from zrp.kinematics import tool_pose
 
 
-class _OnArm:
-    """An engine computing with zrp's functions on ``arm``, converted to SI once.
+class ZrpEngine:
+    """zrp's own algorithms on ``arm`` (see :mod:`zrp.validation.engine` for the conventions).
 
     Args:
         arm: the arm, in any units (converted to SI here).
@@ -42,11 +42,6 @@ class _OnArm:
         self.model = arm.name if model is None else model
         self.n = arm.n
         self.notes = list(notes or [])
-
-
-class ZrpEngine(_OnArm):
-    """zrp's own algorithms on ``arm`` (see :mod:`zrp.validation.engine` for the conventions;
-    arguments as for :class:`_OnArm`)."""
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         return inverse_dynamics(self.arm, q, qd, qdd)
@@ -73,7 +68,7 @@ class ZrpEngine(_OnArm):
         return forward_dynamics_derivatives(self.arm, q, qd, tau)
 
 
-class ZrpPaperEngine(_OnArm):
+class ZrpPaperEngine(ZrpEngine):
     """The paper's direct dynamics on ``arm``: H and C + g from one outward pass (eqs 40-44)
     and one inward pass (eqs 25-29) carrying the qdd coefficients
     (:func:`zrp.mass_matrix_and_bias`), and qdd from eq 39 by the LDL^T decomposition of H
@@ -81,19 +76,14 @@ class ZrpPaperEngine(_OnArm):
 
     zrp's own engine computes H by the composite-rigid-body recursion and qdd by the
     articulated-body one (``method="auto"`` takes it at every size), so without this engine no
-    run would compare eqs 39-44 against the other libraries. It computes the quantities of
-    eq 39 only (forward dynamics, the mass matrix, the bias forces); the registry lists them.
+    run would compare eqs 39-44 against the other libraries. The quantities of eq 39 (forward
+    dynamics, the mass matrix, the bias forces) are the paper's method's, and the registry
+    lists only these; the others are :class:`ZrpEngine`'s, there to make this a whole engine
+    (its H checked against its own inverse dynamics, as every adapter's is), not compared.
     Arguments as for :class:`ZrpEngine`.
     """
 
-    def __init__(self, arm: Arm, *, name: str = "zrp-paper", model: str | None = None,
-                 notes: list[str] | None = None):
-        self.arm = arm.to_si()
-        self.name = name
-        self.version = zrp.__version__
-        self.model = arm.name if model is None else model
-        self.n = arm.n
-        self.notes = list(notes or [])
+    kind = "zrp-paper"
 
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         return forward_dynamics(self.arm, q, qd, tau, method="paper")
