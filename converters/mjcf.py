@@ -7,9 +7,11 @@ at the joint centre, base-aligned at the zero position, with the ``hinge`` or ``
 at its origin along u_0k and an explicit ``<inertial pos=c mass fullinertia>``; a massless body
 ``arm.tip_link`` with a site of the same name carries the tool frame (x = u_0t, z = u_0a). The
 compiler is told everything it would otherwise default: ``angle="radian"``,
-``inertiafromgeom="false"``, ``autolimits="false"``; gravity is set; contacts are off; armature,
-damping, friction loss and stiffness are zero, so the model's dynamics is exactly the arm's.
-Limits are written (``limited="true" range=...``) where known, unless ``limits=False``.
+``inertiafromgeom="false"``, ``autolimits="false"``; gravity is set; contacts are off;
+stiffness is zero, and armature, damping and friction loss are the arm's passive terms (joint
+``armature``, ``damping``, ``frictionloss``; zero unless the arm has them), so that the model's
+rigid-body dynamics is exactly the arm's. Limits are written (``limited="true" range=...``)
+where known, unless ``limits=False``.
 
 Where MuJoCo's compiler refuses an exact arm, the file says so in a comment and
 :func:`mujoco_model` compiles it and then restores the exact numbers in the compiled model:
@@ -80,6 +82,9 @@ COLLAR_TEXT = "zrp.collar."
 #: custom numeric with the exact mass and inertia of a body written with a placeholder:
 #: ``EXACT_NUMERIC + body name``, data ``mass ixx iyy izz ixy ixz iyz``
 EXACT_NUMERIC = "zrp.exact."
+#: the arm's passive terms (:data:`zrp.arm.PASSIVE`) -> MJCF joint attribute (the compiled
+#: model's array is ``"dof_" + attribute``)
+MJCF_PASSIVE = {"armature": "armature", "damping": "damping", "friction": "frictionloss"}
 
 # A moving body needs mass and principal moments above mjMINVAL = 1e-15 (MuJoCo's compiler);
 # below this (with a margin for its own eigen-decomposition round-off) a placeholder is written.
@@ -169,8 +174,8 @@ def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
     root.append(ET.Comment(
         f" {si.name}: written by zrp from its zero reference position description, SI units "
         f"(m, kg, kg m^2, rad). Every body frame sits at its joint centre, base-aligned at the "
-        f"zero position; explicit inertials at the mass centres; no contacts, armature, damping "
-        f"or friction: the dynamics is exactly the arm's. "
+        f"zero position; explicit inertials at the mass centres; no contacts; armature, damping "
+        f"and friction loss as the arm has them: the rigid-body dynamics is exactly the arm's. "
     ))
     balanced = [b for b in plan if b.balanced]
     if balanced:
@@ -226,6 +231,8 @@ def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
                 attrs.update(limited="true", range=f"{fmt(write_limit(lo))} {fmt(write_limit(hi))}")
             else:
                 attrs["limited"] = "false"
+            attrs.update({attr: fmt(getattr(si, fld)[j]) for fld, attr in MJCF_PASSIVE.items()
+                          if getattr(si, fld)[j]})
             ET.SubElement(body, "joint", attrs)
         I = b.inertia
         ET.SubElement(body, "inertial", pos=fmt_vec(si.c[b.link]), mass=fmt(b.mass),
@@ -535,10 +542,13 @@ def mjcf_tree(source):
                 q0 = m.qpos0[m.jnt_qposadr[jid]]
                 lo, hi = read_limit(*m.jnt_range[jid])
                 limits = (lo - q0, hi - q0)
+            dof = m.jnt_dofadr[jid]
             joints.append(TreeJoint(
                 name=jname, kind=kind, axis=d.xaxis[jid].copy(), anchor=d.xanchor[jid].copy(),
                 element=f"joint {jname!r} (in body {names[i]!r})", limits=limits,
                 distal=collars.get(jname) == "distal",
+                # (a ball or free joint's several dofs: its first; it is refused on a chain)
+                **{f: float(getattr(m, "dof_" + attr)[dof]) for f, attr in MJCF_PASSIVE.items()},
             ))
         bodies.append(TreeBody(
             name=names[i],
@@ -558,13 +568,7 @@ def _check_dropped(m, chain: Chain, names: list[str], joint_ids: list[int], src:
     """Warn about what the ZRP description cannot hold; refuse loops through the chain."""
     import mujoco
 
-    dropped = []
-    for field_name, what in (("dof_armature", "armature"), ("dof_damping", "damping"),
-                             ("dof_frictionloss", "friction loss")):
-        values = getattr(m, field_name)[m.jnt_dofadr[joint_ids]]
-        dropped += [f"{what} {v:.6g} of joint {chain.joints[k]!r}"
-                    for k, v in enumerate(values) if v != 0]
-    dropped += [f"stiffness {m.jnt_stiffness[jid]:.6g} of joint {chain.joints[k]!r}"
+    dropped = [f"stiffness {m.jnt_stiffness[jid]:.6g} of joint {chain.joints[k]!r}"
                 for k, jid in enumerate(joint_ids) if m.jnt_stiffness[jid] != 0]
     group = {}
     for k, bodies in enumerate(chain.links):
@@ -657,8 +661,10 @@ def from_mjcf(source, *, base_body: str | None = None, tip_body: str | None = No
     chain with massless links between its joints. The hand frame is the tip body's frame, or
     a site's frame when ``tip_body`` names a site.
 
-    Armature, damping, friction loss, stiffness and gravity compensation of the chain, which the
-    ZRP description has no place for, are dropped with a :class:`ConversionWarning`.
+    The chain joints' ``armature``, ``damping`` and ``frictionloss`` are the arm's passive terms
+    (``dof_armature``, ``dof_damping``, ``dof_frictionloss``, default classes applied);
+    stiffness and gravity compensation, which the ZRP description has no place for, are
+    dropped with a :class:`ConversionWarning`.
 
     Args:
         source: a path, or the MJCF text itself.

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from zrp.arm import Arm
+from zrp.arm import PASSIVE, Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
 
 #: written for a joint limit that is not known where a format needs a number (URDF prismatic
@@ -49,8 +49,8 @@ MOVING_KINDS = ("revolute", "prismatic")
 
 class ConversionWarning(UserWarning):
     """Something in a URDF or MJCF file that the ZRP description cannot hold and was dropped
-    (MJCF armature, joint damping, friction loss, springs, gravity compensation), or a defect
-    in a part of the file that the chain does not use."""
+    (MJCF springs, gravity compensation), or a defect in a part of the file that the chain
+    does not use."""
 
 
 @dataclass
@@ -75,6 +75,10 @@ class TreeJoint:
     mimic: str | None = None  # name of the joint it mimics (URDF <mimic>)
     distal: bool = False  # prismatic collar on the moved link (zrp's own extension element)
     defect: str | None = None  # what is wrong with it: refused on the chain, a warning off it
+    # the passive terms (zrp.Arm's armature, damping, friction), SI, as the file gives them
+    armature: float = 0.0
+    damping: float = 0.0
+    friction: float = 0.0
 
 
 @dataclass
@@ -438,6 +442,7 @@ def arm_from_tree(
         hand_axial=R_h[:, 2] / np.linalg.norm(R_h[:, 2]),
         hand_transverse=R_h[:, 0] / np.linalg.norm(R_h[:, 0]),
         source=source,
+        **{f: np.array([getattr(lk.joint, f) for lk in links]) for f in PASSIVE},
     )
     for msg in arm.triangle_violations():
         warnings.warn(msg, NonPhysicalInertiaWarning, stacklevel=4)

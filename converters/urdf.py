@@ -21,7 +21,11 @@ URDF cannot say everything the ZRP description does; this is how the gaps are fi
   in ``<robot>`` (read back by :func:`from_urdf`; :func:`pinocchio_model` sets it in the model);
   a URDF without it has standard gravity along -z of its root link;
 - a prismatic joint's collar on the moved link (``distal``) is written as the extension element
-  ``<zrp collar="distal"/>`` inside the ``<joint>``.
+  ``<zrp collar="distal"/>`` inside the ``<joint>``;
+- the passive terms: damping and friction are URDF's own ``<dynamics damping friction>``
+  (which Pinocchio, MuJoCo and Drake read); armature has no URDF element (MuJoCo's ``<mujoco>``
+  extension holds compiler, option and size settings only, nothing per joint), so it is the
+  extension attribute ``<zrp armature="..."/>`` inside the ``<joint>``, beside the collar.
 
 URDF parsers ignore elements they do not know (urdfdom, hence Pinocchio, yourdfpy, MuJoCo), as
 they do ``<gazebo>`` and ``<transmission>``.
@@ -112,8 +116,14 @@ def to_urdf(arm: Arm, *, continuous: bool = True) -> str:
         if jtype != "continuous":
             ET.SubElement(joint, "limit", lower=fmt(write_limit(lo)), upper=fmt(write_limit(hi)),
                           effort=fmt(UNLIMITED), velocity=fmt(UNLIMITED))
-        if si.prismatic[j] and si.distal[j]:
-            ET.SubElement(joint, "zrp", collar="distal")
+        if si.damping[j] or si.friction[j]:
+            ET.SubElement(joint, "dynamics", damping=fmt(si.damping[j]),
+                          friction=fmt(si.friction[j]))
+        extension = {"collar": "distal"} if si.prismatic[j] and si.distal[j] else {}
+        if si.armature[j]:
+            extension["armature"] = fmt(si.armature[j])
+        if extension:
+            ET.SubElement(joint, "zrp", extension)
         link = ET.SubElement(robot, "link", name=child)
         inertial = ET.SubElement(link, "inertial")
         ET.SubElement(inertial, "origin", xyz=fmt_vec(si.c[j]), rpy="0.0 0.0 0.0")
@@ -275,6 +285,8 @@ def _check_document(root, src: str) -> tuple[dict, dict, dict]:
                 f"{src}: {_where(el, '<zrp collar>')}: expected 'proximal' or 'distal', got "
                 f"{collar.get('collar')!r}"
             )
+        if collar is not None:
+            _numbers(collar, "armature", 1, src, el)
     for el in root.findall("zrp"):
         if el.get("gravity") is not None:
             _numbers(el, "gravity", 3, src, el)
@@ -373,6 +385,11 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
                     defect = (f"{_where(el, '<limit>')}: lower {limits[0]!r} > upper "
                               f"{limits[1]!r}")
             collar = el.find("zrp")
+            dynamics = el.find("dynamics")
+            passive = {"armature": _numbers(collar, "armature", 1, src, el, "0")[0]
+                       if collar is not None else 0.0}
+            passive.update({k: _numbers(dynamics, k, 1, src, el, "0")[0]
+                            if dynamics is not None else 0.0 for k in ("damping", "friction")})
             joints.append(TreeJoint(
                 name=joint.name,
                 kind={"continuous": "revolute"}.get(joint.type, joint.type),
@@ -383,6 +400,7 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
                 mimic=joint.mimic.joint if joint.mimic is not None else None,
                 distal=collar is not None and collar.get("collar") == "distal",
                 defect=defect,
+                **passive,
             ))
         inertial = None
         if link.inertial is not None:

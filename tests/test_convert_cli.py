@@ -127,3 +127,83 @@ def test_load_and_save_model_by_extension(tmp_path):
         zrp.converters.save_model(arm, tmp_path / "arm.sdf")
     with pytest.raises(zrp.ModelError, match="unknown file type"):
         zrp.converters.load_model(tmp_path / "arm.sdf")
+
+
+#: an arm as Menagerie's ur5e writes its passive terms: through a default class
+PASSIVE_MJCF = """<mujoco model="ur5e">
+  <default>
+    <default class="ur5e"><joint damping="200" armature="0.1"/></default>
+  </default>
+  <worldbody>
+    <body name="base">
+      <body name="shoulder" pos="0 0 0.16">
+        <joint name="shoulder_pan" class="ur5e" axis="0 0 1" frictionloss="2"/>
+        <inertial pos="0 0 0" mass="3.7" diaginertia="0.0103 0.0103 0.0067"/>
+        <body name="upper_arm" pos="0 0.14 0" quat="1 0 1 0">
+          <joint name="shoulder_lift" class="ur5e" axis="0 1 0"/>
+          <inertial pos="0 0 0.21" mass="8.4" diaginertia="0.134 0.134 0.0151"/>
+          <body name="forearm" pos="0 -0.13 0.43">
+            <joint name="elbow" type="slide" axis="0 0 1" damping="5" armature="2.5"/>
+            <inertial pos="0 0 0.2" mass="2.3" diaginertia="0.031 0.031 0.004"/>
+            <body name="wrist" pos="0 0 0.39"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_convert_keeps_damping_friction_and_armature(tmp_path, capsys):
+    """zrp convert ur5e.xml ur5e.urdf keeps the joints' damping 200 and armature 0.1 (URDF
+    <dynamics> and zrp's <zrp armature>), with no warning that they are dropped; MuJoCo's and
+    Pinocchio's URDF readers see the damping and friction, and every further conversion
+    keeps all three."""
+    import mujoco
+    import pinocchio as pin
+
+    xml = tmp_path / "ur5e.xml"
+    xml.write_text(PASSIVE_MJCF)
+    code, stdout, stderr = run(capsys, xml, tmp_path / "ur5e.urdf")
+    assert code == 0 and stderr == "", stderr
+    assert "dropped" not in stdout and "no place for" not in stdout
+    want = {"damping": [200.0, 200.0, 5.0], "friction": [2.0, 0.0, 0.0],
+            "armature": [0.1, 0.1, 2.5]}
+    text = (tmp_path / "ur5e.urdf").read_text()
+    assert '<dynamics damping="200.0" friction="2.0" />' in text
+    assert '<zrp armature="0.1" />' in text
+    first = zrp.converters.load_model(xml)
+    for name, step in (("ur5e.urdf", None), ("ur5e.toml", "ur5e.urdf"),
+                       ("again.xml", "ur5e.toml"), ("again.urdf", "again.xml")):
+        if step is not None:
+            code, _, stderr = run(capsys, tmp_path / step, tmp_path / name)
+            assert code == 0 and stderr == "", (name, stderr)
+        back = zrp.converters.load_model(tmp_path / name)
+        for field, values in want.items():
+            np.testing.assert_allclose(getattr(back, field), values, rtol=1e-15, err_msg=name)
+        assert back.isclose(first, rtol=ROUND_TRIP_RTOL), name
+    # the libraries' own URDF readers
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "ur5e.urdf"))
+    np.testing.assert_array_equal(model.dof_damping, want["damping"])
+    np.testing.assert_array_equal(model.dof_frictionloss, want["friction"])
+    pinocchio = pin.buildModelFromUrdf(str(tmp_path / "ur5e.urdf"))
+    np.testing.assert_array_equal(pinocchio.damping, want["damping"])
+    np.testing.assert_array_equal(pinocchio.friction, want["friction"])
+    # the same arm in every file: zrp diff finds nothing, and names a term that differs
+    assert main(["diff", str(xml), str(tmp_path / "again.urdf")]) == 0
+    assert "same:" in capsys.readouterr().out
+    (tmp_path / "less.xml").write_text(PASSIVE_MJCF.replace('damping="5"', 'damping="7"'))
+    assert main(["diff", str(tmp_path / "ur5e.urdf"), str(tmp_path / "less.xml")]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("joint 3 'elbow': damping: 5 vs 7 "), lines
+    assert len(lines) == 2
+
+
+def test_a_negative_passive_term_in_a_file_is_one_line(tmp_path, capsys):
+    xml = tmp_path / "bad.xml"
+    xml.write_text(PASSIVE_MJCF.replace('damping="5"', 'damping="-5"'))
+    code, stdout, stderr = run(capsys, xml, tmp_path / "bad.urdf")
+    assert code == 2 and stdout == "" and not (tmp_path / "bad.urdf").exists()
+    assert stderr.strip().splitlines() == [
+        f"zrp convert: error: {xml}: joint 3 (elbow): damping: must be >= 0, got -5.0"], stderr

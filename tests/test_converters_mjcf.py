@@ -358,7 +358,15 @@ def test_bad_mjcf_gives_model_error_naming_the_element(label, text, base, tip, m
 
 
 def test_what_zrp_cannot_hold_is_dropped_with_a_warning():
-    text = _edit('name="j1" type="hinge"', 'name="j1" type="hinge" armature="0.1" damping="2"')
-    with pytest.warns(zrp.converters.ConversionWarning,
-                      match="armature 0.1 of joint 'j1'.*damping 2"):
-        zrp.converters.from_mjcf(text, base_body="base", tip_body="tool")
+    """Stiffness and gravity compensation are dropped, said; armature, damping and friction
+    loss are the arm's passive terms, kept without a word."""
+    text = _edit('name="j1" type="hinge"', 'name="j1" type="hinge" armature="0.1" damping="2" '
+                 'frictionloss="0.3" stiffness="4"')
+    with pytest.warns(zrp.converters.ConversionWarning) as said:
+        arm = zrp.converters.from_mjcf(text, base_body="base", tip_body="tool")
+    (w,) = said
+    assert "no place for: stiffness 4 of joint 'j1'; dropped" in str(w.message)
+    assert "armature" not in str(w.message) and "damping" not in str(w.message)
+    j = arm.joint_names.index("j1")
+    assert (arm.armature[j], arm.damping[j], arm.friction[j]) == (0.1, 2.0, 0.3)
+    assert not arm.damping[np.arange(arm.n) != j].any()

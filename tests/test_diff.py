@@ -137,7 +137,8 @@ def test_passive_terms_from_urdf_and_mjcf(panda, tmp_path):
     assert 'armature="0.2"' in mjcf  # a default class: every joint has it
     (tmp_path / "b.xml").write_text(mjcf)
     assert passive_terms(tmp_path / "a.urdf")["panda_joint2"] == {"damping": 0.5,
-                                                                  "friction": 0.1}
+                                                                  "friction": 0.1,
+                                                                  "armature": 0.0}
     assert passive_terms(tmp_path / "b.xml")["panda_joint5"]["armature"] == 0.2
     got = named(diff_files(tmp_path / "a.urdf", tmp_path / "b.xml").lines())
     armature = {(f"joint {k + 1} {n!r}", "armature") for k, n in enumerate(panda.joint_names)}

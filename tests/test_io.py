@@ -185,6 +185,12 @@ BAD_INPUTS = [
      r"joint name 'waist' is used twice"),
     ("limits a string", "limits = [-2.0, 6.0]", 'limits = ["a", 6.0]',
      r"joint 2 \(slide\): limits: expected numbers, got \['a', 6.0\]"),
+    ("negative damping", "weight = 10.0", "weight = 10.0\ndamping = -1.5",
+     r"joint 1 \(waist\): damping: must be >= 0, got -1.5"),
+    ("friction a string", "mass = 0.02", 'mass = 0.02\nfriction = "high"',
+     r"joint 2 \(slide\): friction: expected a number, got 'high'"),
+    ("armature inf", "weight = 10.0", "weight = 10.0\narmature = inf",
+     r"joint 1 \(waist\): armature: NaN or inf"),
 ]
 
 
@@ -223,6 +229,26 @@ def test_massless_links_and_one_sided_limits_round_trip(tmp_path):
     assert back.isclose(arm, rtol=0.0)
     np.testing.assert_array_equal(back.limits, [[-np.inf, 0.25], [-2.0, np.inf]])
     assert back.mass[1] == 0.0
+
+
+def test_passive_terms_round_trip_and_convert_units(tmp_path):
+    """damping, friction and armature: optional [[joint]] keys in the file's units, written
+    only where not zero, converted as efforts per rate and per acceleration of each joint."""
+    arm = zrp.loads(GOOD)
+    assert [list(getattr(arm, k)) for k in ("damping", "friction", "armature")] == [[0, 0]] * 3
+    assert "damping" not in zrp.dumps(arm)
+    arm = arm.replace(damping=[2.0, 0.5], friction=[0.0, 3.0], armature=[0.25, 0.0])
+    zrp.dump(arm, tmp_path / "arm.toml")
+    back = zrp.load(tmp_path / "arm.toml")
+    assert back.isclose(arm, rtol=0.0) and not back.isclose(zrp.loads(GOOD))
+    np.testing.assert_array_equal(back.damping, [2.0, 0.5])
+    si = arm.to_si()
+    inch, lbf = LENGTH_UNITS["in"], FORCE_UNITS["lbf"]
+    # revolute: lbf in s/rad, lbf in, lbf in s^2; prismatic: lbf s/in, lbf, lbf s^2/in
+    np.testing.assert_allclose(si.damping, [2.0 * lbf * inch, 0.5 * lbf / inch], rtol=1e-15)
+    np.testing.assert_allclose(si.friction, [0.0, 3.0 * lbf], rtol=1e-15)
+    np.testing.assert_allclose(si.armature, [0.25 * lbf * inch, 0.0], rtol=1e-15)
+    assert si.to_units(arm.units).isclose(arm, rtol=1e-14)
 
 
 def test_no_joints_and_missing_file(tmp_path):
@@ -276,6 +302,10 @@ ARM_RULES = [
     (dict(inertia=np.full((2, 3, 3), 1e308)), r"joint 1 \(waist\): inertia: 1e\+308 is beyond"),
     (dict(gravity=np.array([0.0, 0.0, -1e60])), r"gravity: -1e\+60 is beyond 1e\+50"),
     (dict(limits=np.array([[-np.inf, 1e60], [0.0, 1.0]])), r"limits: 1e\+60 is beyond"),
+    (dict(damping=np.array([0.0, -1.0])), r"joint 2 \(slide\): damping: must be >= 0, got -1.0"),
+    (dict(friction=np.array([np.nan, 0.0])), r"joint 1 \(waist\): friction: NaN or inf"),
+    (dict(armature=np.array([-0.1, 0.0])), r"joint 1 \(waist\): armature: must be >= 0"),
+    (dict(armature=np.zeros(3)), r"armature: expected shape \(2,\), got \(3,\)"),
 ]
 
 

@@ -26,7 +26,18 @@ field         paper symbol        shape        meaning
 ``gravity``   g                   (3,)         length/s^2, base axes
 ``hand_axial``       u_0a         (3,)         hand's axial unit vector at the zero position
 ``hand_transverse``  u_0t         (3,)         hand's transverse unit vector
+``damping``                       (n,)         viscous joint damping, effort per unit rate
+``friction``                      (n,)         dry (Coulomb) joint friction, an effort
+``armature``                      (n,)         reflected rotor inertia of joint k, added to
+                                               H_kk by a simulator (inertia, or mass for "P")
 ============  ==================  ===========  ==============================================
+
+The last three are the passive terms a URDF or MJCF joint carries (``<dynamics damping
+friction>``, MJCF ``armature``, ``damping``, ``frictionloss``): not part of the paper's
+rigid-body model, so no zrp dynamics function uses them, but kept with the arm so that a
+conversion or a ``zrp diff`` loses none of the file. Each is >= 0, zero by default, in the
+arm's units like the effort of its joint (force*length for "R", force for "P") divided by the
+joint's rate (damping) or acceleration (armature).
 
 Names, kept through the converters so that a chain's ends mean the same in every file:
 ``joint_names`` (one per joint), ``link_names`` (link k+1, the one joint k moves),
@@ -59,6 +70,8 @@ _B_RTOL = 1e-9
 # numbers (m g c, I qd qd, the m c c of the mass matrix times rates ...) stays below 1e300,
 # so what loads never overflows double precision in the dynamics.
 MAX_MAGNITUDE = 1e50
+#: the passive terms of each joint (see the module docstring), kept beside the rigid body model
+PASSIVE = ("damping", "friction", "armature")
 
 
 def _name_problem(name: object) -> str | None:
@@ -126,6 +139,9 @@ class Arm:
     hand_transverse: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
     units: Units = SI
     source: str = "<arm>"
+    damping: np.ndarray | None = None
+    friction: np.ndarray | None = None
+    armature: np.ndarray | None = None
 
     def __post_init__(self):
         src = self.source
@@ -201,6 +217,9 @@ class Arm:
         set_(self, "gravity", arr(g, (3,), "gravity"))
         set_(self, "hand_axial", arr(self.hand_axial, (3,), "hand.axial"))
         set_(self, "hand_transverse", arr(self.hand_transverse, (3,), "hand.transverse"))
+        for fld in PASSIVE:
+            value = getattr(self, fld)
+            set_(self, fld, arr(np.zeros(n) if value is None else value, (n,), fld))
         self._check()
 
     # -- validation ---------------------------------------------------------------------------
@@ -230,6 +249,10 @@ class Arm:
                     f"{where('inertia')}: not positive semi-definite, principal moments "
                     f"{moments.tolist()}"
                 )
+            for fld in PASSIVE:
+                value = float(getattr(self, fld)[j])
+                if value < 0:
+                    raise ModelError(f"{where(fld)}: must be >= 0, got {value!r}")
             if self.distal[j] and not self.prismatic[j]:
                 raise ModelError(f"{where('collar')}: only prismatic joints have a collar")
             lower, upper = self.limits[j]
@@ -330,8 +353,13 @@ class Arm:
         M = self.units.mass_to_si / units.mass_to_si
         J = self.units.inertia_to_si / units.inertia_to_si
         lin = np.where(self.prismatic, L, 1.0)[:, None]
+        # an effort: force for a prismatic joint, force*length for a revolute one
+        effort = np.where(self.prismatic, 1.0, L) * (self.units.force_to_si / units.force_to_si)
         return replace(
             self,
+            armature=self.armature * effort / lin[:, 0],
+            damping=self.damping * effort / lin[:, 0],
+            friction=self.friction * effort,
             c=self.c * L,
             d=self.d * L,
             mass=self.mass * M,
@@ -370,6 +398,7 @@ class Arm:
             (self.gravity, other.gravity),
             (self.hand_axial, other.hand_axial),
             (self.hand_transverse, other.hand_transverse),
+            *((getattr(self, f), getattr(other, f)) for f in PASSIVE),
         ]
         for a, b in pairs:
             scale = max(np.abs(a).max(initial=0.0), np.abs(b).max(initial=0.0), 1e-300)

@@ -3,11 +3,11 @@
 Two arms (from any files zrp reads) are compared joint by joint, in the description every
 format maps to: the zero-position data of the paper (joint types, axes u_0k, joint centres,
 link masses, mass centres G_k, inertias about G_k in base axes, the hand point and tool frame,
-gravity, limits), plus the passive terms a file carries beside the rigid-body model
-(:func:`passive_terms`: damping, friction loss, armature). Positions are compared as points at
-the zero position (not as the vectors c, d between them), so that one moved joint centre is one
-difference, not three; a revolute joint's centre is any point of its axis, so only its distance
-from the other description's axis counts.
+gravity, limits), plus the passive terms an arm carries beside the rigid-body model
+(``zrp.Arm``'s damping, friction, armature; :func:`passive_terms` of a whole file).
+Positions are compared as points at the zero position (not as the vectors c, d between them),
+so that one moved joint centre is one difference, not three; a revolute joint's centre is any
+point of its axis, so only its distance from the other description's axis counts.
 
 Each difference is judged by what it does on its own: it is applied alone to the first arm and
 the change in the actuator forces on random states is measured (relative to the largest force),
@@ -36,13 +36,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .arm import Arm
+from .arm import PASSIVE, Arm
 
 #: the words each difference is named by, in this order within one joint
 QUANTITIES = ("joint type", "axis", "joint centre", "mass", "mass centre", "inertia",
               "tool frame", "gravity", "limits", "damping", "friction", "armature")
-#: passive terms (per joint, SI: N m s/rad, N m, kg m^2) read from the files
-PASSIVE = ("damping", "friction", "armature")
 #: differences all at most this relative are the signature of numbers rounded to ~6 digits
 ROUNDING_RTOL = 1e-5
 #: ... when there are at least this many of them
@@ -274,14 +272,16 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
     - ``tool frame``: the larger of the hand point's move over the reach and the tool frame's
       turn (rad); ``gravity``: |dg| / |g|; ``limits``: |d limit| / max |limit| (1 when one
       side is known in one description only);
-    - ``damping``, ``friction``, ``armature``: |dx| / |x| from :func:`passive_terms`;
+    - ``damping``, ``friction``, ``armature``: |dx| / |x| of the arms' passive terms (or
+      ``passive_a``, ``passive_b``);
 
     each relative to the first description's value (the second's where that is 0).
 
     Args:
         a, b: the two descriptions (any units; compared in SI). Joints are paired in chain order.
         tolerance: relative change below which a quantity counts as the same.
-        passive_a, passive_b: :func:`passive_terms` of each, by joint name (None: none known).
+        passive_a, passive_b: :func:`passive_terms` of each, by joint name (None: the arm's
+            own ``damping``, ``friction``, ``armature``).
         seed: of the random states the effects are measured on.
     """
     from .inverse_dynamics import inverse_dynamics
@@ -389,8 +389,9 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
     add("gravity", None, "gravity", gb,
         _rel(np.linalg.norm(ga - gb), np.linalg.norm(ga), np.linalg.norm(gb)),
         vector_text(ga), vector_text(gb) + " m/s^2")
-    out += _passive_differences(a, b, passive_a or {}, passive_b or {}, tolerance, qd, qdd,
-                                tau_scale)
+    out += _passive_differences(a, b, _arm_passive(a) if passive_a is None else passive_a,
+                                _arm_passive(b) if passive_b is None else passive_b, tolerance,
+                                qd, qdd, tau_scale)
 
     out.sort(key=lambda d: (-d.size, -d.relative))
     small = [d for d in out if d.relative <= ROUNDING_RTOL]
@@ -452,51 +453,49 @@ def _passive_differences(a: Arm, b: Arm, pa: dict, pb: dict, tolerance: float, q
 # -- passive terms from the files ----------------------------------------------------------------
 
 
+def _arm_passive(arm: Arm) -> dict[str, dict[str, float]]:
+    """An arm's passive terms by joint name, as :func:`passive_terms` gives a file's."""
+    return {name: {term: float(getattr(arm, term)[j]) for term in PASSIVE}
+            for j, name in enumerate(arm.joint_names)}
+
+
 def passive_terms(path: str | Path) -> dict[str, dict[str, float]]:
-    """Damping, friction loss and armature per joint name, SI, as a file carries them.
+    """Damping, friction loss and armature per joint name, SI, of every moving joint a file
+    has (the chain's and the others), as zrp's readers read them.
 
-    URDF: ``<dynamics damping friction>`` of each joint (armature: URDF has none). MJCF: the
-    compiled model's ``dof_damping``, ``dof_frictionloss``, ``dof_armature`` (defaults
-    classes applied by MuJoCo's compiler). ZRP files carry none. The arm itself (``zrp.Arm``)
-    has no passive terms: they are compared here, beside it.
+    URDF: ``<dynamics damping friction>`` and zrp's ``<zrp armature>``. MJCF: the compiled
+    model's ``dof_damping``, ``dof_frictionloss``, ``dof_armature`` (default classes applied
+    by MuJoCo's compiler). ZRP: the joints' ``damping``, ``friction``, ``armature``. An arm
+    read from the file carries its chain's (``zrp.Arm.damping``, ...).
     """
+    import warnings
+
+    from .formats import BY_SUFFIX
+
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix == ".urdf":
-        from zrp.converters.urdf import _numbers, _parse_xml
+    fmt = BY_SUFFIX.get(path.suffix.lower())
+    kind = fmt.name if fmt is not None else None
+    with warnings.catch_warnings():  # said when the file was read as a model
+        warnings.simplefilter("ignore")
+        if kind == "zrp":
+            from .io import load
 
-        src = str(path)
-        out = {}
-        for joint in _parse_xml(path.read_bytes(), src).findall("joint"):
-            dyn = joint.find("dynamics")
-            if dyn is None or joint.get("name") is None:
-                continue
-            # checked as the reader checks numbers: a bad value names the element and line
-            out[joint.get("name")] = {k: _numbers(dyn, attr, 1, src, joint, default="0")[0]
-                                      for k, attr in (("damping", "damping"),
-                                                      ("friction", "friction"))}
-        return out
-    if suffix in (".xml", ".mjcf"):
-        import mujoco
-
-        m = mujoco.MjModel.from_xml_path(str(path))
-        out = {}
-        for i in range(m.njnt):
-            nm = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, i)
-            dof = m.jnt_dofadr[i]
-            if nm is None or int(m.jnt_type[i]) not in (int(mujoco.mjtJoint.mjJNT_HINGE),
-                                                        int(mujoco.mjtJoint.mjJNT_SLIDE)):
-                continue
-            out[nm] = {"damping": float(m.dof_damping[dof]),
-                       "friction": float(m.dof_frictionloss[dof]),
-                       "armature": float(m.dof_armature[dof])}
-        return out
-    return {}
+            return _arm_passive(load(path).to_si())
+        if kind == "urdf":
+            from zrp.converters.urdf import urdf_tree as tree
+        elif kind == "mjcf":
+            from zrp.converters.mjcf import mjcf_tree as tree
+        else:
+            return {}
+        bodies = tree(path)[0]
+    return {jt.name: {term: float(getattr(jt, term)) for term in PASSIVE}
+            for body in bodies for jt in body.joints}
 
 
 def diff_files(path_a, path_b, *, base_link: str | None = None, tip_link: str | None = None,
                tolerance: float = 1e-9) -> ArmDiff:
-    """:func:`diff_arms` of two files (any formats zrp reads), passive terms included.
+    """:func:`diff_arms` of two files (any formats zrp reads), passive terms included (the
+    arms carry them).
 
     The files are read as ``zrp validate`` reads them (:func:`zrp.validation.run.load_model`: the
     same chain rule, and example-robot-data's URDFs with their known base and tip).
@@ -506,8 +505,7 @@ def diff_files(path_a, path_b, *, base_link: str | None = None, tip_link: str | 
     models = [load_model(Path(p), base_link=None if Path(p).suffix.lower() == ".toml"
                          else base_link, tip_link=None if Path(p).suffix.lower() == ".toml"
                          else tip_link) for p in (path_a, path_b)]
-    return diff_arms(models[0].arm, models[1].arm, tolerance=tolerance,
-                     passive_a=passive_terms(path_a), passive_b=passive_terms(path_b))
+    return diff_arms(models[0].arm, models[1].arm, tolerance=tolerance)
 
 
 def diff_command(args) -> int:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .arm import Arm, _where
+from .arm import PASSIVE, Arm, _where
 from .errors import ModelError, NonPhysicalInertiaWarning, printable
 from .units import FORCE_UNITS, LENGTH_UNITS, Units
 
@@ -27,7 +27,7 @@ else:  # pragma: no cover
 _TOP_KEYS = {"name", "units", "gravity", "origin", "hand", "joint", "base_link", "tip_link"}
 _JOINT_KEYS = {
     "name", "type", "axis", "c", "d", "b", "weight", "mass", "inertia", "collar", "limits",
-    "link",
+    "link", *PASSIVE,
 }
 _HAND_KEYS = {"axial", "transverse"}
 _TYPES = {"R": False, "P": True}
@@ -162,7 +162,7 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
     if not isinstance(joints, list) or not joints:
         raise ModelError(f"{source}: joint: expected one or more [[joint]] tables")
     cols: dict[str, list] = {k: [] for k in ("axes", "c", "d", "mass", "inertia", "prismatic",
-                                             "distal", "limits", "names", "links")}
+                                             "distal", "limits", "names", "links", *PASSIVE)}
     for j, jd in enumerate(joints):
         jname = jd.get("name") if isinstance(jd, dict) else None
         w = lambda fld, j=j, jname=jname: _where(source, j, jname, fld)  # noqa: E731
@@ -211,7 +211,9 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
         if not isinstance(link, str) or not link:
             raise ModelError(f"{w('link')}: expected a name, got {link!r}")
         cols["links"].append(link)
-    # the physical checks (unit axes, inertias, limits, collars, names) are Arm's
+        for key in PASSIVE:  # optional; >= 0 is Arm's check
+            cols[key].append(_number(jd[key], w(key)) if key in jd else 0.0)
+    # the physical checks (unit axes, inertias, limits, collars, names, passive terms) are Arm's
     arm = Arm(
         axes=np.array(cols["axes"]),
         c=np.array(cols["c"]),
@@ -231,6 +233,7 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
         hand_transverse=transverse,
         units=units,
         source=source,
+        **{key: np.array(cols[key]) for key in PASSIVE},
     )
     for msg in arm.triangle_violations():
         warnings.warn(msg, NonPhysicalInertiaWarning, stacklevel=3)
@@ -274,6 +277,9 @@ def dumps(arm: Arm) -> str:
             jd["limits"] = _floats(arm.limits[j])
         if arm.link_names[j] != f"link{j + 2}":
             jd["link"] = arm.link_names[j]
+        for key in PASSIVE:
+            if getattr(arm, key)[j] != 0:
+                jd[key] = float(getattr(arm, key)[j])
         doc["joint"].append(jd)
     return tomli_w.dumps(doc)
 
