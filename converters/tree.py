@@ -217,6 +217,30 @@ def _plural(kind: str) -> str:
     return "bodies" if kind == "body" else f"{kind}s"
 
 
+#: how messages name the chain's ends: the command line's options (the Python API's
+#: ``base_link``/``tip_link`` and MJCF's ``base_body``/``tip_body`` are the same two ends)
+_BASE, _TIP = "--base-link", "--tip-link"
+
+
+def _chain_text(source: str, base: str, tip: str) -> str:
+    """``"go2.xml::base..FL_calf"``: a chain in the command line's ``PATH::BASE..TIP`` form."""
+    from zrp.formats import CHAIN_SEPARATOR
+
+    path = "PATH" if source.startswith("<") else source
+    return f"{path}{CHAIN_SEPARATOR}{base}..{tip}"
+
+
+def _below_fixed_base(bodies: list[TreeBody], path: list[int]) -> int:
+    """The body a serial chain along ``path`` (body indices, base first) can start at: the
+    one below its last joint that zrp cannot hold (a free, floating, ball or planar joint:
+    the trunk of a legged robot), or the path's first body."""
+    start = path[0]
+    for i in path[1:]:
+        if any(jt.kind not in MOVING_KINDS for jt in bodies[i].joints):
+            start = i
+    return start
+
+
 def _find(bodies: list[TreeBody], name: str, what: str, source: str, kind: str) -> int:
     for i, b in enumerate(bodies):
         if b.name == name:
@@ -259,29 +283,34 @@ def find_chain(
         (chain, links, base index, world pose of the hand frame).
     """
     children = _children(bodies)
-    base_i = 0 if base is None else _find(bodies, base, f"base_{kind}", source, kind)
+    base_i = 0 if base is None else _find(bodies, base, _BASE, source, kind)
     below = _subtree(base_i, children)
+
+    def path_to(i: int) -> list[int]:
+        out = [i]
+        while out[-1] != base_i and out[-1] >= 0:
+            out.append(bodies[out[-1]].parent)
+        return out[::-1]
+
     if tip is None:
         leaves = [k for k in below if not children[k]]
         if len(leaves) != 1:
             names = ", ".join(repr(bodies[k].name) for k in leaves)
+            first = bodies[_below_fixed_base(bodies, path_to(leaves[0]))].name
             raise ModelError(
                 f"{source}: ambiguous tip: the {_plural(kind)} below {bodies[base_i].name!r} "
-                f"end in several leaves ({names}); choose one with tip_{kind} (--tip-link)"
+                f"end in several leaves ({names}); choose one with {_TIP} NAME or "
+                f"PATH::BASE..TIP, e.g. {_chain_text(source, first, bodies[leaves[0]].name)}"
             )
         tip_i = leaves[0]
     else:
-        tip_i = _find(bodies, tip, f"tip_{kind}", source, kind)
-    path = [tip_i]
-    while path[-1] != base_i:
-        parent = bodies[path[-1]].parent
-        if parent < 0:
-            raise ModelError(
-                f"{source}: tip_{kind} {bodies[tip_i].name!r} does not hang below base_{kind} "
-                f"{bodies[base_i].name!r}"
-            )
-        path.append(parent)
-    path.reverse()
+        tip_i = _find(bodies, tip, _TIP, source, kind)
+    path = path_to(tip_i)
+    if path[0] != base_i:
+        raise ModelError(
+            f"{source}: {_TIP} {bodies[tip_i].name!r} does not hang below {_BASE} "
+            f"{bodies[base_i].name!r}"
+        )
     on_path = set(path)
 
     links: list[_Link] = []
@@ -295,9 +324,12 @@ def find_chain(
             if jt.defect is not None:
                 raise ModelError(f"{source}: {jt.defect}")
             if jt.kind not in MOVING_KINDS:
+                start = bodies[_below_fixed_base(bodies, path)].name
                 raise ModelError(
                     f"{source}: {jt.element}: a {jt.kind} joint on the chain; zrp describes "
-                    f"serial chains of revolute and prismatic joints"
+                    f"serial chains of revolute and prismatic joints from a fixed base: start "
+                    f"the chain below it, e.g. "
+                    f"{_chain_text(source, start, tip_name or bodies[tip_i].name)}"
                 )
             if jt.mimic is not None:
                 raise ModelError(
@@ -330,8 +362,8 @@ def find_chain(
                 current.parts.append(bodies[k].inertial)
     if not links:
         raise ModelError(
-            f"{source}: no moving joint between base_{kind} {bodies[base_i].name!r} and "
-            f"tip_{kind} {bodies[tip_i].name!r}"
+            f"{source}: no moving joint between {_BASE} {bodies[base_i].name!r} and "
+            f"{_TIP} {bodies[tip_i].name!r}"
         )
     for k in children[base_i]:
         if k not in on_path:

@@ -329,10 +329,11 @@ ERRORS = [
      "base", "tool", "joint 'loose'.*a ball joint in a branch of the chain cannot be locked"),
     ("free joint on the chain", _edit('euler="0.2 -0.1 0.4">', 'euler="0.2 -0.1 0.4">'
                                       '<freejoint name="floating_base"/>'),
-     None, "tool", "joint 'floating_base'.*a free joint on the chain"),
+     None, "tool", "joint 'floating_base'.*a free joint on the chain; .* start the chain below "
+     "it, e.g. PATH::base..tool$"),
     ("malformed XML", SKEWED[:-40], "base", "tool", "MuJoCo cannot compile it: XML parse error"),
     ("ambiguous tip", SKEWED, "base", None, "ambiguous tip.*'camera', 'finger'"),
-    ("unknown tip", SKEWED, "base", "nowhere", "tip_body: no body named 'nowhere'"),
+    ("unknown tip", SKEWED, "base", "nowhere", "--tip-link: no body named 'nowhere'"),
     ("joint equality", _edit("</mujoco>", '<equality><joint joint1="finger_joint" '
                              'joint2="j4"/></equality></mujoco>'),
      "base", "tool", "couples chain joint 'j4'"),

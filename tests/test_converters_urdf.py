@@ -271,8 +271,8 @@ ERRORS = [
      "tcp", "unknown joint type 'hinge'"),
     ("missing link", _edit('<child link="l3"/>', '<child link="l9"/>'),
      "tcp", "joint 'j3'.*names link 'l9'"),
-    ("unknown tip", BASE, "nowhere", "tip_link: no link named 'nowhere'"),
-    ("tip above base", BASE, "l1", "does not hang below base_link 'l3'"),
+    ("unknown tip", BASE, "nowhere", "--tip-link: no link named 'nowhere'"),
+    ("tip above base", BASE, "l1", "--tip-link 'l1' does not hang below --base-link 'l3'"),
     ("revolute without limit", _edit('<limit lower="-1.5" upper="1.5" effort="20" '
                                      'velocity="3"/>', ''),
      "tcp", "joint 'j4'.*needs <limit>"),

@@ -223,6 +223,42 @@ def test_show_prints_the_paper_tables(capsys):
     assert "triangle inequality" in text  # Table 2's link 4, kept as printed
 
 
+TURNED = """<robot name="turned">
+  <link name="base"/>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1" rpy="0 0 3.141592653589793"/><axis xyz="1 0 0"/></joint>
+  <link name="l1"><inertial><origin xyz="0.1 0 0" rpy="0.3 0.2 0.1"/><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.3 0 0" rpy="1.5707963267948966 0 0"/><axis xyz="0 1 0"/></joint>
+  <link name="l2"><inertial><origin xyz="0.1 0 0"/><mass value="0.5"/>
+    <inertia ixx="0.005" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+</robot>
+"""
+
+
+def test_show_prints_round_off_as_zero(tmp_path, capsys):
+    """A half turn about z and a quarter turn about x leave ~1e-16 in axes, vectors and
+    inertias (1.22465e-16 where cos(pi) meets sin(pi)): shown as 0, real entries as they are."""
+    import zrp.converters
+
+    path = tmp_path / "turned.urdf"
+    path.write_text(TURNED)
+    arm = zrp.converters.load_model(path)
+    assert 0 < abs(arm.axes[0, 1]) < 1e-15 and 0 < abs(arm.inertia[1, 0, 1]) < 1e-17  # in it
+    assert main(["show", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[5].split() == ["1", "j1", "R", "(-1,", "0,", "0)", "(-0.1,", "0,", "0)",
+                                "(-0.2,", "0,", "0)", "(-0.3,", "0,", "0)"]
+    assert lines[6].split()[3:6] == ["(0,", "0,", "1)"]
+    link2 = next(x for x in lines if x.startswith("2  9.80665"))
+    assert link2.split()[3:] == ["0.0104904", "0.0199043", "0.0196053", "-0.00095414",
+                                 "-0.00193736", "-0.000194385"]  # a turned inertia: real
+    link3 = next(x for x in lines if x.startswith("3  4.90332"))
+    assert link3.split()[3:] == ["0.005", "0.01", "0.01", "0", "0", "0"]
+    assert "point h (-0.3, 0, 0.1) m" in "\n".join(lines)
+
+
 def test_show_reads_toml_and_urdf(tmp_path, capsys, puma):
     import zrp.converters
     toml = tmp_path / "arm.toml"

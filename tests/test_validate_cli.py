@@ -196,8 +196,10 @@ def test_massless_moving_link_is_compiled_by_mujoco_with_a_placeholder(tmp_path,
     captured = capsys.readouterr()
     out, err = captured.out, captured.err
     assert code == 0, out
-    assert ("note: massless.urdf: mujoco[massless.urdf]: MuJoCo refuses massless.urdf as it is "
-            "(Error: mass and inertia of moving bodies must be larger than mjMINVAL") in err
+    assert ("note: massless.urdf: mujoco[massless.urdf]: massless.urdf loaded directly by "
+            "MuJoCo's URDF importer (visual and collision elements dropped, fusestatic off); "
+            "MuJoCo refuses massless.urdf as it is (Error: mass and inertia of moving bodies "
+            "must be larger than mjMINVAL") in err
     assert "l1: mass properties the compiler refuses for a moving body (massless" in err
     assert "warning: massless.urdf: link 2 (joint 1 'j1'): moving link with mass 0 kg" in err
     run = ValidationRun.from_json((report / "run.json").read_text())
@@ -400,3 +402,83 @@ def test_command_of_a_python_run_reproduces_its_chain(tmp_path, capsys):
     assert main(argv) == 0, capsys.readouterr().err
     again = ValidationRun.from_json((tmp_path / "again" / "run.json").read_text())
     assert [m.n for m in again.models] == [m.n for m in run.models] == [4]
+
+
+#: a quadruped's trunk on a free joint, one leg of three joints and a stub of another
+QUADRUPED = """<mujoco model="quad">
+  <worldbody>
+    <body name="base" pos="0 0 0.4">
+      <freejoint name="root"/>
+      <inertial pos="0 0 0" mass="6" diaginertia="0.1 0.2 0.2"/>
+      <body name="FL_hip" pos="0.2 0.05 0">
+        <joint name="FL_hip_joint" axis="1 0 0"/>
+        <inertial pos="0 0 0" mass="0.6" diaginertia="0.001 0.001 0.001"/>
+        <body name="FL_thigh" pos="0 0.08 0">
+          <joint name="FL_thigh_joint" axis="0 1 0"/>
+          <inertial pos="0 0 -0.1" mass="1" diaginertia="0.005 0.005 0.001"/>
+          <body name="FL_calf" pos="0 0 -0.2">
+            <joint name="FL_calf_joint" axis="0 1 0"/>
+            <inertial pos="0 0 -0.1" mass="0.2" diaginertia="0.002 0.002 0.0001"/>
+          </body>
+        </body>
+      </body>
+      <body name="FR_hip" pos="0.2 -0.05 0">
+        <joint name="FR_hip_joint" axis="1 0 0"/>
+        <inertial pos="0 0 0" mass="0.6" diaginertia="0.001 0.001 0.001"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--tip-link", "FL_calf"], "joint 'root' (in body 'base'): a free joint on the chain; zrp "
+     "describes serial chains of revolute and prismatic joints from a fixed base: start the "
+     "chain below it, e.g. {path}::base..FL_calf"),
+    ([], "ambiguous tip: the bodies below 'world' end in several leaves ('FL_calf', 'FR_hip'); "
+     "choose one with --tip-link NAME or PATH::BASE..TIP, e.g. {path}::base..FL_calf"),
+    (["--tip-link", "FL_foot"], "--tip-link: no body named 'FL_foot'; bodies: 'world', "
+     "'base', 'FL_hip', 'FL_thigh', 'FL_calf', 'FR_hip'"),
+    (["--base-link", "FL_calf", "--tip-link", "base"],
+     "--tip-link 'base' does not hang below --base-link 'FL_calf'"),
+])
+def test_a_chain_the_file_does_not_have_is_named_in_the_command_lines_words(
+        tmp_path, capsys, extra, message):
+    """Messages name the options (--tip-link, PATH::BASE..TIP), not Python's parameters; a
+    chain through a free joint is offered the chain below it with the file's own names, and
+    that chain is one zrp reads."""
+    path = tmp_path / "quad.xml"
+    path.write_text(QUADRUPED)
+    code = main(["validate", str(path), *extra, "--report", str(tmp_path / "r"),
+                 "--no-progress"])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and not (tmp_path / "r").exists()
+    assert err.splitlines() == [f"zrp validate: error: {path}: {message.format(path=path)}"]
+    if "e.g." in message:
+        assert main(["show", message.format(path=path).rsplit("e.g. ", 1)[1]]) == 0
+        assert capsys.readouterr().out.startswith("quad: 3 joints (RRR)")
+
+
+def test_each_engines_notes_are_one_line_on_the_terminal(tmp_path, capsys):
+    """Drake's MJCF parser warns once per attribute it ignores: on the terminal each engine's
+    notes are one line, its library's warnings counted; run.json keeps every note."""
+    import zrp.converters
+
+    path = tmp_path / "arm.xml"
+    zrp.converters.save_model(zrp.examples.random_chain(4, seed=1), path)
+    report = tmp_path / "r"
+    assert main(["validate", str(path), "--engines", "zrp,mujoco,drake", "--states", "10",
+                 "--report", str(report), "--no-progress"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    notes = ValidationRun.from_json((report / "run.json").read_text()).models[0].notes
+    drake = [n for n in notes if n.startswith("drake[arm.xml]: ")]
+    warned = [n for n in drake if n.startswith("drake[arm.xml]: Drake's parser warned: ")]
+    assert len(warned) >= 10 and len(drake) == len(warned) + 1
+    lines = [x for x in err if x.startswith("note: arm.xml: drake[arm.xml]: ")]
+    assert lines == [f"note: arm.xml: {drake[0] if drake[0] not in warned else ''}; Drake's "
+                     f"parser warned {len(warned)} times (in the report)"]
+    for kind in ("zrp", "mujoco"):  # one note each, as they made it
+        mine = [n for n in notes if n.startswith(f"{kind}[arm.xml]: ")]
+        assert [x for x in err if x.startswith(f"note: arm.xml: {kind}[")] == [
+            f"note: arm.xml: {'; '.join(mine).replace(f'; {kind}[arm.xml]: ', '; ')}"]

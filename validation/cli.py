@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -83,6 +84,55 @@ def coverage_lines(run: ValidationRun) -> list[str]:
         return [f"compared on every quantity: {', '.join(engines) or 'no engine'}"]
     return [f"compared on {', '.join(qs)}: {', '.join(es) or 'no engine'}"
             for es, qs in groups.items()]
+
+
+#: a note an engine made (``"drake[ur5e.xml]: ..."``), and a library's warning in one
+_ENGINE_NOTE = re.compile(r"([^\s\[\]:]+\[[^\]]*\]): (.*)", re.S)
+_LIBRARY_WARNED = re.compile(r"(.*?)\s*warned(?: while computing)?: ", re.S)
+
+
+def folded_notes(notes: list[str]) -> list[str]:
+    """A model's notes as the terminal shows them: each engine's on one line (its notes
+    joined by "; ", its library's warnings counted, not repeated: Drake's MJCF parser warns
+    once per attribute it ignores), at the place of its first note; any other note as it is.
+    The report and run.json keep every note as it was made.
+
+    >>> for line in folded_notes(["a note", "drake[a.xml]: read by Drake",
+    ...                           "drake[a.xml]: Drake's parser warned: x", "mujoco[a.xml]: "
+    ...                           "read by MuJoCo", "drake[a.xml]: Drake's parser warned: y"]):
+    ...     print(line)
+    a note
+    drake[a.xml]: read by Drake; Drake's parser warned 2 times (in the report)
+    mujoco[a.xml]: read by MuJoCo
+    """
+    lines: list = []
+    engines: dict[str, tuple[list[str], dict[str, int]]] = {}
+    for note in notes:
+        found = _ENGINE_NOTE.fullmatch(note)
+        if found is None:
+            lines.append(note)
+            continue
+        engine, text = found.groups()
+        if engine not in engines:
+            engines[engine] = ([], {})
+            lines.append(engine)
+        said, warned = engines[engine]
+        library = _LIBRARY_WARNED.match(text)
+        if library is None:
+            said.append(text)
+        else:
+            who = library.group(1) or engine
+            warned[who] = warned.get(who, 0) + 1
+    out = []
+    for line in lines:
+        if line not in engines:
+            out.append(line)
+            continue
+        said, warned = engines[line]
+        said = said + [f"{who} warned {k} time{'s' if k > 1 else ''} (in the report)"
+                       for who, k in warned.items()]
+        out.append(f"{line}: {'; '.join(said)}")
+    return out
 
 
 def verdict_lines(run: ValidationRun) -> list[str]:
@@ -355,7 +405,7 @@ def validate_command(args: argparse.Namespace) -> int:
         for name, why in run.unavailable.items():
             print(f"note: engine {name} not compared: {why}", file=sys.stderr)
         for m in run.models:
-            for note in m.notes:
+            for note in folded_notes(m.notes):
                 # notes name links of the file: escaped
                 print(f"note: {m.name}: {printable(note)}", file=sys.stderr)
             for w in m.warnings:

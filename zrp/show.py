@@ -36,16 +36,32 @@ def load_any(path: str | Path, *, base_link: str | None = None,
     return arm, [str(w.message) for w in caught]
 
 
-def _num(x: float) -> str:
-    """A number as the paper prints it: shortest form, no trailing zeros."""
+#: An entry smaller than this fraction of the largest it is printed with (its vector, its
+#: inertia tensor, or for lengths the arm's reach) is printed as 0: round-off of a rotation or
+#: a sum (a unit axis turned by a file's rpy comes out as (-1, 4.44089e-16, 0)) is about 1e-16
+#: of it, and the 6 digits printed could never show a real entry that small beside the others.
+ROUND_OFF = 1e-12
+
+
+def _num(x: float, scale: float = 0.0) -> str:
+    """A number as the paper prints it: shortest form, no trailing zeros; 0 when below
+    :data:`ROUND_OFF` of ``scale``."""
     x = float(x)
-    if x == 0:
+    if x == 0 or abs(x) < ROUND_OFF * scale:
         return "0"
     return f"{x:.6g}"
 
 
-def _vec(v) -> str:
-    return "(" + ", ".join(_num(x) for x in v) + ")"
+def _scale(*arrays) -> float:
+    """The largest finite magnitude in ``arrays`` (what :data:`ROUND_OFF` is relative to)."""
+    values = np.abs(np.concatenate([np.ravel(a) for a in arrays]).astype(float))
+    return float(values[np.isfinite(values)].max(initial=0.0))
+
+
+def _vec(v, scale: float = 0.0) -> str:
+    """A vector, its round-off (relative to its own largest entry or ``scale``) as 0."""
+    scale = max(scale, _scale(v))
+    return "(" + ", ".join(_num(x, scale) for x in v) + ")"
 
 
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -79,10 +95,11 @@ def format_arm(arm: Arm, notes: list[str] | None = None) -> str:
         header.append("collar")
     if extra_limits:
         header.append("limits")
+    reach = _scale(arm.b, arm.origin)  # lengths: round-off of the arm's size
     rows = []
     for j in range(arm.n):
         row = [str(j + 1), arm.joint_names[j], arm.joint_types[j], _vec(arm.axes[j]),
-               _vec(arm.c[j]), _vec(arm.d[j]), _vec(arm.b[j])]
+               _vec(arm.c[j], reach), _vec(arm.d[j], reach), _vec(arm.b[j], reach)]
         if extra_collar:
             row.append(arm.collars[j] if arm.prismatic[j] else "")
         if extra_limits:
@@ -102,19 +119,21 @@ def format_arm(arm: Arm, notes: list[str] | None = None) -> str:
     for j in range(arm.n):
         I = arm.inertia[j]
         rows.append([str(j + 2), _num(arm.mass[j] * g0), _num(arm.mass[j]),
-                     *(_num(I[a, b]) for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))])
+                     *(_num(I[a, b], _scale(I))
+                       for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))])
     out += _table(header, rows)
     out.append("")
 
     out.append(f"units: length {L}, force {F}, mass {mass_unit}, inertia {inertia_unit}, "
                f"time s, angles rad; weight = mass * {_num(g0)} {L}/s^2")
     out.append(f"gravity: {_vec(arm.gravity)} {L}/s^2")
-    out.append(f"origin (centre of joint 1): {_vec(arm.origin)} {L}")
-    out.append(f"hand at the zero position: point h {_vec(arm.hand_point)} {L}, "
+    out.append(f"origin (centre of joint 1): {_vec(arm.origin, reach)} {L}")
+    out.append(f"hand at the zero position: point h {_vec(arm.hand_point, reach)} {L}, "
                f"axial u_0a {_vec(arm.hand_axial)}, transverse u_0t {_vec(arm.hand_transverse)}")
     out.append("")
     out.append(f"joint centres at the zero position ({L}):")
-    out += _table(["k", "Q_0k"], [[str(j + 1), _vec(c)] for j, c in enumerate(arm.joint_centres)])
+    out += _table(["k", "Q_0k"], [[str(j + 1), _vec(c, reach)]
+                                  for j, c in enumerate(arm.joint_centres)])
     for note in (notes if notes is not None else arm.triangle_violations()):
         out.append(f"note: {note}")
     return "\n".join(out)
