@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from zrp.arm import Arm
+from zrp.arm import PASSIVE, Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
 from zrp.robot import Frame, Robot
 from zrp.rotation import rpy_matrix  # noqa: F401  (the converters' name for it)
@@ -52,8 +52,8 @@ MOVING_KINDS = ("revolute", "prismatic")
 
 class ConversionWarning(UserWarning):
     """Something in a URDF or MJCF file that the ZRP description cannot hold and was dropped
-    (MJCF armature, joint damping, friction loss, springs, gravity compensation), or a defect
-    in a part of the file that the chain does not use."""
+    (MJCF springs, gravity compensation), or a defect in a part of the file that the chain
+    does not use."""
 
 
 @dataclass
@@ -78,6 +78,10 @@ class TreeJoint:
     mimic: str | None = None  # name of the joint it mimics (URDF <mimic>)
     distal: bool = False  # prismatic collar on the moved link (zrp's own extension element)
     defect: str | None = None  # what is wrong with it: refused on the chain, a warning off it
+    # the passive terms (zrp.Arm's armature, damping, friction), SI, as the file gives them
+    armature: float = 0.0
+    damping: float = 0.0
+    friction: float = 0.0
 
 
 @dataclass
@@ -205,6 +209,30 @@ def _plural(kind: str) -> str:
     return "bodies" if kind == "body" else f"{kind}s"
 
 
+#: how messages name the chain's ends: the command line's options (the Python API's
+#: ``base_link``/``tip_link`` and MJCF's ``base_body``/``tip_body`` are the same two ends)
+_BASE, _TIP = "--base-link", "--tip-link"
+
+
+def _chain_text(source: str, base: str, tip: str) -> str:
+    """``"go2.xml::base..FL_calf"``: a chain in the command line's ``PATH::BASE..TIP`` form."""
+    from zrp.formats import CHAIN_SEPARATOR
+
+    path = "PATH" if source.startswith("<") else source
+    return f"{path}{CHAIN_SEPARATOR}{base}..{tip}"
+
+
+def _below_fixed_base(bodies: list[TreeBody], path: list[int]) -> int:
+    """The body a serial chain along ``path`` (body indices, base first) can start at: the
+    one below its last joint that zrp cannot hold (a free, floating, ball or planar joint:
+    the trunk of a legged robot), or the path's first body."""
+    start = path[0]
+    for i in path[1:]:
+        if any(jt.kind not in MOVING_KINDS for jt in bodies[i].joints):
+            start = i
+    return start
+
+
 def _find(bodies: list[TreeBody], name: str, what: str, source: str, kind: str) -> int:
     for i, b in enumerate(bodies):
         if b.name == name:
@@ -247,29 +275,34 @@ def find_chain(
         (chain, links, base index, world pose of the hand frame).
     """
     children = _children(bodies)
-    base_i = 0 if base is None else _find(bodies, base, f"base_{kind}", source, kind)
+    base_i = 0 if base is None else _find(bodies, base, _BASE, source, kind)
     below = _subtree(base_i, children)
+
+    def path_to(i: int) -> list[int]:
+        out = [i]
+        while out[-1] != base_i and out[-1] >= 0:
+            out.append(bodies[out[-1]].parent)
+        return out[::-1]
+
     if tip is None:
         leaves = [k for k in below if not children[k]]
         if len(leaves) != 1:
             names = ", ".join(repr(bodies[k].name) for k in leaves)
+            first = bodies[_below_fixed_base(bodies, path_to(leaves[0]))].name
             raise ModelError(
                 f"{source}: ambiguous tip: the {_plural(kind)} below {bodies[base_i].name!r} "
-                f"end in several leaves ({names}); choose one with tip_{kind} (--tip-link)"
+                f"end in several leaves ({names}); choose one with {_TIP} NAME or "
+                f"PATH::BASE..TIP, e.g. {_chain_text(source, first, bodies[leaves[0]].name)}"
             )
         tip_i = leaves[0]
     else:
-        tip_i = _find(bodies, tip, f"tip_{kind}", source, kind)
-    path = [tip_i]
-    while path[-1] != base_i:
-        parent = bodies[path[-1]].parent
-        if parent < 0:
-            raise ModelError(
-                f"{source}: tip_{kind} {bodies[tip_i].name!r} does not hang below base_{kind} "
-                f"{bodies[base_i].name!r}"
-            )
-        path.append(parent)
-    path.reverse()
+        tip_i = _find(bodies, tip, _TIP, source, kind)
+    path = path_to(tip_i)
+    if path[0] != base_i:
+        raise ModelError(
+            f"{source}: {_TIP} {bodies[tip_i].name!r} does not hang below {_BASE} "
+            f"{bodies[base_i].name!r}"
+        )
     on_path = set(path)
 
     links: list[_Link] = []
@@ -283,9 +316,12 @@ def find_chain(
             if jt.defect is not None:
                 raise ModelError(f"{source}: {jt.defect}")
             if jt.kind not in MOVING_KINDS:
+                start = bodies[_below_fixed_base(bodies, path)].name
                 raise ModelError(
                     f"{source}: {jt.element}: a {jt.kind} joint on the chain; zrp describes "
-                    f"serial chains of revolute and prismatic joints"
+                    f"serial chains of revolute and prismatic joints from a fixed base: start "
+                    f"the chain below it, e.g. "
+                    f"{_chain_text(source, start, tip_name or bodies[tip_i].name)}"
                 )
             if jt.mimic is not None:
                 raise ModelError(
@@ -318,8 +354,8 @@ def find_chain(
                 current.parts.append(bodies[k].inertial)
     if not links:
         raise ModelError(
-            f"{source}: no moving joint between base_{kind} {bodies[base_i].name!r} and "
-            f"tip_{kind} {bodies[tip_i].name!r}"
+            f"{source}: no moving joint between {_BASE} {bodies[base_i].name!r} and "
+            f"{_TIP} {bodies[tip_i].name!r}"
         )
     for k in children[base_i]:
         if k not in on_path:
@@ -433,6 +469,7 @@ def arm_from_tree(
         hand_transverse=R_h[:, 0] / np.linalg.norm(R_h[:, 0]),
         units=units,
         source=source,
+        **{f: np.array([getattr(lk.joint, f) for lk in links]) for f in PASSIVE},
     )
     for msg in arm.triangle_violations():
         warnings.warn(msg, NonPhysicalInertiaWarning, stacklevel=4)
@@ -663,6 +700,8 @@ def robot_from_tree(
         inertia=inertia,
         distal=np.array([jt.kind == "prismatic" and jt.distal for jt, *_ in joints], dtype=bool),
         limits=np.array([jt.limits for jt, *_ in joints], dtype=float).reshape(n, 2),
+        **{f: np.array([getattr(jt, f) for jt, *_ in joints], dtype=float).reshape(n)
+           for f in PASSIVE},
         joint_names=tuple(jt.name for jt, *_ in joints),
         link_names=tuple(link_names),
         base_link=base_name,
@@ -703,7 +742,8 @@ def robot_bodies(robot: Robot) -> list[TreeBody]:
             link, int(robot.parents[j]) + 1, frame, f"link {link!r}",
             joints=[TreeJoint(joint, "prismatic" if robot.prismatic[j] else "revolute",
                               robot.axes[j].copy(), robot.centres[j].copy(), f"joint {joint!r}",
-                              limits=tuple(robot.limits[j]), distal=bool(robot.distal[j]))],
+                              limits=tuple(robot.limits[j]), distal=bool(robot.distal[j]),
+                              **{f: float(getattr(robot, f)[j]) for f in PASSIVE})],
             inertial=Inertial(float(robot.mass[j]), robot.com[j].copy(),
                               robot.inertia[j].copy()),
         ))

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .arm import Arm, _where
+from .arm import PASSIVE, Arm, _where
 from .errors import ModelError, NonPhysicalInertiaWarning, printable
 from .robot import Frame, Robot
 from .robot import _where as robot_where
@@ -48,12 +48,11 @@ else:  # pragma: no cover
 _TOP_KEYS = {"name", "units", "gravity", "origin", "hand", "joint", "base_link", "tip_link"}
 _JOINT_KEYS = {
     "name", "type", "axis", "c", "d", "b", "weight", "mass", "inertia", "collar", "limits",
-    "link",
+    "link", *PASSIVE,
 }
 _HAND_KEYS = {"axial", "transverse"}
-_PASSIVE = ("armature", "damping", "friction")
 _TREE_TOP_KEYS = {"name", "units", "gravity", "base", "frame", "joint"}
-_TREE_JOINT_KEYS = (_JOINT_KEYS - {"c", "d", "b"}) | {"centre", "com", "parent", *_PASSIVE} | {
+_TREE_JOINT_KEYS = (_JOINT_KEYS - {"c", "d", "b"}) | {"centre", "com", "parent"} | {
     "c", "d", "b"}  # c, d, b: refused with the reason
 _BASE_KEYS = {"floating", "link", "mass", "weight", "com", "inertia"}
 _FRAME_KEYS = {"name", "link", "position", "rotation", "rpy"}
@@ -228,6 +227,8 @@ def _joints(doc: dict, source: str, keys: set, required: tuple, units: Units, wh
                        else _vector(limits, w("limits"), 2, infinite=True)),
             "names": jname if jname is not None else f"joint{j + 1}",
             "links": _name(jd.get("link", f"link{j + 2}"), w("link")),
+            # optional; >= 0 is the model's check
+            **{key: _number(jd.get(key, 0.0), w(key)) for key in PASSIVE},
         }))
     return out
 
@@ -272,7 +273,7 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
                     )
         rows.append({**row, "c": c, "d": d})
     cols = _columns(rows)
-    # the physical checks (unit axes, inertias, limits, collars, names) are Arm's
+    # the physical checks (unit axes, inertias, limits, collars, names, passive terms) are Arm's
     arm = Arm(
         axes=cols["axes"],
         c=cols["c"],
@@ -284,6 +285,7 @@ def _arm_from_doc(doc: dict, source: str) -> Arm:
         limits=cols["limits"],
         joint_names=tuple(cols["names"]),
         link_names=tuple(cols["links"]),
+        **{key: cols[key] for key in PASSIVE},
         **ends,
         name=name,
         origin=origin,
@@ -399,8 +401,7 @@ def _robot_from_doc(doc: dict, source: str) -> Robot:
     rows = []
     for k in order:
         jd, w, row = joints[k]
-        passive = {key: _number(jd.get(key, 0.0), w(key)) for key in _PASSIVE}
-        rows.append({**row, **passive, "centres": _vector(jd["centre"], w("centre")),
+        rows.append({**row, "centres": _vector(jd["centre"], w("centre")),
                      "com": _vector(jd["com"], w("com")),
                      "parents": -1 if parents[k] is None else at[parents[k]]})
     cols = _columns(rows)
@@ -425,7 +426,7 @@ def _robot_from_doc(doc: dict, source: str) -> Robot:
         parents=cols["parents"], axes=cols["axes"], centres=cols["centres"],
         prismatic=cols["prismatic"], mass=cols["mass"], com=cols["com"],
         inertia=cols["inertia"], distal=cols["distal"], limits=cols["limits"],
-        **{key: cols[key] for key in _PASSIVE},
+        **{key: cols[key] for key in PASSIVE},
         joint_names=tuple(cols["names"]), link_names=tuple(cols["links"]),
         base_link=base_link, base_mass=base_mass, base_com=base_com, base_inertia=base_inertia,
         floating=floating, frames=tuple(out), name=name, gravity=gravity, units=units,
@@ -475,7 +476,7 @@ def _robot_doc(robot: Robot) -> dict[str, Any]:
             jd["collar"] = "distal" if robot.distal[j] else "proximal"
         if np.any(np.isfinite(robot.limits[j])):
             jd["limits"] = _floats(robot.limits[j])
-        for key in _PASSIVE:
+        for key in PASSIVE:
             if getattr(robot, key)[j] != 0:
                 jd[key] = float(getattr(robot, key)[j])
         if robot.link_names[j] != f"link{j + 2}":
@@ -526,6 +527,9 @@ def dumps(arm: Arm | Robot) -> str:
             jd["limits"] = _floats(arm.limits[j])
         if arm.link_names[j] != f"link{j + 2}":
             jd["link"] = arm.link_names[j]
+        for key in PASSIVE:
+            if getattr(arm, key)[j] != 0:
+                jd[key] = float(getattr(arm, key)[j])
         doc["joint"].append(jd)
     return tomli_w.dumps(doc)
 
