@@ -289,6 +289,11 @@ def validate_command(args: argparse.Namespace) -> int:
         raise BadInput(f"--seed must be a non-negative integer, got {args.seed}")
     if not (args.tolerance >= 0 and math.isfinite(args.tolerance)):
         raise BadInput(f"--tolerance must be a finite number >= 0, got {args.tolerance}")
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"--workers must be at least 1, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise BadInput("--workers is for the embedded cluster; --scheduler "
+                       f"{args.scheduler} brings its own workers")
     allowed = list(args.allow_missing or [])
     try:
         check_engine_names(allowed, "--allow-missing")
@@ -332,15 +337,24 @@ def validate_command(args: argparse.Namespace) -> int:
                        + [x for name in allowed for x in ("--allow-missing", name)])
     from zrp.files import write_atomically
 
+    from .cluster import connect, cores
     from .report import write_report
     from .run import progress_bar
 
+    client = None
+    if args.scheduler is not None:  # reached before the work: a wrong address is bad input
+        try:
+            client = connect(args.scheduler)
+        except ValueError as exc:
+            raise BadInput(f"--scheduler {args.scheduler}: {exc}") from None
     bar = progress_bar(args.states, args.no_progress or args.quiet)
     try:
+        # (where the chunks run is not part of the command: it does not change the results)
         run = validate(models, states=args.states, seed=args.seed, tolerance=args.tolerance,
                        progress=bar, base_link=args.base_link, tip_link=args.tip_link,
                        command=command, engines=engines, allow_missing=allowed,
-                       save_states=save_states)
+                       save_states=save_states, client=client,
+                       workers=1 if client is not None else args.workers or cores())
         bar.set_description_str("zrp validate: writing the report")
         index = write_report(run, args.report)  # the pages and run.json, as a unit
         if json_file is not None:
@@ -349,6 +363,8 @@ def validate_command(args: argparse.Namespace) -> int:
             write_atomically(junit_file, junit_xml(run))
     finally:
         bar.close()
+        if client is not None:
+            client.close()
     for line in causes(run):  # why they differ, first
         print(line)
     if not args.quiet:

@@ -655,6 +655,20 @@ class Accumulator:
         self.states += N
         return rel
 
+    def merge(self, later: Accumulator) -> None:
+        """Add what ``later`` (the same comparison, its floor fixed, on the chunks after this
+        one's, evaluated elsewhere) accumulated: the result is that of adding its chunks here,
+        so a run merging its chunks in order gives what a single process gives, bit for bit
+        (on a tie the earlier state stays the worst, as :meth:`add` keeps it)."""
+        self.histogram = self.histogram + later.histogram
+        self.max_abs = max(self.max_abs, later.max_abs)
+        if later.states and later.max_rel > self.max_rel:
+            self.max_rel, self.worst_index = later.max_rel, later.worst_index
+            self.worst_state, self.worst_values = later.worst_state, later.worst_values
+        if self.floor is None:
+            self.floor = later.floor
+        self.states += later.states
+
     def result(self) -> QuantityComparison:
         """The comparison over every state added."""
         max_rel = max(self.max_rel, 0.0)

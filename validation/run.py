@@ -19,10 +19,14 @@ every other on the same states (drawn on the first model).
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import sys
+import threading
 import time
+import uuid
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
@@ -35,6 +39,7 @@ from zrp.errors import ModelError, NonPhysicalInertiaWarning, one_line
 
 from . import registry
 from .checks import check_arm
+from .cluster import dask_client, quiet_logs, worker_count
 from .compare import (
     Accumulator,
     EngineInfo,
@@ -50,7 +55,7 @@ from .engine import Engine
 from .quantities import DERIVATIVES, TABLE
 from .raw import RawWriter
 from .registry import EngineSpec
-from .states import StateSet, state_chunks
+from .states import CHUNK, StateSet, state_chunk
 
 # Converter round trips must reproduce every field to this relative tolerance (required: 1e-12;
 # the files print floats with repr, so only the SI conversion's round-off remains).
@@ -396,6 +401,210 @@ def compare_pair(quantity: str, a: str, b: str, va: dict, vb: dict, *, model: st
     return acc.result()
 
 
+# -- chunks, in this process or on a Dask cluster -------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Pair:
+    """One comparison of a run: a quantity between two of its engines (indices into the run's
+    engines), what every process of the run builds its accumulator from."""
+
+    quantity: str
+    a: int
+    b: int
+    model: str
+    tolerance: float
+
+
+@dataclass
+class _Engines:
+    """What a process evaluating chunks holds, built once: the run's engines, its comparisons
+    and each one's arm scale (:func:`arm_effort_scale`), the arm the states are drawn on, and a
+    lock (a worker of an existing cluster may run two tasks at once; an engine holds one
+    library state, ``MjData`` say, so its chunks take turns)."""
+
+    built: list[_Built]
+    pairs: list[_Pair]
+    scales: list[float]
+    arm: Arm
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    @classmethod
+    def of(cls, loaded: list[_Model], built: list[_Built], tolerance: float) -> _Engines:
+        scale_of = {m.name: arm_effort_scale(m.arm) for m in loaded}
+        pairs = []
+        for q in TABLE:
+            for (i, x), (j, y) in itertools.combinations(enumerate(built), 2):
+                if q not in x.spec.quantities or q not in y.spec.quantities:
+                    continue
+                a, b = x.engine, y.engine
+                pairs.append(_Pair(
+                    q, i, j, a.model if a.model == b.model else f"{a.model} vs {b.model}",
+                    max(x.spec.tolerance(q, tolerance), y.spec.tolerance(q, tolerance))))
+        scales = [max(scale_of[built[p.a].engine.model], scale_of[built[p.b].engine.model])
+                  for p in pairs]
+        return cls(built, pairs, scales, loaded[0].arm.to_si())
+
+
+@dataclass(frozen=True)
+class _Job:
+    """A run as its workers see it: how to build its engines (the model arguments, links and
+    registry entries) and which states to draw; ``engines`` (name, library version) is what
+    the run's own process built, which every worker's engines must be."""
+
+    token: str
+    models: tuple
+    base_link: str | None
+    tip_link: str | None
+    specs: tuple[EngineSpec, ...]
+    tolerance: float
+    states: int
+    seed: int
+    engines: tuple[tuple[str, str], ...]
+    keep_rel: bool
+
+
+@dataclass
+class _ChunkResult:
+    """One chunk's share of a run: each comparison's :class:`Accumulator` over the chunk alone
+    (merged in chunk order, :meth:`Accumulator.merge`), the first error of each engine and
+    quantity, the seconds spent per engine and quantity, what each library warned about, and,
+    for ``--save-states``, the chunk's states and per-state relative errors."""
+
+    start: int
+    count: int
+    accs: list[Accumulator]
+    errors: dict[tuple[str, str], str]
+    elapsed: dict[str, dict[str, float]]
+    warnings: dict[str, list[str]]
+    arrays: dict[str, np.ndarray] | None = None
+    rel: np.ndarray | None = None
+
+
+def _load(args: list, base_link: str | None, tip_link: str | None,
+          unpaired: list[str]) -> list[_Model]:
+    """The run's models, named uniquely, with the same joint count."""
+    loaded = [load_model(a, base_link=base_link, tip_link=tip_link) for a in args]
+    _unique_names(loaded)
+    if len({m.arm.n for m in loaded}) > 1:
+        raise ModelError("models describe different arms: "
+                         + ", ".join(f"{m.name} has {m.arm.n} joints" for m in loaded))
+    for m in loaded:
+        m.notes.extend(unpaired)
+    return loaded
+
+
+def _chunk_result(own: _Engines, job: _Job, start: int, chunk: StateSet,
+                  floors: list[float] | None, *, warm: bool = False) -> _ChunkResult:
+    """Every engine on one chunk (one batch call per quantity), every comparison on it.
+
+    Args:
+        floors: each comparison's floor, fixed by the first chunk; None: this is the first.
+        warm: one state through every quantity first, outside the timed calls.
+    """
+    values, errors, elapsed, warned = {}, {}, {}, {}
+    for b in own.built:
+        e = b.engine
+        if hasattr(e, "warnings"):  # this chunk's own, merged by the run in chunk order
+            e.warnings = []
+        if warm:
+            _warm_up(e, chunk, b.spec.quantities)
+        elapsed[e.name] = {}
+        values[e.name], said = evaluate(e, chunk, b.spec.quantities, elapsed[e.name])
+        errors.update({(e.name, q): why for q, why in said.items()})
+        warned[e.name] = list(getattr(e, "warnings", ()))
+    accs, rel = [], []
+    for k, p in enumerate(own.pairs):
+        a, b = own.built[p.a].engine, own.built[p.b].engine
+        acc = Accumulator(p.quantity, a.name, b.name, model=p.model, tolerance=p.tolerance,
+                          seed=job.seed)
+        acc.floor = None if floors is None else floors[k]
+        rel.append(compare_chunk(acc, start, values[a.name], values[b.name], chunk,
+                                 arm_scale=own.scales[k]))
+        accs.append(acc)
+    keep = job.keep_rel
+    return _ChunkResult(start, chunk.count, accs, errors, elapsed, warned,
+                        chunk.arrays() if keep else None,
+                        (np.stack(rel, axis=1) if rel else np.zeros((chunk.count, 0)))
+                        if keep else None)
+
+
+#: a worker process's engines: of one run at a time (job token -> engines)
+_WORKER_ENGINES: dict[str, _Engines] = {}
+_WORKER_LOCK = threading.Lock()
+
+
+def _worker_engines(job: _Job) -> _Engines:
+    """The run's engines in this worker process, built on its first task of the run (the
+    first state of the run through every quantity, as the run's own process warms up)."""
+    with _WORKER_LOCK:
+        own = _WORKER_ENGINES.get(job.token)
+        if own is not None:
+            return own
+        _WORKER_ENGINES.clear()  # a finished run's engines go
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # said by the run's own process
+            loaded = _load(list(job.models), job.base_link, job.tip_link, [])
+            built = [b for m in loaded for b in build_engines(m, list(job.specs))]
+        mine = tuple((b.engine.name, b.engine.version) for b in built)
+        if mine != job.engines:
+            raise RuntimeError(f"a Dask worker built other engines than the run: {mine} "
+                               f"against {job.engines} (other libraries installed there?)")
+        own = _Engines.of(loaded, built, job.tolerance)
+        one = state_chunk(own.arm, job.states, job.seed, 0)
+        for b in built:
+            _warm_up(b.engine, one, b.spec.quantities)
+        _WORKER_ENGINES[job.token] = own
+        return own
+
+
+def _prepare(job: _Job) -> None:
+    """A worker's engines built ahead of its first chunk (a task of its own)."""
+    _worker_engines(job)
+
+
+def _chunk_task(job: _Job, start: int, floors: list[float]) -> _ChunkResult:
+    """One chunk of a run on a Dask worker: its states drawn there from the seed."""
+    own = _worker_engines(job)
+    with own.lock:
+        chunk = state_chunk(own.arm, job.states, job.seed, start // CHUNK)
+        return _chunk_result(own, job, start, chunk, floors)
+
+
+def _on_cluster(client, job: _Job, floors: list[float], starts) -> Iterator[_ChunkResult]:
+    """The chunks starting at ``starts`` on the client's cluster, yielded in order; at most
+    two per worker submitted and not yet yielded, so that the results waiting to be merged
+    (and their arrays, for ``--save-states``) do not grow with the states."""
+    from distributed import as_completed
+
+    window = 2 * max(worker_count(client), 1)
+    todo = iter(starts)
+    running = as_completed()
+    done: dict[int, _ChunkResult] = {}
+    order = list(starts)
+    yielded = submitted = 0
+
+    def submit() -> None:
+        nonlocal submitted
+        start = next(todo, None)
+        if start is not None:
+            running.add(client.submit(_chunk_task, job, start, floors, pure=False,
+                                      key=f"zrp-validate-{job.token}-{start}"))
+            submitted += 1
+
+    for _ in range(window):
+        submit()
+    for future in running:
+        r = future.result()
+        future.release()
+        done[r.start] = r
+        while yielded < len(order) and order[yielded] in done:
+            yield done.pop(order[yielded])
+            yielded += 1
+            if submitted - yielded < window:
+                submit()
+
+
 def validate(
     models=(),
     *,
@@ -410,6 +619,8 @@ def validate(
     engines=None,
     allow_missing: tuple[str, ...] | list[str] = (),
     save_states: str | Path | None = None,
+    workers: int = 1,
+    client=None,
 ) -> ValidationRun:
     """Run the engines on the same random states and compare them, every pair, every quantity.
 
@@ -440,12 +651,28 @@ def validate(
             the run is not incomplete for it (:mod:`zrp.validation.coverage`).
         save_states: an ``.npz`` file for the raw arrays (states and per-state relative errors,
             :mod:`zrp.validation.raw`); None: none are kept.
+        workers: processes evaluating the chunks: 1 evaluates every chunk here, one after the
+            other; more start an embedded Dask ``LocalCluster`` for the run (at most one
+            worker per chunk after the first), whose workers build the engines once each and
+            evaluate the chunks after the first while this process evaluates the first. A run
+            of one chunk starts no cluster.
+        client: a ``dask.distributed.Client``: the chunks after the first go to its cluster
+            (whose workers must be able to import zrp and the engines' libraries and read the
+            model files), instead of ``workers``.
+
+    Where the chunks are evaluated changes nothing but the time: each is drawn from the seed
+    where it is evaluated (:func:`zrp.validation.states.state_chunk`), its comparisons' floors
+    are the first chunk's, and the chunks' histograms, maxima and worst states are merged in
+    chunk order (:meth:`zrp.validation.compare.Accumulator.merge`), so the run is the one a
+    single process gives, bit for bit, apart from its timings.
 
     Raises:
         ModelError: a model that cannot be read, or models with different joint counts.
         ValueError: ``states`` < 1, a negative ``seed`` or a negative ``tolerance``; an
             engine that is unknown or not installed (naming it); an ``allow_missing`` entry
-            that names no registered engine.
+            that names no registered engine; ``workers`` < 1, or ``workers`` with ``client``.
+        RuntimeError: a Dask worker built other engines than this process (other libraries
+            installed there).
     """
     if states < 1:
         raise ValueError(f"states must be >= 1, got {states}")
@@ -453,6 +680,10 @@ def validate(
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
     if not tolerance >= 0:
         raise ValueError(f"tolerance must be >= 0, got {tolerance}")
+    if not isinstance(workers, (int, np.integer)) or isinstance(workers, bool) or workers < 1:
+        raise ValueError(f"workers must be a whole number >= 1, got {workers!r}")
+    if client is not None and workers != 1:
+        raise ValueError("workers is for the embedded cluster; a client brings its own")
     check_engine_names(allow_missing, "allow_missing")
     if engines is None:
         specs, unavailable = registry.engines()
@@ -464,60 +695,72 @@ def validate(
     bar = progress if hasattr(progress, "update") else progress_bar(states, not progress)
     bar.set_description_str("zrp validate: loading models")
     args = list(models) or [None]
-    loaded = [load_model(a, base_link=base_link, tip_link=tip_link) for a in args]
-    _unique_names(loaded)
-    if len({m.arm.n for m in loaded}) > 1:
-        raise ModelError("models describe different arms: "
-                         + ", ".join(f"{m.name} has {m.arm.n} joints" for m in loaded))
-    for m in loaded:
-        m.notes.extend(unpaired)
+    loaded = _load(args, base_link, tip_link, unpaired)
     bar.set_description_str("zrp validate: building engines")
     built_of = {m.name: build_engines(m, specs) for m in loaded}
     built = [b for m in loaded for b in built_of[m.name]]
+    own = _Engines.of(loaded, built, tolerance)
     notes_of = {m.name: m.notes for m in loaded}
-    scale_of = {m.name: arm_effort_scale(m.arm) for m in loaded}
-    accs = []
-    for q in TABLE:
-        for x, y in itertools.combinations(built, 2):
-            a, b = x.engine, y.engine
-            if q not in x.spec.quantities or q not in y.spec.quantities:
-                continue
-            accs.append((Accumulator(
-                q, a.name, b.name, seed=seed,
-                model=a.model if a.model == b.model else f"{a.model} vs {b.model}",
-                tolerance=max(x.spec.tolerance(q, tolerance), y.spec.tolerance(q, tolerance))),
-                a, b))
+    by_name = {b.engine.name: b.engine for b in built}
     raw = None
     if save_states is not None:
         raw = RawWriter(save_states, states, loaded[0].arm.n,
-                        [f"{acc.quantity}: {acc.engine_a} vs {acc.engine_b}" for acc, _, _ in accs])
+                        [f"{p.quantity}: {built[p.a].engine.name} vs {built[p.b].engine.name}"
+                         for p in own.pairs])
     elapsed = {b.engine.name: {} for b in built}
+    warned = {b.engine.name: [] for b in built}  # what each library warned, in chunk order
     reasons: dict = {}  # (engine name, quantity) -> why it has no values (said once)
+
+    def merge(r: _ChunkResult) -> None:
+        """A chunk's results into the run's, chunk by chunk in order (as one process adds
+        them)."""
+        for acc, part in zip(accs, r.accs, strict=True):
+            acc.merge(part)
+        for (name, q), why in r.errors.items():
+            if (name, q) not in reasons:
+                reasons[(name, q)] = why
+                notes_of[by_name[name].model].append(f"{name}: {why}")
+        for name, ts in r.elapsed.items():
+            for q, t in ts.items():
+                elapsed[name][q] = elapsed[name].get(q, 0.0) + t
+        for name, ws in r.warnings.items():
+            warned[name].extend(w for w in ws if w not in warned[name])
+        if raw is not None:
+            raw.add(r.arrays, r.rel)
+        bar.update(r.count)
+
+    job = _Job(uuid.uuid4().hex, tuple(args), base_link, tip_link, tuple(specs), tolerance,
+               states, seed, tuple((b.engine.name, b.engine.version) for b in built),
+               raw is not None)
+    chunks = -(-states // CHUNK)
+    spread = chunks > 1 and (client is not None or workers > 1)
     try:
-        bar.set_description_str("zrp validate: comparing")
-        for start, chunk in state_chunks(loaded[0].arm.to_si(), states, seed):
-            values = {}
-            if start == 0:
-                first = chunk
-            for b in built:
-                e = b.engine
-                if start == 0:
-                    _warm_up(e, chunk, b.spec.quantities)
-                values[e.name], errors = evaluate(e, chunk, b.spec.quantities, elapsed[e.name])
-                for q, why in errors.items():
-                    if (e.name, q) not in reasons:
-                        reasons[(e.name, q)] = why
-                        notes_of[e.model].append(f"{e.name}: {why}")
-            rel = [compare_chunk(acc, start, values[a.name], values[b.name], chunk,
-                                 arm_scale=max(scale_of[a.model], scale_of[b.model]))
-                   for acc, a, b in accs]
-            if raw is not None:
-                raw.add(chunk.arrays(), np.stack(rel, axis=1) if rel else
-                        np.zeros((chunk.count, 0)))
-            bar.update(chunk.count)
+        with contextlib.ExitStack() as stack:
+            if spread:
+                stack.enter_context(quiet_logs())
+            if spread and client is None:  # chunk 0 is this process's: one worker fewer
+                client = stack.enter_context(dask_client(workers=min(workers, chunks - 1)))
+            if spread:  # the workers build their engines while this process does chunk 0
+                prepared = [client.submit(_prepare, job, pure=False)
+                            for _ in range(worker_count(client))]
+                stack.callback(client.cancel, prepared)
+            bar.set_description_str("zrp validate: comparing")
+            # the first chunk fixes every comparison's floor (Accumulator) and names the
+            # causes' black boxes: here, before the others
+            first = state_chunk(own.arm, states, seed, 0)
+            r = _chunk_result(own, job, 0, first, None, warm=True)
+            accs = [Accumulator(a.quantity, a.engine_a, a.engine_b, model=a.model,
+                                tolerance=a.tolerance, seed=seed) for a in r.accs]
+            merge(r)
+            floors = [acc.floor for acc in accs]
+            rest = range(CHUNK, states, CHUNK)
+            for r in (_on_cluster(client, job, floors, rest) if spread else
+                      (_chunk_result(own, job, s, state_chunk(own.arm, states, seed, s // CHUNK),
+                                     floors) for s in rest)):
+                merge(r)
         for b in built:  # what the library warned about while computing (MuJoCo's engine)
             notes_of[b.engine.model].extend(f"{b.engine.name}: warned while computing: {w}"
-                                            for w in getattr(b.engine, "warnings", ()))
+                                            for w in warned[b.engine.name])
         if raw is not None:
             bar.set_description_str("zrp validate: saving states")
             raw.close()
@@ -541,8 +784,9 @@ def validate(
             computed[q].append(name)
     for m in loaded:
         reasons.update({(name, None): why for name, why in m.refused.items()})
-    comparisons = [acc.result() for acc, a, b in accs
-                   if a.name in computed[acc.quantity] and b.name in computed[acc.quantity]]
+    comparisons = [acc.result() for acc in accs
+                   if acc.engine_a in computed[acc.quantity]
+                   and acc.engine_b in computed[acc.quantity]]
     throughput = [Throughput(e.name, q, e.model, 1e6 * t / states, states)
                   for e in (b.engine for b in built) for q, t in elapsed[e.name].items()
                   if (e.name, q) not in reasons]

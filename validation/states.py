@@ -128,8 +128,10 @@ def _check(count: int, seed: int) -> None:
         raise StateError(f"seed: must be a whole number >= 0, got {seed!r}")
 
 
-def _chunk(arm: Arm, count: int, seed: int, k: int) -> StateSet:
-    """Chunk ``k`` of a set of ``count`` states (module docstring)."""
+def state_chunk(arm: Arm, count: int, seed: int, k: int) -> StateSet:
+    """Chunk ``k`` of the set of ``count`` states of ``seed`` (module docstring), drawn from
+    its own generator alone: any process draws any chunk, the same wherever it is drawn (a run
+    spread over processes draws each chunk where it is evaluated)."""
     rng = np.random.default_rng(seed if k == 0 else [seed, k])
     size = min(CHUNK, count - k * CHUNK)
     # Same draws, same order as random_states, so that its q, qd, qdd are reproduced exactly.
@@ -143,7 +145,7 @@ def state_chunks(arm: Arm, count: int, seed: int = 0) -> Iterator[tuple[int, Sta
     chunk)``, each chunk at most :data:`CHUNK` states."""
     _check(count, seed)
     for k in range(-(-count // CHUNK)):
-        yield k * CHUNK, _chunk(arm, count, seed, k)
+        yield k * CHUNK, state_chunk(arm, count, seed, k)
 
 
 def state_set(arm: Arm, count: int, seed: int = 0) -> StateSet:
@@ -162,4 +164,4 @@ def state_at(arm: Arm, count: int, seed: int, index: int) -> dict[str, list[floa
     _check(count, seed)
     if not 0 <= index < count:
         raise StateError(f"index: must be in [0, {count}), got {index}")
-    return _chunk(arm, count, seed, index // CHUNK).state(index % CHUNK)
+    return state_chunk(arm, count, seed, index // CHUNK).state(index % CHUNK)

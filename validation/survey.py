@@ -51,8 +51,6 @@ from __future__ import annotations
 import argparse
 import html
 import json
-import logging
-import os
 import re
 import time
 from collections.abc import Iterable, Sequence
@@ -420,25 +418,19 @@ def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT
     """
     import sys
 
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
     from tqdm import tqdm
 
     from zrp.files import write_atomically
+
+    from .cluster import dask_client, worker_count
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     reports = [f"chains/{chain_slug(s, root)}" for s in specs]
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=":0",  # any free port
-                               silence_logs=logging.ERROR)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
-    try:
-        n_workers = len(client.scheduler_info()["workers"])
+    with dask_client(scheduler, workers) as client:
+        n_workers = worker_count(client)
         futures = {client.submit(validate_chain, s, str(out.resolve()), r, states=states,
                                  seed=seed, tolerance=tolerance, allow_missing=tuple(allow_missing),
                                  engines=None if engines is None else tuple(engines),
@@ -456,10 +448,6 @@ def survey(specs: Sequence[ChainSpec], out: str | Path, *, states: int = DEFAULT
                                              missing=(f"{type(exc).__name__}: {exc}",))
                 bar.update(1)
                 bar.set_postfix_str(specs[k].label[-40:], refresh=False)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
     done = Survey([r for r in results if r is not None], time.perf_counter() - t0, n_workers,
                   states, seed, tolerance, command,
                   files=len({s.path for s in specs}), root=None if root is None else str(root))

@@ -99,6 +99,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engines", metavar="NAMES",
                    help="comma-separated engines to compare (default: every installed one; "
                         "see zrp engines)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes evaluating the chunks of 10000 states (default: one "
+                        "per core; 1: all in this process); the results do not depend on it")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="send the chunks to an existing Dask cluster (instead of --workers)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser(
