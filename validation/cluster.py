@@ -14,8 +14,9 @@ import logging
 import os
 from collections.abc import Iterator
 
-#: seconds to reach an existing scheduler, and for it to have a worker, before giving up
+#: seconds to reach an existing scheduler, and then for it to have a worker, before giving up
 CONNECT_TIMEOUT_S = 10
+WORKER_TIMEOUT_S = 10
 
 
 def cores() -> int:
@@ -40,7 +41,8 @@ def connect(scheduler: str):
 
     Raises:
         ValueError: the address is not one, the scheduler cannot be reached or has no worker
-            within :data:`CONNECT_TIMEOUT_S` (one line, naming the address).
+            in time (:data:`CONNECT_TIMEOUT_S`, :data:`WORKER_TIMEOUT_S`; one line, naming
+            the address).
     """
     from distributed import Client
 
@@ -51,11 +53,11 @@ def connect(scheduler: str):
             raise ValueError(f"cannot connect to the Dask scheduler {scheduler!r}: "
                              f"{' '.join(str(exc).split())}") from None
         try:
-            client.wait_for_workers(1, timeout=CONNECT_TIMEOUT_S)
+            client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
         except (OSError, TimeoutError):
             client.close()
             raise ValueError(f"the Dask scheduler {scheduler!r} has no worker (waited "
-                             f"{CONNECT_TIMEOUT_S} s)") from None
+                             f"{WORKER_TIMEOUT_S} s)") from None
     return client
 
 
