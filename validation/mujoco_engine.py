@@ -109,6 +109,11 @@ class MujocoEngine:
         self._iq = model.jnt_qposadr[ids].copy()
         self._iv = model.jnt_dofadr[ids].copy()
         self._q0 = model.qpos0[self._iq].copy()
+        # the per-state loops index MjData with slices where the arm's entries are contiguous
+        # (a whole-arm model): no index arrays to gather through, no copies
+        self._sq, self._sv = _fast_index(self._iq), _fast_index(self._iv)
+        self._ix = ((self._sv, self._sv) if isinstance(self._sv, slice)
+                    else np.ix_(self._iv, self._iv))
         self.hand_body = int(hand_body)
         R, p = hand_offset if hand_offset is not None else (np.eye(3), np.zeros(3))
         self._hand_R = np.asarray(R, float)
@@ -124,9 +129,9 @@ class MujocoEngine:
 
     def _set(self, q, qd=None):
         d = self.data
-        d.qpos[self._iq] = q + self._q0
+        d.qpos[self._sq] = q + self._q0
         if qd is not None:
-            d.qvel[self._iv] = qd
+            d.qvel[self._sv] = qd
 
     def inverse_dynamics(self, q, qd, qdd):
         q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
@@ -135,9 +140,9 @@ class MujocoEngine:
         with self._watch():
             for i in range(len(q)):
                 self._set(q[i], qd[i])
-                d.qacc[self._iv] = qdd[i]
+                d.qacc[self._sv] = qdd[i]
                 mujoco.mj_inverse(m, d)
-                out[i] = d.qfrc_inverse[self._iv]
+                out[i] = d.qfrc_inverse[self._sv]
         return out
 
     def forward_dynamics(self, q, qd, tau):
@@ -147,9 +152,9 @@ class MujocoEngine:
         with self._watch():
             for i in range(len(q)):
                 self._set(q[i], qd[i])
-                d.qfrc_applied[self._iv] = tau[i]
+                d.qfrc_applied[self._sv] = tau[i]
                 mujoco.mj_forward(m, d)
-                out[i] = d.qacc[self._iv]
+                out[i] = d.qacc[self._sv]
         d.qfrc_applied[:] = 0.0
         return out
 
@@ -158,7 +163,7 @@ class MujocoEngine:
         m, d = self.mj_model, self.data
         full = np.zeros((m.nv, m.nv))
         out = np.empty((len(q), self.n, self.n))
-        ix = np.ix_(self._iv, self._iv)
+        ix = self._ix
         with self._watch():
             for i in range(len(q)):
                 self._set(q[i])
@@ -179,7 +184,7 @@ class MujocoEngine:
                 self._set(q[i], qd[i])
                 mujoco.mj_fwdPosition(m, d)
                 mujoco.mj_fwdVelocity(m, d)
-                out[i] = d.qfrc_bias[self._iv]
+                out[i] = d.qfrc_bias[self._sv]
         return out
 
     def inverse_dynamics_derivatives(self, q, qd, qdd):
@@ -188,12 +193,12 @@ class MujocoEngine:
         q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
         m, d = self.mj_model, self.data
         DfDq, DfDv = np.zeros((m.nv, m.nv)), np.zeros((m.nv, m.nv))
-        ix = np.ix_(self._iv, self._iv)
+        ix = self._ix
         out = np.empty((2, len(q), self.n, self.n))
         with self._watch():
             for i in range(len(q)):
                 self._set(q[i], qd[i])
-                d.qacc[self._iv] = qdd[i]
+                d.qacc[self._sv] = qdd[i]
                 mujoco.mjd_inverseFD(m, d, FD_STEP, False, DfDq, DfDv, None, None, None, None,
                                      None)
                 out[0, i], out[1, i] = DfDq.T[ix], DfDv.T[ix]
@@ -211,13 +216,13 @@ class MujocoEngine:
         m.opt.timestep = _FD_TIMESTEP
         A = np.zeros((2 * nv + m.na, 2 * nv + m.na))
         minv = np.zeros((nv, nv))
-        ix = np.ix_(self._iv, self._iv)
+        ix = self._ix
         out = np.empty((3, len(q), self.n, self.n))
         try:
             with self._watch():
                 for i in range(len(q)):
                     self._set(q[i], qd[i])
-                    d.qfrc_applied[self._iv] = tau[i]
+                    d.qfrc_applied[self._sv] = tau[i]
                     mujoco.mj_forward(m, d)
                     mujoco.mjd_transitionFD(m, d, FD_STEP, True, A, None, None, None)
                     out[0, i] = A[nv:2 * nv, :nv][ix] / _FD_TIMESTEP
@@ -260,9 +265,18 @@ class MujocoEngine:
                 mujoco.mj_comPos(m, d)
                 _, p = self._hand_world()
                 mujoco.mj_jac(m, d, jacp, jacr, p, self.hand_body)
-                J[i, :3] = jacp[:, self._iv]
-                J[i, 3:] = jacr[:, self._iv]
+                J[i, :3] = jacp[:, self._sv]
+                J[i, 3:] = jacr[:, self._sv]
         return self.base.jacobian(J)
+
+
+def _fast_index(ids: np.ndarray) -> slice | np.ndarray:
+    """Indices as a slice where they are consecutive (the same entries, read and written
+    without a gather), else as they are."""
+    ids = np.asarray(ids)
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids
 
 
 # -- building engines -----------------------------------------------------------------------

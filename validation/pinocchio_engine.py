@@ -4,7 +4,8 @@ Conventions converted here: Pinocchio's configuration vector (a URDF ``continuou
 ``JointModelRUBX`` with q = (cos, sin), two entries for one angle), ``crba``'s upper triangle,
 frame placements ``data.oMf`` in the world (the URDF root), and the frame Jacobian in
 ``LOCAL_WORLD_ALIGNED`` axes, whose rows (linear; angular) are already zrp's (hand point
-velocity; angular velocity). Pinocchio is called once per state (its Python API is per state).
+velocity; angular velocity). Pinocchio is called once per state (its Python API is per state),
+except for inverse dynamics, which has a batched entry point.
 """
 
 from __future__ import annotations
@@ -77,11 +78,16 @@ class PinocchioEngine:
     # -- the engine -----------------------------------------------------------------------------
 
     def inverse_dynamics(self, q, qd, qdd):
+        """One call for all states: Pinocchio's batched RNEA (``rneaInParallel``, on one
+        thread: a run's processes are its parallelism), the very numbers of ``rnea`` state by
+        state. (``abaInParallel`` is not used for forward dynamics: it runs ABA in the WORLD
+        convention, whose accelerations differ from ``aba``'s in the last digits.)"""
         q, qd, qdd = states_2d(q, qd, qdd, n=self.n)
-        m, d = self.pin_model, self.data
+        m = self.pin_model
         Q, V, A = self._config(q), self._v(qd), self._v(qdd)
-        out = np.array([pin.rnea(m, d, Q[i], V[i], A[i]) for i in range(len(Q))])
-        return self._arm(out.reshape(len(Q), m.nv))
+        # a pool of the model as it is now (a copy, made per call: it costs microseconds)
+        out = pin.rneaInParallel(1, pin.ModelPool(m, 1), Q.T, V.T, A.T)
+        return self._arm(np.asarray(out).T.reshape(len(Q), m.nv))
 
     def forward_dynamics(self, q, qd, tau):
         q, qd, tau = states_2d(q, qd, tau, n=self.n)
