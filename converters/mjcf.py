@@ -473,24 +473,11 @@ def mjcf_tree(source):
             mass, ixx, iyy, izz, ixy, ixz, iyz = m.numeric_data[adr:adr + 7]
             recorded[name[len(EXACT_NUMERIC):]] = (float(mass), np.array(
                 [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
-    kinds = {
-        int(mujoco.mjtJoint.mjJNT_HINGE): "revolute",
-        int(mujoco.mjtJoint.mjJNT_SLIDE): "prismatic",
-        int(mujoco.mjtJoint.mjJNT_BALL): "ball",
-        int(mujoco.mjtJoint.mjJNT_FREE): "free",
-    }
     names = [m.body(i).name or f"<body {i}>" for i in range(m.nbody)]
     # Mass properties from the compiled model's stored values (body_ipos, body_iquat,
     # body_inertia), not from d.xipos/d.ximat: the kinematics skips body_iquat and body_ipos of a
     # body flagged body_sameframe, which the compiler sets within a tolerance.
-    com_world, inertia_world = [], []
-    for i in range(m.nbody):
-        R = d.xmat[i].reshape(3, 3)
-        Q = np.zeros(9)
-        mujoco.mju_quat2Mat(Q, m.body_iquat[i])
-        Ri = R @ Q.reshape(3, 3)
-        com_world.append(d.xpos[i] + R @ m.body_ipos[i])
-        inertia_world.append(Ri @ np.diag(m.body_inertia[i]) @ Ri.T)
+    com_world, inertia_world = compiled_mass(m, d)
     notes = []
     if not spec.compiler.fusestatic:
         # An explicit fullinertia is exact in the file; the compiled principal moments and axes
@@ -521,6 +508,45 @@ def mjcf_tree(source):
             notes.append(f"body {body!r}: the placeholder mass and inertia MuJoCo's compiler "
                          f"needs were replaced by the exact ones of <numeric "
                          f"name='{EXACT_NUMERIC}{body}'>")
+    bodies, joint_ids = compiled_tree(m, d, masses, com_world, inertia_world, collars)
+    gravity = np.array(m.opt.gravity, dtype=float)
+    if m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY):
+        gravity = np.zeros(3)
+    return bodies, spec.modelname or "arm", gravity, src, notes, m, names, joint_ids
+
+
+def compiled_mass(m, d) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Each body's mass centre and inertia about it in world axes, at the kinematics in ``d``,
+    from the compiled model's stored values (``body_ipos``, ``body_iquat``, ``body_inertia``)."""
+    import mujoco
+
+    com_world, inertia_world = [], []
+    for i in range(m.nbody):
+        R = d.xmat[i].reshape(3, 3)
+        Q = np.zeros(9)
+        mujoco.mju_quat2Mat(Q, m.body_iquat[i])
+        Ri = R @ Q.reshape(3, 3)
+        com_world.append(d.xpos[i] + R @ m.body_ipos[i])
+        inertia_world.append(Ri @ np.diag(m.body_inertia[i]) @ Ri.T)
+    return com_world, inertia_world
+
+
+def compiled_tree(m, d, masses, com_world, inertia_world, collars=None
+                  ) -> tuple[list[TreeBody], dict[str, int]]:
+    """The bodies of a compiled model at the kinematics in ``d`` (world frame), with the given
+    mass properties per body (``masses``, ``com_world``, ``inertia_world``), and the joint ids by
+    the names the bodies' joints carry. What MuJoCo computes with, read from its own arrays:
+    ``jnt_type``, ``xaxis``, ``xanchor``, ``jnt_range``, ``body_parentid``, ``xpos``, ``xmat``."""
+    import mujoco
+
+    collars = collars or {}
+    kinds = {
+        int(mujoco.mjtJoint.mjJNT_HINGE): "revolute",
+        int(mujoco.mjtJoint.mjJNT_SLIDE): "prismatic",
+        int(mujoco.mjtJoint.mjJNT_BALL): "ball",
+        int(mujoco.mjtJoint.mjJNT_FREE): "free",
+    }
+    names = [m.body(i).name or f"<body {i}>" for i in range(m.nbody)]
     bodies = []
     joint_ids = {}
     for i in range(m.nbody):
@@ -548,10 +574,7 @@ def mjcf_tree(source):
             joints=joints,
             inertial=Inertial(float(masses[i]), com_world[i], inertia_world[i]),
         ))
-    gravity = np.array(m.opt.gravity, dtype=float)
-    if m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY):
-        gravity = np.zeros(3)
-    return bodies, spec.modelname or "arm", gravity, src, notes, m, names, joint_ids
+    return bodies, joint_ids
 
 
 def _check_dropped(m, chain: Chain, names: list[str], joint_ids: list[int], src: str) -> None:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from zrp.converters.tree import TreeBody
 from zrp.converters.urdf import pinocchio_configuration
 
 from zrp.errors import ModelError, one_line
@@ -158,6 +159,55 @@ class PinocchioEngine:
         frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         J = np.array([pin.computeFrameJacobian(m, d, Q[i], f, frame) for i in range(len(Q))])
         return self.base.jacobian(J.reshape(len(Q), 6, m.nv)[:, :, self._iv])
+
+    def read_back(self, base_link: str | None, tip_link: str):
+        """The model as Pinocchio holds it after parsing, as the arm of the chain from
+        ``base_link`` to ``tip_link`` (:mod:`zrp.validation.readback`): its BODY frames as
+        bodies (``universe`` as the root, named ``world``), each joint's motion subspace at
+        the zero position (``data.joints[i].S``) for its type and axis, the placements
+        ``data.oMi`` and ``data.oMf``, and ``model.inertias`` (each joint's, with every
+        fixed body Pinocchio's parser lumped into it) on the body right after the joint."""
+        from .readback import combined, frame, joint_of, tree_arm, world_inertial
+
+        m, d = self.pin_model, self.pin_model.createData()
+        pin.framesForwardKinematics(m, d, self._config(np.zeros((1, self.n)))[0])
+        BODY, JOINT = pin.FrameType.BODY, pin.FrameType.JOINT
+        bodies = [TreeBody("world", -1, np.eye(4), "Pinocchio's universe")]
+        index = {0: 0}  # frame id -> body
+        for f, fr in enumerate(m.frames):
+            if f == 0 or fr.type != BODY:
+                continue
+            joints, up = [], fr.parentFrame
+            while up != 0 and m.frames[up].type != BODY:
+                if m.frames[up].type == JOINT:
+                    joints.insert(0, m.frames[up].parentJoint)
+                up = m.frames[up].parentFrame
+            tree_joints, parts = [], []
+            for i in joints:
+                S = np.asarray(d.joints[i].S).reshape(6, -1)
+                R, p = d.oMi[i].rotation, d.oMi[i].translation
+                kind = ("free" if S.shape[1] != 1 else
+                        "revolute" if np.linalg.norm(S[3:, 0]) > 0.5 else "prismatic")
+                axis = S[3:, 0] if kind == "revolute" else S[:3, 0]
+                tree_joints.append(joint_of(m.names[i], kind, R @ axis, p, "Pinocchio"))
+                inertia = m.inertias[i]
+                parts.append(world_inertial(inertia.mass, inertia.lever, inertia.inertia, R, p))
+            index[f] = len(bodies)
+            bodies.append(TreeBody(fr.name, index.get(up, 0),
+                                   frame(d.oMf[f].rotation, d.oMf[f].translation),
+                                   f"Pinocchio's body frame {fr.name!r}", tree_joints,
+                                   combined(parts)))
+        hand = m.frames[self.hand_frame]
+        tip_frame = None
+        if hand.type != BODY:  # an MJCF site: an operational frame on its body
+            tip_frame = frame(d.oMf[self.hand_frame].rotation, d.oMf[self.hand_frame].translation)
+            up = hand.parentFrame
+            while up != 0 and m.frames[up].type != BODY:
+                up = m.frames[up].parentFrame
+            hand = m.frames[up]
+        return tree_arm(bodies, base=base_link, tip_body=hand.name, gravity=m.gravity.linear,
+                        name=self.model or "arm", source=f"{self.name}'s model",
+                        tip_frame=tip_frame, tip_name=tip_link if tip_frame is not None else None)
 
 
 def from_arm(arm, *, name: str = "pinocchio", model_name: str | None = None) -> PinocchioEngine:

@@ -39,8 +39,8 @@ import numpy as np
 from .arm import Arm
 
 #: the words each difference is named by, in this order within one joint
-QUANTITIES = ("joint type", "axis", "joint centre", "mass", "mass centre", "inertia",
-              "tool frame", "gravity", "limits", "damping", "friction", "armature")
+QUANTITIES = ("placement", "joint type", "axis", "joint centre", "mass", "mass centre",
+              "inertia", "tool frame", "gravity", "limits", "damping", "friction", "armature")
 #: passive terms (per joint, SI: N m s/rad, N m, kg m^2) read from the files
 PASSIVE = ("damping", "friction", "armature")
 #: differences all at most this relative are the signature of numbers rounded to ~6 digits
@@ -109,6 +109,9 @@ class Difference:
                          else "not observable in the torques (outside the base parameters)")
         if self.quantity == "tool frame":
             parts.append(f"moves no torque; moves the hand pose by {self.pose_effect:.2g}")
+        elif self.quantity == "placement":
+            parts.append(f"alone it moves tau by {self.effect:.2g} of the largest torque and "
+                         f"the hand pose by {self.pose_effect:.2g}")
         elif self.quantity == "limits":
             parts.append("moves no torque (the range of motion only)")
         else:
@@ -187,6 +190,12 @@ class _Points:
             inertia=self.inertia, c=self.mass_centres - self.centres, d=nxt - self.mass_centres,
             origin=self.centres[0], hand_axial=self.hand_axial,
             hand_transverse=self.hand_transverse, gravity=self.gravity, limits=self.limits)
+
+    @property
+    def tool_rotation(self) -> np.ndarray:
+        from .rotation import rotation_from_hand_vectors
+
+        return rotation_from_hand_vectors(self.hand_axial, self.hand_transverse)
 
     def with_row(self, fld: str, j: int | None, value) -> _Points:
         new = {k: np.array(v) for k, v in vars(self).items()}
@@ -316,6 +325,21 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
         return (eff if eff > EFFECT_FLOOR else 0.0), (pose if pose > EFFECT_FLOOR else 0.0)
 
     out: list[Difference] = []
+    placed = _placement(pa, pb, reach, tolerance)
+    if placed is not None:
+        # one difference for a body placed elsewhere, not one per joint it carries: b moved
+        # back, so that what else differs is measured on its own
+        j0, R, p = placed
+        eff, pose = effect_of(_moved(pa, j0, R, p))
+        angle, about = _turn(R)
+        out.append(Difference(
+            "placement", j0, a.joint_names[j0], "[0, 0, 0] m, 0 rad",
+            f"{vector_text(p)} m, {angle:.6g} rad" + (f" about {vector_text(about)}"
+                                                       if angle > 0 else ""),
+            float(max(angle, np.linalg.norm(p) / reach)), eff, pose, None,
+            f"everything from joint {j0 + 1} on moved rigidly (base axes)",
+            None if a.joint_names[j0] == b.joint_names[j0] else b.joint_names[j0]))
+        pb = _moved(pb, j0, R.T, -R.T @ p)
 
     def other(j: int) -> str | None:
         return None if a.joint_names[j] == b.joint_names[j] else b.joint_names[j]
@@ -374,7 +398,7 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
             add("limits", j, "limits", lb, rel, vector_text(la), vector_text(lb))
 
     hand_rel = max(np.linalg.norm(pb.hand - pa.hand) / reach,
-                   _angle(a.hand_rotation, b.hand_rotation))
+                   _angle(pa.tool_rotation, pb.tool_rotation))
     if hand_rel > tolerance:
         changed = pa.with_row("hand", None, pb.hand).with_row(
             "hand_axial", None, pb.hand_axial).with_row("hand_transverse", None, pb.hand_transverse)
@@ -384,7 +408,7 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
             f"h {vector_text(pa.hand)}, axial {vector_text(pa.hand_axial)}",
             f"h {vector_text(pb.hand)}, axial {vector_text(pb.hand_axial)}", float(hand_rel), eff,
             pose, None,
-            f"tool frame turned {_angle(a.hand_rotation, b.hand_rotation):.3g} rad"))
+            f"tool frame turned {_angle(pa.tool_rotation, pb.tool_rotation):.3g} rad"))
     ga, gb = pa.gravity, pb.gravity
     add("gravity", None, "gravity", gb,
         _rel(np.linalg.norm(ga - gb), np.linalg.norm(ga), np.linalg.norm(gb)),
@@ -400,6 +424,62 @@ def diff_arms(a: Arm, b: Arm, *, tolerance: float = 1e-9, passive_a: dict | None
     else:
         small = []
     return ArmDiff(out, rounding, small, tolerance)
+
+
+def _placement(pa: _Points, pb: _Points, reach: float, tolerance: float
+               ) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """Where ``pb`` is ``pa`` with the body of some joint j0, and everything it carries, placed
+    elsewhere: ``(j0, R, p)`` with b's geometry from joint j0 on ``R x + p`` of a's (joint
+    centres and axes, the hand point and tool frame; the mass centres and inertias follow),
+    or None. j0 is the first joint whose axis or centre differs; the rigid motion is the
+    least-squares one of those points and directions (Kabsch), and it must reproduce them to
+    round-off: a body moved by a root pose a parser dropped, not a changed axis."""
+    n = len(pa.axes)
+    tol = max(tolerance, 1e-12)
+    off = [j for j in range(n) if np.linalg.norm(pa.axes[j] - pb.axes[j]) > tol
+           or np.linalg.norm(pa.centres[j] - pb.centres[j]) > tol * reach]
+    if not off or np.any(pa.prismatic != pb.prismatic):
+        return None
+    j0 = off[0]
+    A = np.vstack([pa.centres[j0:], pa.hand[None]])
+    B = np.vstack([pb.centres[j0:], pb.hand[None]])
+    Ua = np.vstack([pa.axes[j0:], pa.hand_axial, pa.hand_transverse])
+    Ub = np.vstack([pb.axes[j0:], pb.hand_axial, pb.hand_transverse])
+    ca, cb = A.mean(axis=0), B.mean(axis=0)
+    H = (A - ca).T @ (B - cb) / reach**2 + Ua.T @ Ub
+    U, _, Vt = np.linalg.svd(H)
+    R = Vt.T @ U.T
+    if np.linalg.det(R) < 0:
+        Vt[-1] *= -1
+        R = Vt.T @ U.T
+    p = cb - R @ ca
+    residual = max(float(np.abs(A @ R.T + p - B).max()) / reach,
+                   float(np.abs(Ua @ R.T - Ub).max()))
+    return (j0, R, p) if residual <= 10 * tol else None
+
+
+def _moved(points: _Points, j0: int, R: np.ndarray, p: np.ndarray) -> _Points:
+    """``points`` with everything from joint j0 on moved rigidly: ``x -> R x + p``."""
+    new = {k: np.array(v) for k, v in vars(points).items()}
+    for fld in ("centres", "mass_centres"):
+        new[fld][j0:] = new[fld][j0:] @ R.T + p
+    new["axes"][j0:] = new["axes"][j0:] @ R.T
+    new["inertia"][j0:] = R @ new["inertia"][j0:] @ R.T
+    new["hand"] = R @ new["hand"] + p
+    new["hand_axial"] = R @ new["hand_axial"]
+    new["hand_transverse"] = R @ new["hand_transverse"]
+    return _Points(**new)
+
+
+def _turn(R: np.ndarray) -> tuple[float, np.ndarray]:
+    """Angle (rad) and unit axis of a rotation (the axis of no turn: [0, 0, 0])."""
+    angle = _angle(np.eye(3), R)
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if np.linalg.norm(w) < 1e-12:  # 0 or pi: the axis is R's eigenvector of eigenvalue 1
+        vals, vecs = np.linalg.eig(R)
+        w = np.real(vecs[:, np.argmin(np.abs(vals - 1))]) if angle > 0 else np.zeros(3)
+    norm = np.linalg.norm(w)
+    return angle, w / norm if norm > 0 else w
 
 
 def _rounding_line(small: list[Difference], pa: _Points, effect_of, b: Arm) -> str:
