@@ -1,20 +1,28 @@
 """Why engines disagree: one ``cause:`` line per reason, in the words of ``zrp diff``.
 
-Three sources, in this order:
+Four sources, in this order:
 
 1. **The descriptions.** Models of one arm that differ (a URDF and its MJCF): the
    differences :func:`zrp.diff.diff_arms` finds between the first model and each other one.
 2. **What a loader did.** An engine's notes that say it changed the model (MuJoCo's compiler
    balanced an inertia that violates the triangle inequality).
-3. **What an engine's torques say.** Each engine in a disagreement is treated as a black box:
-   its inverse dynamics on the run's states are compared with its own model's description
-   through the joint-torque regressor (:func:`zrp.regressor.regressor`). The gravity-free part
-   ``tau(q, qd, qdd) - tau(q, 0, 0)`` is linear in the inertial parameters; least squares,
-   one physical quantity of one link at a time (a link's mass, its mass centre, its inertia,
-   a joint's armature or damping), finds the few that explain the engine's difference from the
-   description, and the static part ``tau(q, 0, 0)`` then gives the gravity the engine acts
-   with. An engine that computes the description's torques has no cause here.
+3. **Each engine's own model, read back** (:mod:`zrp.validation.readback`): ``zrp diff`` of the
+   model as the engine's library holds it after parsing against the description, with exact
+   values; a difference with the signature of a known parser defect
+   (:mod:`zrp.validation.defects`) is named as that defect, with the element of the file, the
+   library's version and the upstream reference.
+4. **What an engine's torques say**, only for an engine whose model cannot be read back: it is
+   treated as a black box, its inverse dynamics on the run's states compared with its own
+   model's description through the joint-torque regressor (:func:`zrp.regressor.regressor`).
+   The gravity-free part ``tau(q, qd, qdd) - tau(q, 0, 0)`` is linear in the inertial
+   parameters; least squares, one physical quantity of one link at a time (a link's mass, its
+   mass centre, its inertia, a joint's armature or damping), finds the few that explain the
+   engine's difference from the description, and the static part ``tau(q, 0, 0)`` then gives
+   the gravity the engine acts with. An engine that computes the description's torques has
+   no cause here.
 
+A line is printed only where it can move a disagreeing comparison (:func:`moves`: damping or
+a mass cannot explain a hand pose; a placement or an axis can move everything).
 A disagreement between two engines that none of these explains gets ``cause: not found``.
 """
 
@@ -26,6 +34,8 @@ from zrp.arm import Arm
 from zrp.diff import diff_arms, passive_terms, vector_text
 from zrp.errors import one_line
 from zrp.regressor import inertial_parameters, regressor
+
+from .quantities import TABLE
 
 #: states of the run used for the identification (the first ones)
 FIT_STATES = 128
@@ -45,9 +55,16 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
                 tolerance: float = 1e-9) -> list[str]:
     """The ``cause:`` lines of a run (empty when every comparison agrees).
 
+    A line is kept only where it can move a disagreeing comparison: its scope (the two
+    descriptions, or one engine) covers the comparison and its quantity is one the
+    difference moves (:func:`moves`: an inertia moves no hand pose, damping no Jacobian, a
+    tool frame no torque). Every disagreeing comparison no kept line covers is counted in
+    one ``cause: not found`` line.
+
     Args:
         models: the run's models (:class:`zrp.validation.run._Model`: name, arm, path, kind, notes).
-        engines_of: model name -> the engines to identify (black boxes computing torques).
+        engines_of: model name -> the engines to explain (read back, else black boxes
+            computing torques).
         states: the run's :class:`zrp.validation.states.StateSet` (SI).
         comparisons: the run's :class:`zrp.validation.compare.QuantityComparison` list.
         tolerance: relative change of a description's quantity that counts (as ``zrp diff``).
@@ -55,18 +72,15 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
     failed = [c for c in comparisons if not c.passed]
     if not failed:
         return []
-    out: list[str] = []
-    explained_pairs: set[tuple[str, str]] = set()  # model pairs a description diff explains
+    found: list[tuple[str, tuple, frozenset]] = []  # (line, scope, quantities it moves)
     for i, a in enumerate(models):
         for b in models[i + 1:]:
             diff = diff_arms(a.arm, b.arm, tolerance=tolerance, passive_a=_passive(a),
                              passive_b=_passive(b))
-            out += [f"cause: {a.name} vs {b.name}: {line}{_hint(line, a, b)}"
-                    for line in diff.lines()]
-            if any(d.size > 0 for d in diff.differences):
-                explained_pairs |= {(a.name, b.name), (b.name, a.name)}
+            found += [(f"cause: {a.name} vs {b.name}: {line}{_hint(line, a, b)}",
+                       ("models", a.name, b.name), what)
+                      for line, what in _diff_lines(diff)]
 
-    named_engines: set[str] = set()
     involved = {c.engine_a for c in failed} | {c.engine_b for c in failed}
     for m in models:
         for note in m.notes:
@@ -74,22 +88,23 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
             # adapter's note says "NOT the file's" there; a note that MuJoCo balanced an inertia
             # and zrp set the exact one back is no cause)
             if "NOT the file's" in note:
-                out.append(f"cause: {note}")
-                named_engines.add(note.split(":", 1)[0])
+                found.append((f"cause: {note}", ("engine", note.split(":", 1)[0]), EVERYTHING))
         for e in engines_of.get(m.name, []):
             if e.name not in involved:
                 continue
-            try:
-                lines = engine_causes(e, m.arm.to_si(), states)
-            except Exception as exc:  # what it raised is the run's coverage note already
-                lines = [f"cause: {e.name}: its torques could not be identified: "
-                         f"{one_line(exc)}"]
-            if lines:
-                named_engines.add(e.name)
-                out += lines
+            lines = model_causes(e, m, tolerance)
+            if lines is None:  # no model to read back: what its torques fit
+                try:
+                    lines = [(x, TORQUES if ": gravity:" not in x else GRAVITY_MOVES)
+                             for x in engine_causes(e, m.arm.to_si(), states)]
+                except Exception as exc:  # what it raised is the run's coverage note already
+                    lines = [(f"cause: {e.name}: its torques could not be identified: "
+                              f"{one_line(exc)}", TORQUES)]
+            found += [(line, ("engine", e.name), what) for line, what in lines]
 
     # model -> the quantities whose errors its mass matrix's conditioning explains
     ill: dict[str, set[str]] = {}
+    conditioning = []
     for m in models:
         solving = [c for c in failed
                    if c.quantity in SOLVES_WITH_M and m.name in c.model.split(" vs ")]
@@ -99,17 +114,18 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
                                                  {c.quantity: c.tolerance for c in solving},
                                                  worst_q)
             if line:
-                out.append(line)
+                conditioning.append(line)
                 ill[m.name] = explained
 
+    kept = [(line, scope, what) for line, scope, what in found
+            if any(c.quantity in what and _covers(scope, c) for c in failed)]
+    out = [line for line, _, _ in kept] + conditioning
     unexplained = []
     for c in failed:
-        # a comparison's model is "A" (one model's engines) or "A vs B"
         ma, _, mb = c.model.partition(" vs ")
-        mb = mb or ma
-        if (ma, mb) in explained_pairs or {c.engine_a, c.engine_b} & named_engines:
+        if any(c.quantity in what and _covers(scope, c) for _, scope, what in kept):
             continue
-        if any(c.quantity in ill.get(x, ()) for x in (ma, mb)):
+        if any(c.quantity in ill.get(x, ()) for x in (ma, mb or ma)):
             continue
         unexplained.append(c)
     if unexplained:
@@ -117,8 +133,90 @@ def find_causes(models, engines_of: dict, states, comparisons, *,
         pairs = sorted({c.pair for c in unexplained})
         out.append(f"cause: not found: {len(unexplained)} disagreements ({', '.join(pairs[:3])}"
                    f"{', ...' if len(pairs) > 3 else ''}; worst {worst.quantity} "
-                   f"{worst.max_rel:.2e}) are explained neither by the descriptions nor by "
-                   "the parameters identified from the engines' torques")
+                   f"{worst.max_rel:.2e}) are explained neither by the descriptions, nor by "
+                   "the engines' models read back, nor by the parameters identified from "
+                   "their torques")
+    return out
+
+
+#: the quantities of a run (:data:`zrp.validation.quantities.TABLE`)
+EVERYTHING = frozenset(TABLE)
+#: those of the hand alone: kinematics
+KINEMATICS = frozenset({"hand_pose", "hand_jacobian"})
+#: those the masses, mass centres, inertias and passive terms can move
+TORQUES = EVERYTHING - KINEMATICS
+#: gravity moves every torque but none of the mass matrix
+GRAVITY_MOVES = TORQUES - {"mass_matrix"}
+#: each ``zrp diff`` quantity -> the run's quantities a difference in it can move (the
+#: difference's own measured effects on tau and on the hand pose then narrow it, :func:`moves`)
+MOVES = {"placement": EVERYTHING, "joint type": EVERYTHING, "axis": EVERYTHING,
+         "joint centre": EVERYTHING, "mass": TORQUES, "mass centre": TORQUES,
+         "inertia": TORQUES, "tool frame": KINEMATICS, "gravity": GRAVITY_MOVES,
+         "limits": frozenset(), "damping": GRAVITY_MOVES, "friction": GRAVITY_MOVES,
+         "armature": TORQUES}
+
+
+def moves(d) -> frozenset:
+    """The run's quantities a :class:`zrp.diff.Difference` can move: those of its kind
+    (:data:`MOVES`) that its measured effect reaches (none of the torques' where alone it moves
+    tau by 0, none of the hand's where it moves the hand pose by 0)."""
+    out = frozenset()
+    if d.effect > 0:
+        out |= MOVES[d.quantity] & TORQUES
+    if d.pose_effect > 0:
+        out |= MOVES[d.quantity] & KINEMATICS
+    return out
+
+
+def _diff_lines(diff) -> list[tuple[str, frozenset]]:
+    """A diff's lines, each with the quantities it moves (the rounding line: its members')."""
+    out = [(d.line(), moves(d)) for d in diff.differences if d not in diff.rounded]
+    if diff.rounding:
+        out.append((diff.rounding, frozenset().union(*(moves(d) for d in diff.rounded))))
+    return out
+
+
+def _covers(scope: tuple, c) -> bool:
+    """Whether a cause of ``scope`` (``("models", A, B)`` or ``("engine", name)``) concerns
+    comparison ``c``."""
+    if scope[0] == "engine":
+        return scope[1] in (c.engine_a, c.engine_b)
+    ma, _, mb = c.model.partition(" vs ")
+    return {ma, mb or ma} == {scope[1], scope[2]}
+
+
+def model_causes(engine, model, tolerance: float) -> list[tuple[str, frozenset]] | None:
+    """``cause:`` lines from ``engine``'s model read back (:mod:`zrp.validation.readback`)
+    against the description: ``zrp diff``'s lines with exact values, or, where a difference
+    has the signature of a known parser defect (:mod:`zrp.validation.defects`), the defect's
+    message naming the element of the file, the library's version and the upstream reference.
+    Each with the quantities it moves. None when the engine's model cannot be read back (no
+    ``read_back``, or it fails); ``[]`` when it is the description's."""
+    from .coverage import engine_kind
+    from .defects import Context, recognise
+    from .readback import read_back
+
+    chain = model.chain
+    base, tip = (chain.base, chain.tip) if chain is not None else (model.arm.base_link,
+                                                                   model.arm.tip_link)
+    try:
+        held = read_back(engine, base, tip)
+    except Exception:  # its model is not one zrp can read as this chain: its torques, then
+        return None
+    if held is None:
+        return None
+    diff = diff_arms(model.arm, held.arm, tolerance=tolerance)
+    out = []
+    for line, what in _diff_lines(diff):
+        d = next((x for x in diff.differences if x.line() == line), None)
+        message = None
+        if d is not None and model.path is not None and chain is not None:
+            message = recognise(Context(engine, model.path, model.kind, chain.links, held, d),
+                                engine_kind(engine.name))
+            if message:
+                line = (f"{message}; alone it moves tau by {d.effect:.2g} of the largest "
+                        f"torque and the hand pose by {d.pose_effect:.2g}")
+        out.append((f"cause: {engine.name}: {line}", what))
     return out
 
 

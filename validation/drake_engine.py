@@ -40,6 +40,7 @@ from pydrake.multibody.tree import (
     SpatialInertia,
     UnitInertia,
 )
+from zrp.converters.tree import TreeBody
 
 from zrp.errors import ModelError
 
@@ -190,6 +191,67 @@ class DrakeEngine:
             J[i, :3] = Jw[3:, self._iv]  # Drake's rows: angular, then linear
             J[i, 3:] = Jw[:3, self._iv]
         return self.base.jacobian(J)
+
+    def read_back(self, base_link: str | None, tip_link: str):
+        """The plant as Drake holds it after parsing, as the arm of the chain from
+        ``base_link`` to ``tip_link`` (:mod:`zrp.validation.readback`): each joint's parent and
+        child body, its type and axis (``revolute_axis``, ``translation_axis``, in the frame on
+        the child, placed at the zero position), each body's pose and its spatial inertia in
+        the engine's context (where the file's inertias were set back), the gravity field."""
+        from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, WeldJoint
+
+        from .readback import frame, joint_of, tree_arm, world_inertial
+
+        p = self.plant
+        ctx = self.context.Clone()
+        p.SetPositions(ctx, self._q0)
+        p.SetVelocities(ctx, np.zeros(self._nv))
+        world = p.world_frame()
+
+        def pose(f):
+            X = p.CalcRelativeTransform(ctx, world, f)
+            return X.rotation().matrix(), X.translation()
+
+        parent, joints = {}, {}
+        for j in p.GetJointIndices():
+            joint = p.get_joint(j)
+            child = int(joint.child_body().index())
+            parent[child] = int(joint.parent_body().index())
+            R, x = pose(joint.frame_on_child())
+            if isinstance(joint, RevoluteJoint):
+                joints[child] = [joint_of(joint.name(), "revolute", R @ joint.revolute_axis(),
+                                          x, "Drake")]
+            elif isinstance(joint, PrismaticJoint):
+                joints[child] = [joint_of(joint.name(), "prismatic",
+                                          R @ joint.translation_axis(), x, "Drake")]
+            elif not isinstance(joint, WeldJoint):
+                joints[child] = [joint_of(joint.name(), "free", np.zeros(3), x, "Drake")]
+        order = sorted(range(p.num_bodies()), key=lambda b: self._depth(b, parent))
+        place = {b: k for k, b in enumerate(order)}
+        bodies = []
+        for b in order:
+            body = p.get_body(BodyIndex(b))
+            R, x = pose(body.body_frame())
+            M = body.CalcSpatialInertiaInBodyFrame(ctx)
+            mass, com = M.get_mass(), M.get_com()
+            about_com = M.CalcRotationalInertia().CopyToFullMatrix3() - mass * (
+                com @ com * np.eye(3) - np.outer(com, com))
+            bodies.append(TreeBody(body.name(), place.get(parent.get(b), -1), frame(R, x),
+                                   f"Drake's body {body.name()!r}", joints.get(b, []),
+                                   world_inertial(mass, com, about_com, R, x)))
+        tip = self.tip.body().name()
+        tip_frame = None if self.tip.name() == tip else frame(*pose(self.tip))
+        return tree_arm(bodies, base=base_link, tip_body=tip,
+                        gravity=p.gravity_field().gravity_vector(), name=self.model or "arm",
+                        source=f"{self.name}'s model", tip_frame=tip_frame,
+                        tip_name=tip_link if tip_frame is not None else None)
+
+    @staticmethod
+    def _depth(b: int, parent: dict) -> int:
+        k = 0
+        while b in parent:
+            b, k = parent[b], k + 1
+        return k
 
 
 # -- building engines -----------------------------------------------------------------------

@@ -264,6 +264,30 @@ class MujocoEngine:
                 J[i, 3:] = jacr[:, self._iv]
         return self.base.jacobian(J)
 
+    def read_back(self, base_link: str | None, tip_link: str):
+        """The compiled model as MuJoCo holds it, as the arm of the chain from ``base_link`` to
+        ``tip_link`` (:mod:`zrp.validation.readback`): ``body_parentid``, the kinematics at
+        ``qpos0`` (``xpos``, ``xmat``, ``xaxis``, ``xanchor``), ``body_mass``, ``body_ipos``,
+        ``body_iquat`` and ``body_inertia``, ``opt.gravity``; the tool frame is the hand body's
+        frame times its fixed offset (a site)."""
+        from zrp.converters.mjcf import compiled_mass, compiled_tree
+
+        from .readback import frame, tree_arm
+
+        m = self.mj_model
+        d = mujoco.MjData(m)
+        d.qpos[:] = m.qpos0
+        mujoco.mj_kinematics(m, d)
+        bodies, _ = compiled_tree(m, d, m.body_mass.astype(float), *compiled_mass(m, d))
+        body = bodies[self.hand_body]
+        R = d.xmat[self.hand_body].reshape(3, 3)
+        offset = bool(np.any(self._hand_p) or np.any(self._hand_R != np.eye(3)))
+        tip_frame = frame(R @ self._hand_R, d.xpos[self.hand_body] + R @ self._hand_p)
+        return tree_arm(bodies, base=base_link, tip_body=body.name, gravity=m.opt.gravity,
+                        name=self.model or "arm", source=f"{self.name}'s model",
+                        tip_frame=tip_frame if offset else None,
+                        tip_name=tip_link if offset else None)
+
 
 # -- building engines -----------------------------------------------------------------------
 
