@@ -4,12 +4,13 @@ The perturbations of :mod:`perturbations`, applied to example-robot-data's Panda
 hypothesis arm, written as URDF (original) and MJCF (perturbed), are validated together by
 zrp, Pinocchio and MuJoCo: the run must disagree and a ``cause:`` line must name exactly the
 perturbed (joint, quantity); a 1e-13 change must agree and have no cause. An inertia MuJoCo's
-compiler balances is found from MuJoCo's torques alone (least-squares identification), and a
-disagreement nothing explains says ``cause: not found``.
+compiler balances is read back from MuJoCo's own model, and a disagreement nothing explains says
+``cause: not found``.
 """
 
 from __future__ import annotations
 
+import re
 import tempfile
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from zrp.validation.run import validate
 from zrp.validation.strategies import arms
 
 from zrp.cli import main
-from zrp.diff import diff_arms
+from zrp.diff import diff_arms, vector_text
 
 ENGINES = ["zrp", "pinocchio", "mujoco"]
 STATES = 16
@@ -89,9 +90,10 @@ def test_rounded_file_is_one_cause(panda, tmp_path):
     assert named(run.causes) == {("", "rounding")}, run.causes
 
 
-def test_an_inertia_mujoco_balances_is_found_from_its_torques(panda, tmp_path):
+def test_an_inertia_mujoco_balances_is_read_back_from_its_model(panda, tmp_path):
     """The description keeps an inertia that violates the triangle inequality; MuJoCo's
-    compiler balances it: MuJoCo's torques fit another inertia of that very link."""
+    compiler balances it: MuJoCo's model read back holds another inertia of that very link,
+    the balanced one, within the triangle inequality."""
     j = 3
     moments, axes = np.linalg.eigh(panda.inertia[j])
     moments[2] = 1.3 * (moments[0] + moments[1])
@@ -103,7 +105,12 @@ def test_an_inertia_mujoco_balances_is_found_from_its_torques(panda, tmp_path):
     assert not run.passed
     fitted = [c for c in run.causes if c.startswith("cause: mujoco[bad.urdf]: joint ")]
     assert named(fitted) == {(f"joint {j + 1} {panda.joint_names[j]!r}", "inertia")}
-    assert "its torques fit" in fitted[0] and "explains 100% of what remained" in fitted[0]
+    assert "least squares" not in fitted[0]
+    assert f"inertia: {vector_text(bad.inertia[j][np.triu_indices(3)])} vs " in fitted[0]
+    # the description's moments violate the triangle inequality, MuJoCo's balanced ones not
+    said = re.search(r"principal moments \[([^]]*)\] vs \[([^]]*)\]", fitted[0])
+    (a, b, c), (x, y, z) = ([float(v) for v in said.group(k).split(", ")] for k in (1, 2))
+    assert a + b < c and x + y >= z * (1 - 1e-9)
     # the loader's own note says it balanced
     assert any("balanceinertia" in c for c in run.causes)
 

@@ -156,21 +156,23 @@ MOVES = {"placement": EVERYTHING, "joint type": EVERYTHING, "axis": EVERYTHING,
          "armature": TORQUES}
 
 
-def moves(d) -> frozenset:
+def moves(d, floor: float = 0.0) -> frozenset:
     """The run's quantities a :class:`zrp.diff.Difference` can move: those of its kind
     (:data:`MOVES`) that its measured effect reaches (none of the torques' where alone it moves
-    tau by 0, none of the hand's where it moves the hand pose by 0)."""
+    tau by ``floor`` or less, none of the hand's where it moves the hand pose by so little)."""
     out = frozenset()
-    if d.effect > 0:
+    if d.effect > floor:
         out |= MOVES[d.quantity] & TORQUES
-    if d.pose_effect > 0:
+    if d.pose_effect > floor:
         out |= MOVES[d.quantity] & KINEMATICS
     return out
 
 
-def _diff_lines(diff) -> list[tuple[str, frozenset]]:
-    """A diff's lines, each with the quantities it moves (the rounding line: its members')."""
-    out = [(d.line(), moves(d)) for d in diff.differences if d not in diff.rounded]
+def _diff_lines(diff, floor: float = 0.0) -> list[tuple[str, frozenset]]:
+    """A diff's lines, each with the quantities it moves (the rounding line: its members');
+    a line that moves nothing above ``floor`` is left out."""
+    out = [(d.line(), moves(d, floor)) for d in diff.differences if d not in diff.rounded]
+    out = [(line, what) for line, what in out if what]
     if diff.rounding:
         out.append((diff.rounding, frozenset().union(*(moves(d) for d in diff.rounded))))
     return out
@@ -207,12 +209,16 @@ def model_causes(engine, model, tolerance: float) -> list[tuple[str, frozenset]]
         return None
     diff = diff_arms(model.arm, held.arm, tolerance=tolerance)
     out = []
-    for line, what in _diff_lines(diff):
+    # what moves tau or the hand by less than a tenth of the tolerance explains no
+    # disagreement: a library's round-off in what it holds (Bullet's principal axes, 1e-8)
+    for line, what in _diff_lines(diff, 0.1 * tolerance):
         d = next((x for x in diff.differences if x.line() == line), None)
         message = None
         if d is not None and model.path is not None and chain is not None:
-            message = recognise(Context(engine, model.path, model.kind, chain.links, held, d),
-                                engine_kind(engine.name))
+            message = recognise(Context(engine, model.path, model.kind, chain.links, held, d,
+                                        tuple(diff.differences)), engine_kind(engine.name))
+            if message == "":  # said under another line of the same defect
+                continue
             if message:
                 line = (f"{message}; alone it moves tau by {d.effect:.2g} of the largest "
                         f"torque and the hand pose by {d.pose_effect:.2g}")

@@ -19,6 +19,9 @@ import numpy as np
 
 from zrp.diff import Difference, vector_text
 
+#: the ``zrp diff`` quantities of a link's mass properties
+INERTIAL = ("mass", "mass centre", "inertia")
+
 
 @dataclass
 class Context:
@@ -31,6 +34,8 @@ class Context:
         links: per joint, the file's bodies lumped into the ZRP link it moves.
         readback: the engine's model (:class:`zrp.validation.readback.ReadBack`).
         difference: the ``zrp diff`` difference of the engine's model from the description.
+        differences: all of them, largest effect first (a defect that makes several is said
+            once, under the first).
     """
 
     engine: object
@@ -39,6 +44,7 @@ class Context:
     links: tuple[tuple[str, ...], ...]
     readback: object
     difference: Difference
+    differences: tuple[Difference, ...] = ()
 
     @cached_property
     def xml(self):
@@ -123,8 +129,7 @@ def _geom_mass(ctx: Context) -> str | None:
     attribute and its mesh, where a body has no ``<inertial>`` (MuJoCo computes the body's mass
     properties from its geoms)."""
     d = ctx.difference
-    if ctx.kind != "mjcf" or d.quantity not in ("mass", "mass centre", "inertia") \
-            or d.joint is None:
+    if ctx.kind != "mjcf" or d.quantity not in INERTIAL or d.joint is None:
         return None
     import mujoco
 
@@ -150,8 +155,13 @@ def _geom_mass(ctx: Context) -> str | None:
                     f"{_library(ctx)}'s MJCF parser read {theirs:.6g} kg")
     if not said:
         return None
-    return (f"{d.where}: {d.quantity}: " + "; ".join(said) + f" (its {d.quantity}: {d.a} vs "
-            f"{d.b}): it ignores a mesh geom's mass attribute and mesh-derived inertia")
+    mine = [x for x in ctx.differences if x.joint == d.joint and x.quantity in INERTIAL]
+    if mine and mine[0] is not d:
+        return ""  # said under the joint's first
+    held = ", ".join(f"{x.quantity} {x.a} vs {x.b}" for x in mine or [d])
+    return (f"{d.where}: mass: " + "; ".join(said) + f" (the description's {held}): it ignores "
+            "a mesh geom's mass attribute and mesh-derived inertia")
+
 
 
 def _default_class(ctx: Context) -> str | None:
@@ -238,7 +248,7 @@ DEFECTS: tuple[ParserDefect, ...] = (
         "tests/test_defects.py::test_pinocchio_drops_a_fixed_root_body_pose", _root_pose),
     ParserDefect(
         "pinocchio-mjcf-geom-mass", "pinocchio", "4.1", lambda v: _version(v) < (4, 2),
-        ("mass", "mass centre", "inertia"), "no upstream report known to zrp",
+        INERTIAL, "no upstream report known to zrp",
         "tests/test_defects.py::test_pinocchio_ignores_a_mesh_geom_mass", _geom_mass),
     ParserDefect(
         "drake-mjcf-default-class", "drake", "1.51", lambda v: _version(v) < (1, 52),
@@ -250,13 +260,15 @@ DEFECTS: tuple[ParserDefect, ...] = (
 
 def recognise(ctx: Context, kind: str) -> str | None:
     """The message of the known defect whose signature ``ctx`` shows (for an engine of registry
-    name ``kind``), naming the defect, the library's version and the upstream reference; or
-    None."""
+    name ``kind``), naming the defect, the library's version and the upstream reference; ``""``
+    where the defect is said under another of its differences; or None."""
     for defect in DEFECTS:
         if defect.engine != kind or ctx.difference.quantity not in defect.quantities \
                 or not defect.affects(ctx.engine.version):
             continue
         message = defect.explain(ctx)
+        if message == "":
+            return message
         if message:
             return (f"{message} (known parser defect {defect.id}, {defect.engine} "
                     f"{defect.versions}; {defect.reference})")

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import idyntree.bindings as idt
 import numpy as np
+from zrp.converters.tree import TreeBody
 
 from zrp.errors import ModelError
 
@@ -175,6 +176,64 @@ class IDynTreeEngine:
             self.kin.getFrameFreeFloatingJacobian(self.tip, self._J)
             J[i] = self._J.toNumPy()[:, 6:][:, self._idx]
         return J
+
+    def read_back(self, base_link: str | None, tip_link: str):
+        """The reduced model as iDynTree holds it, as the arm of the chain from ``base_link``
+        to ``tip_link`` (:mod:`zrp.validation.readback`): its links from the floating base
+        (held at the world's origin) along its joints, each link's world transform at the
+        zero position (``getWorldTransform``), each joint's axis in its child link
+        (``getAxis``), each link's ``SpatialInertia`` (mass, centre of mass, rotational
+        inertia about it), the gravity given to ``setRobotState``."""
+        from .readback import frame, joint_of, tree_arm, world_inertial
+
+        m = self.kin.model()
+        self._set(np.zeros(self.n))
+
+        def pose(i):
+            X = self.kin.getWorldTransform(i)
+            return X.getRotation().toNumPy(), X.getPosition().toNumPy()
+
+        # the base may be a frame of the reduced model (a link lumped into another): the root is
+        # its link, placed and named as the base
+        base = m.getFrameIndex(base_link) if base_link is not None else -1
+        root = m.getFrameLink(base) if base >= 0 else m.getLinkIndex(self.kin.getFloatingBase())
+        order, parent, joints = [root], {}, {}
+        for link in order:  # breadth first from the floating base
+            for j in range(m.getNrOfJoints()):
+                J = m.getJoint(j)
+                a, b = J.getFirstAttachedLink(), J.getSecondAttachedLink()
+                child = b if a == link else a if b == link else None
+                if child is None or child in parent or child == order[0]:
+                    continue
+                parent[child], R, x = link, *pose(child)
+                order.append(child)
+                moving = J.asRevoluteJoint() or J.asPrismaticJoint()
+                if moving is not None and J.getNrOfDOFs() == 1:
+                    axis = moving.getAxis(child)
+                    kind = "revolute" if J.asRevoluteJoint() is not None else "prismatic"
+                    joints[child] = [joint_of(m.getJointName(j), kind,
+                                              R @ axis.getDirection().toNumPy(),
+                                              x + R @ axis.getOrigin().toNumPy(), "iDynTree")]
+        place = {link: k for k, link in enumerate(order)}
+        bodies = []
+        for link in order:
+            R, x = pose(link)
+            inertia = m.getLink(link).getInertia()
+            name = m.getLinkName(link)
+            if link == root and base >= 0:
+                name, (Rb, xb) = base_link, pose(base)
+            bodies.append(TreeBody(
+                name, place.get(parent.get(link), -1), frame(Rb, xb) if link == root and
+                base >= 0 else frame(R, x),
+                f"iDynTree's link {m.getLinkName(link)!r}", joints.get(link, []),
+                world_inertial(inertia.getMass(), inertia.getCenterOfMass().toNumPy(),
+                               inertia.getRotationalInertiaWrtCenterOfMass().toNumPy(), R, x)))
+        link = self.tip if self.tip < m.getNrOfLinks() else m.getFrameLink(self.tip)
+        tip_frame = None if link == self.tip else frame(*pose(self.tip))
+        return tree_arm(bodies, base=base_link, tip_body=m.getLinkName(link),
+                        gravity=self.gravity, name=self.model or "arm",
+                        source=f"{self.name}'s model", tip_frame=tip_frame,
+                        tip_name=tip_link if tip_frame is not None else None)
 
 
 _NOTES = ("reduced to the chain's joints (the others fixed at zero, their links lumped), "

@@ -34,6 +34,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from zrp.converters.tree import TreeBody
 
 from zrp.errors import ModelError
 
@@ -230,6 +231,58 @@ class PyBulletEngine:
             J[i, :3] = np.asarray(lin)[:, self._idx]
             J[i, 3:] = np.asarray(ang)[:, self._idx]
         return self.base.jacobian(J)
+
+    def read_back(self, base_link: str | None, tip_link: str):
+        """The multibody as Bullet holds it after ``loadURDF``, as the arm of the chain from
+        ``base_link`` to ``tip_link`` (:mod:`zrp.validation.readback`), composed in double
+        precision from its own data (``getLinkState`` reports poses in single precision):
+        ``getJointInfo``'s parent index, joint type and axis, and joint frame in the parent's
+        centre-of-mass frame (``parentFramePos``, ``parentFrameOrn``), ``getDynamicsInfo``'s
+        mass, principal moments and inertial frame; the fixed base's link frame at the
+        world's origin."""
+        from .readback import frame, joint_of, tree_arm, world_inertial
+
+        c, body = self.client, self.body
+
+        def matrix(quat):
+            return np.asarray(pb.getMatrixFromQuaternion(quat), float).reshape(3, 3)
+
+        def inertial(k, R, x):  # (inertial, centre-of-mass frame) of link k at frame (R, x)
+            info = pb.getDynamicsInfo(body, k, physicsClientId=c)
+            Ri = matrix(info[4])
+            com = np.asarray(info[3], float)
+            return (world_inertial(info[0], com, Ri @ np.diag(info[2]) @ Ri.T, R, x),
+                    (R @ Ri, x + R @ com))
+
+        base = pb.getBodyInfo(body, physicsClientId=c)[0].decode()
+        mass, com_frame = inertial(-1, np.eye(3), np.zeros(3))
+        bodies = [TreeBody(base, -1, np.eye(4), f"PyBullet's base {base!r}", [], mass)]
+        coms, tree = {-1: com_frame}, {-1: 0}
+        kinds = {pb.JOINT_REVOLUTE: "revolute", pb.JOINT_PRISMATIC: "prismatic"}
+        for k in range(pb.getNumJoints(body, physicsClientId=c)):
+            info = pb.getJointInfo(body, k, physicsClientId=c)
+            Rp, xp = coms[info[16]]
+            # parentFramePos is the joint's pivot (the link frame's origin) in the parent's
+            # centre-of-mass frame; parentFrameOrn the turn from the child's centre-of-mass frame
+            # to the parent's (conjugated), whose inertial frame then gives the link frame
+            Rc = Rp @ matrix(info[15]).T
+            R = Rc @ matrix(pb.getDynamicsInfo(body, k, physicsClientId=c)[4]).T
+            x = xp + Rp @ np.asarray(info[14], float)
+            joints = []
+            if info[2] in kinds:  # jointAxis: in the child's centre-of-mass frame
+                joints = [joint_of(info[1].decode(), kinds[info[2]],
+                                   Rc @ np.asarray(info[13], float), x, "PyBullet")]
+            elif info[2] != pb.JOINT_FIXED:
+                joints = [joint_of(info[1].decode(), "free", np.zeros(3), x, "PyBullet")]
+            mass, coms[k] = inertial(k, R, x)
+            tree[k] = len(bodies)
+            name = info[12].decode()
+            bodies.append(TreeBody(name, tree[info[16]], frame(R, x),
+                                   f"PyBullet's link {name!r}", joints, mass))
+        said = pb.getPhysicsEngineParameters(physicsClientId=c)
+        gravity = [said[f"gravityAcceleration{x}"] for x in "XYZ"]
+        return tree_arm(bodies, base=base_link, tip_body=tip_link, gravity=gravity,
+                        name=self.model or "arm", source=f"{self.name}'s model")
 
 
 def _for_bullet(text: str) -> tuple[str, dict]:
