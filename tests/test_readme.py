@@ -73,3 +73,21 @@ def test_every_command_in_the_readme_table_exists():
                          text=True, check=True).stdout
     for command in re.findall(r"^\| `zrp (\w+)", README, flags=re.M):
         assert command in out, command
+
+
+def test_whole_robot_block_runs_and_its_comments_hold():
+    """The README's whole-robot example, on example-robot-data's talos_reduced."""
+    import warnings
+
+    (block,) = re.findall(r"<!-- robot-example -->\n```python\n(.*?)```", README, flags=re.S)
+    env: dict = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the file's own notes (massless links, mimic joints)
+        exec(compile(block, "README.md", "exec"), env)
+    robot = env["robot"]
+    assert (robot.nq, robot.nv, robot.floating) == (39, 38, True)
+    assert env["tau"].shape == (38,) and env["H"].shape == (38, 38)
+    assert env["J"].shape == (6, 38) and env["Ag"].shape == (6, 38)
+    # held at rest: the base carries the whole weight, and nothing accelerates under it
+    np.testing.assert_allclose(env["tau"][:3], -robot.total_mass() * robot.gravity, rtol=1e-12)
+    np.testing.assert_allclose(env["qdd"], 0.0, atol=1e-9)

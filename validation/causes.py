@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from zrp.arm import Arm
+from zrp.arm import PASSIVE, Arm
 from zrp.diff import diff_arms, passive_terms, vector_text
 from zrp.errors import one_line
 from zrp.regressor import inertial_parameters, regressor
@@ -207,7 +207,10 @@ def model_causes(engine, model, tolerance: float) -> list[tuple[str, frozenset]]
         return None
     if held is None:
         return None
-    diff = diff_arms(model.arm, held.arm, tolerance=tolerance)
+    # every engine runs rigid-body dynamics alone (damping, friction, armature off, as MuJoCo's
+    # rigid_body_only sets them), so what it holds of the passive terms explains nothing
+    rigid = held.arm.replace(**{f: getattr(model.arm, f) for f in PASSIVE})
+    diff = diff_arms(model.arm, rigid, tolerance=tolerance)
     out = []
     # what moves tau or the hand by less than a tenth of the tolerance explains no
     # disagreement: a library's round-off in what it holds (Bullet's principal axes, 1e-8)
