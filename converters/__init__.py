@@ -7,6 +7,8 @@ function                       what
 ``from_urdf(src, ...)``        the serial chain of a URDF (yourdfpy parses it)
 ``to_mjcf(arm)``               MJCF text, SI (:mod:`zrp.converters.mjcf`)
 ``from_mjcf(src, ...)``        the serial chain of an MJCF model (MuJoCo compiles it)
+``robot_from_urdf(src)``       the whole URDF as a :class:`zrp.Robot` (``floating_base=True``)
+``robot_from_mjcf(src)``       the whole MJCF model as a :class:`zrp.Robot`
 ``pinocchio_model(arm)``       Pinocchio's model of ``to_urdf(arm)`` and the hand frame id
 ``mujoco_model(arm)``          MuJoCo's model of ``to_mjcf(arm)``, exact inertias restored
 ``from_dh(table)``             an arm from Denavit-Hartenberg parameters (:mod:`zrp.converters.dh`)
@@ -41,6 +43,8 @@ _LAZY = {
     "pinocchio_configuration": "urdf",
     "to_mjcf": "mjcf",
     "from_mjcf": "mjcf",
+    "robot_from_urdf": "urdf",
+    "robot_from_mjcf": "mjcf",
     "mujoco_model": "mjcf",
     "MujocoModel": "mjcf",
     "from_dh": "dh",

@@ -23,6 +23,12 @@ common:
 
 The chain found is reported as a :class:`Chain` (base, tip, joints, the model links lumped into
 each ZRP link, the locked joints), returned by :func:`zrp.converters.chain`.
+
+The whole tree is a :class:`zrp.Robot` (:func:`robot_from_tree`, by the same rules: fixed
+bodies folded into the link carrying them, a body with several joints made massless links
+between them). :meth:`zrp.Robot.chain` goes back through :func:`robot_bodies` and
+:func:`arm_from_tree`, so that a chain of the robot is the chain of the file, and the chain
+rules are written once, here.
 """
 
 from __future__ import annotations
