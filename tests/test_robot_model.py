@@ -418,6 +418,16 @@ def test_real_robot_reads_back_exactly(name):
     _same_robot(zrp.loads(zrp.dumps(robot), source=robot.source), robot)
 
 
+def test_a_floating_body_without_joints_is_a_robot():
+    """A quadrotor's URDF (one link): floating, nq 7, nv 6, Pinocchio's mass; its file too."""
+    path = robots_dir() / "hector_description/robots/quadrotor_base.urdf"
+    robot = _quiet(zrp.load, path, floating_base=True)
+    model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    assert (robot.n, robot.nq, robot.nv) == (0, model.nq, model.nv) == (0, 7, 6)
+    assert abs(robot.total_mass() - pin.computeTotalMass(model)) <= 1e-12 * robot.total_mass()
+    _same_robot(zrp.loads(zrp.dumps(robot), source=robot.source), robot)
+
+
 def test_joints_in_any_order_are_read_depth_first_in_file_order():
     doc = tomllib.loads(zrp.examples.path("torso").read_text())
     joints = doc["joint"]

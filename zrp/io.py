@@ -198,10 +198,12 @@ def _name(value: Any, where: str) -> str:
     return value
 
 
-def _joints(doc: dict, source: str, keys: set, required: tuple, units: Units, where_of):
-    """The ``[[joint]]`` tables: (table, where(field), the fields both forms share) each."""
-    joints = doc.get("joint")
-    if not isinstance(joints, list) or not joints:
+def _joints(doc: dict, source: str, keys: set, required: tuple, units: Units, where_of,
+            least: int = 1):
+    """The ``[[joint]]`` tables: (table, where(field), the fields both forms share) each;
+    ``least``: how many there must be (an arm has one, a robot may be one floating body)."""
+    joints = doc.get("joint", [] if least == 0 else None)
+    if not isinstance(joints, list) or len(joints) < least:
         raise ModelError(f"{source}: joint: expected one or more [[joint]] tables")
     out = []
     for j, jd in enumerate(joints):
@@ -232,8 +234,12 @@ def _joints(doc: dict, source: str, keys: set, required: tuple, units: Units, wh
     return out
 
 
-def _columns(rows: list[dict]) -> dict[str, Any]:
-    """Per-joint rows as columns: arrays, or tuples of names."""
+def _columns(rows: list[dict], empty: dict[str, tuple] | None = None) -> dict[str, Any]:
+    """Per-joint rows as columns: arrays, or tuples of names; ``empty``: each column's shape
+    per row, for no rows."""
+    if not rows:
+        return {k: () if shape is None else np.zeros((0, *shape)) for k, shape in
+                (empty or {}).items()}
     return {k: tuple(r[k] for r in rows) if isinstance(rows[0][k], str) else
             np.array([r[k] for r in rows]) for k in rows[0]}
 
@@ -370,7 +376,7 @@ def _robot_from_doc(doc: dict, source: str) -> Robot:
                     else np.zeros((3, 3)))
 
     joints = _joints(doc, source, _TREE_JOINT_KEYS, ("type", "axis", "centre", "com", "inertia"),
-                     units, robot_where)
+                     units, robot_where, least=0)
     for jd, w, _ in joints:
         for key in ("c", "d", "b"):
             if key in jd:
@@ -403,7 +409,10 @@ def _robot_from_doc(doc: dict, source: str) -> Robot:
         rows.append({**row, **passive, "centres": _vector(jd["centre"], w("centre")),
                      "com": _vector(jd["com"], w("com")),
                      "parents": -1 if parents[k] is None else at[parents[k]]})
-    cols = _columns(rows)
+    cols = _columns(rows, {"parents": (), "axes": (3,), "centres": (3,), "prismatic": (),
+                           "mass": (), "com": (3,), "inertia": (3, 3), "distal": (),
+                           "limits": (2,), "names": None, "links": None,
+                           **{key: () for key in _PASSIVE}})
     frames = doc.get("frame", [])
     if not isinstance(frames, list):
         raise ModelError(f"{source}: frame: expected [[frame]] tables, got {_show(frames)}")
