@@ -505,6 +505,28 @@ def pinocchio_model(arm: Arm, *, continuous: bool = True):
     return model, model.getFrameId(arm.tip_link, pin.FrameType.BODY)
 
 
+def pinocchio_joint_order(robot: Robot) -> tuple[str, ...]:
+    """The robot's joint names in the order Pinocchio's URDF parser gives them: depth-first as
+    zrp's, but a link's children sorted by joint name (urdfdom keeps a file's joints in a
+    ``std::map``), where zrp and MuJoCo keep the file's order. Index ``v`` of zrp's joint
+    coordinates as ``[robot.joint_names.index(n) for n in pinocchio_joint_order(robot)]``.
+
+    >>> import zrp
+    >>> pinocchio_joint_order(zrp.examples.torso())[:2]
+    ('torso_yaw', 'left_shoulder_pitch')
+    """
+    names = robot.joint_names
+    children = robot.children
+    order: list[str] = []
+    stack = sorted((j for j in range(robot.n) if robot.parents[j] < 0),
+                   key=lambda j: names[j].encode(), reverse=True)
+    while stack:
+        j = stack.pop()
+        order.append(names[j])
+        stack.extend(sorted(children[j], key=lambda k: names[k].encode(), reverse=True))
+    return tuple(order)
+
+
 def pinocchio_configuration(model, q) -> np.ndarray:
     """Joint values ``q`` (..., nv), in the model's joint order, as Pinocchio configurations
     (..., nq): one entry per joint, or (cos q, sin q) for an unbounded (continuous) joint."""

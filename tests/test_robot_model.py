@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from zrp.converters.mjcf import import_robot_mjcf
 from zrp.converters.robots import ROBOTS, load_robot, robots_dir
 from zrp.converters.tree import _children, chain_from_robot
-from zrp.converters.urdf import import_robot_urdf, urdf_tree
+from zrp.converters.urdf import import_robot_urdf, pinocchio_joint_order, urdf_tree
 
 import zrp
 from zrp.cli import main
@@ -94,16 +94,9 @@ def test_floating_urdf_is_pinocchios_free_flyer_model(name):
         p = model.parents[i]
         assert robot.parents[at[n]] == (at[model.names[p]] if p > 1 else -1), n
     # Pinocchio's order is depth-first too, a link's children sorted by joint name (urdfdom's
-    # std::map); zrp's is the file's (MuJoCo's)
-    children = robot.children
-    order, stack = [], sorted((j for j in range(robot.n) if robot.parents[j] < 0),
-                              key=lambda j: robot.joint_names[j].encode(), reverse=True)
-    while stack:
-        j = stack.pop()
-        order.append(robot.joint_names[j])
-        stack.extend(sorted(children[j], key=lambda k: robot.joint_names[k].encode(),
-                            reverse=True))
-    assert order == names
+    # std::map); zrp's is the file's (MuJoCo's): the same on solo12, go2 and g1
+    assert pinocchio_joint_order(robot) == tuple(names)
+    assert (robot.joint_names == tuple(names)) == (name in ("solo12", "go2", "g1"))
     total = pin.computeTotalMass(model)
     assert abs(robot.total_mass() - total) <= 1e-12 * total
     q = pin.neutral(model)
@@ -298,6 +291,37 @@ def test_mjcf_free_joint_is_the_floating_base(tmp_path):
     for tip in ("sole", "foot", "arm", "hip"):
         _same_arm(robot.chain("pelvis", tip), _quiet(zrp.load, upright, base_link="pelvis",
                                                       tip_link=tip))
+
+
+def test_mjcf_fixed_base_is_the_body_fixed_at_the_world_origin(tmp_path):
+    """As the MJCF importer's default base: the one joint-less body at the world's origin
+    (the base link zrp.converters.to_mjcf writes); the world is a frame on it."""
+    path = tmp_path / "two_arms.xml"
+    path.write_text("""<mujoco model="two-arms">
+  <worldbody>
+    <body name="base">
+      <inertial pos="0 0 0.1" mass="4" diaginertia="0.1 0.1 0.1"/>
+      <body name="left" pos="0 0.3 0.2"><joint name="l1" axis="0 1 0"/>
+        <inertial pos="0.2 0 0" mass="1" diaginertia="0.01 0.02 0.02"/>
+        <body name="left_tip" pos="0.4 0 0"><site name="left_tool" quat="0 1 0 0"/></body>
+      </body>
+      <body name="right" pos="0 -0.3 0.2"><joint name="r1" axis="0 1 0"/>
+        <joint name="r2" type="slide" axis="1 0 0"/>
+        <inertial pos="0.2 0 0" mass="1" diaginertia="0.01 0.02 0.02"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+""")
+    robot = _quiet(zrp.load, path)
+    assert isinstance(robot, zrp.Robot) and not robot.floating
+    assert robot.base_link == "base" and robot.base_mass == 4.0
+    assert robot.joint_names == ("l1", "r1", "r2")
+    assert robot.link_names == ("left", "right_r1", "right")
+    assert robot.frame("world").link == "base"
+    for base, tip in ((None, "left_tool"), ("world", "left_tip"), ("base", "right")):
+        _same_arm(robot.chain(base, tip), _quiet(zrp.converters.from_mjcf, path,
+                                                 base_body=base, tip_body=tip))
 
 
 def test_mjcf_ball_joint_is_named(tmp_path):
