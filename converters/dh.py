@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from zrp.arm import Arm
+from zrp.arm import PASSIVE, Arm
 from zrp.errors import ModelError
 
 from .tree import rigid
@@ -67,6 +67,8 @@ class DHRow:
         inertia: about the mass centre in the DH frame's axes, 3x3 or (Ixx, Iyy, Izz, Ixy, Ixz,
             Iyz), kg m^2 (None: :data:`DEFAULT_INERTIA` times the identity).
         limits: joint range (rad or m), +-inf where unknown.
+        damping, friction, armature: the joint's passive terms (``zrp.Arm``'s, SI), carried
+            beside the table.
     """
 
     a: float
@@ -79,6 +81,9 @@ class DHRow:
     com: tuple | None = None
     inertia: object = None
     limits: tuple[float, float] = (-np.inf, np.inf)
+    damping: float = 0.0
+    friction: float = 0.0
+    armature: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -240,6 +245,7 @@ def from_dh(
         hand_axial=hand[:3, 2],
         hand_transverse=hand[:3, 0],
         source=f"<DH table, {convention}>",
+        **{f: np.array([float(getattr(r, f)) for r in rows]) for f in PASSIVE},
     )
 
 
@@ -374,6 +380,7 @@ def to_dh(arm: Arm, convention: str = "standard", *,
             a=a, alpha=alpha, d=d, theta=theta, type=si.joint_types[i], name=names[i],
             mass=float(si.mass[i]), com=tuple(R.T @ (si.mass_centres[i] - ob)),
             inertia=R.T @ si.inertia[i] @ R, limits=tuple(si.limits[i]),
+            **{f: float(getattr(si, f)[i]) for f in PASSIVE},
         ))
     hand = rigid(si.hand_rotation, h)
     return DHTable(

@@ -190,6 +190,15 @@ def test_convert_keeps_damping_friction_and_armature(tmp_path, capsys):
     pinocchio = pin.buildModelFromUrdf(str(tmp_path / "ur5e.urdf"))
     np.testing.assert_array_equal(pinocchio.damping, want["damping"])
     np.testing.assert_array_equal(pinocchio.friction, want["friction"])
+    # zrp show lists them beside the tables
+    assert main(["show", str(tmp_path / "ur5e.urdf")]) == 0
+    shown = capsys.readouterr().out.splitlines()
+    at = next(i for i, x in enumerate(shown) if x.startswith("passive terms, not in the "))
+    assert [x.split() for x in shown[at + 1:at + 6]] == [
+        ["k", "damping", "friction", "armature"], ["-", "-------", "--------", "--------"],
+        ["1", "200", "2", "0.1"], ["2", "200", "0", "0.1"], ["3", "5", "0", "2.5"]]
+    assert main(["show"]) == 0  # the paper's arm has none: no such table
+    assert "passive terms" not in capsys.readouterr().out
     # the same arm in every file: zrp diff finds nothing, and names a term that differs
     assert main(["diff", str(xml), str(tmp_path / "again.urdf")]) == 0
     assert "same:" in capsys.readouterr().out

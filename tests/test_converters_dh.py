@@ -121,6 +121,17 @@ def test_round_trip_reproduces_kinematics_and_dynamics(arm, convention, seed):
         assert rel(H_b[i], H[i]) < ROUND_TRIP_RTOL
 
 
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_round_trip_keeps_the_passive_terms(puma, convention):
+    arm = puma.replace(damping=np.arange(6.0), friction=np.full(6, 0.5),
+                       armature=np.r_[0.1, np.zeros(5)])
+    table = to_dh(arm, convention)
+    assert table.rows[1].damping == arm.to_si().damping[1] and table.rows[0].armature > 0
+    back = from_dh(table)
+    for f in ("damping", "friction", "armature"):
+        np.testing.assert_allclose(getattr(back, f), getattr(arm.to_si(), f), rtol=1e-15)
+
+
 def test_paper_arm_dh_parameters(puma):
     """The paper's arm: shoulder and elbow axes parallel (exactly: no warning); a_2 = 17 in."""
     with warnings.catch_warnings():

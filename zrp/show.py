@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .arm import Arm
+from .arm import PASSIVE, Arm
 
 
 def load_any(path: str | Path, *, base_link: str | None = None,
@@ -130,6 +130,12 @@ def format_arm(arm: Arm, notes: list[str] | None = None) -> str:
     out.append(f"origin (centre of joint 1): {_vec(arm.origin, reach)} {L}")
     out.append(f"hand at the zero position: point h {_vec(arm.hand_point, reach)} {L}, "
                f"axial u_0a {_vec(arm.hand_axial)}, transverse u_0t {_vec(arm.hand_transverse)}")
+    if any(getattr(arm, f).any() for f in PASSIVE):  # kept beside the rigid-body model
+        out.append("")
+        out.append(f"passive terms, not in the dynamics (damping {F}*{L}*s/rad or {F}*s/{L}, "
+                   f"friction {F}*{L} or {F}, armature {F}*{L}*s^2 or {F}*s^2/{L}; R or P):")
+        out += _table(["k", *PASSIVE], [[str(j + 1), *(_num(getattr(arm, f)[j]) for f in PASSIVE)]
+                                        for j in range(arm.n)])
     out.append("")
     out.append(f"joint centres at the zero position ({L}):")
     out += _table(["k", "Q_0k"], [[str(j + 1), _vec(c, reach)]
