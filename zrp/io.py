@@ -413,7 +413,7 @@ def _robot_from_doc(doc: dict, source: str) -> Robot:
     cols = _columns(rows, {"parents": (), "axes": (3,), "centres": (3,), "prismatic": (),
                            "mass": (), "com": (3,), "inertia": (3, 3), "distal": (),
                            "limits": (2,), "names": None, "links": None,
-                           **{key: () for key in _PASSIVE}})
+                           **{key: () for key in PASSIVE}})
     frames = doc.get("frame", [])
     if not isinstance(frames, list):
         raise ModelError(f"{source}: frame: expected [[frame]] tables, got {_show(frames)}")
