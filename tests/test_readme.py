@@ -91,3 +91,19 @@ def test_whole_robot_block_runs_and_its_comments_hold():
     # held at rest: the base carries the whole weight, and nothing accelerates under it
     np.testing.assert_allclose(env["tau"][:3], -robot.total_mass() * robot.gravity, rtol=1e-12)
     np.testing.assert_allclose(env["qdd"], 0.0, atol=1e-9)
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists every package of the source tree (``pip install .`` installs only
+    those: a new subpackage left out imports from a checkout and fails once installed)."""
+    from zrp.io import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(project["packages"])
+    mapped = {name: ROOT / path for name, path in project["package-dir"].items()}
+    found = {".".join(p.relative_to(ROOT).parent.parts) for p in (ROOT / "zrp").rglob("__init__.py")
+             if "__pycache__" not in p.parts}
+    for name, path in mapped.items():
+        found |= {".".join((name, *p.relative_to(path).parent.parts)).rstrip(".")
+                  for p in path.rglob("__init__.py") if "__pycache__" not in p.parts}
+    assert found <= listed, f"not installed: {sorted(found - listed)}"
