@@ -116,3 +116,72 @@ def matrix_from_pinocchio(robot: Robot, q, M):
         T[:3, :3] = quat_matrix(q[3:7]).T
         M = T.T @ M @ T
     return M
+
+
+# -- derivatives: Pinocchio's free-flyer tangent and velocities mapped to zrp's (MuJoCo's) -------
+
+
+def _skew(x) -> np.ndarray:
+    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+
+
+def _maps(robot: Robot, q, v):
+    """R, x = R^T pdot, Tf = diag(R, 1) (forces and accelerations to zrp's rows) and
+    T = diag(R^T, 1) (zrp's tangent and velocity to Pinocchio's)."""
+    R = quat_matrix(q[3:7])
+    Tf = np.eye(robot.nv)
+    Tf[:3, :3] = R
+    return R, R.T @ v[:3], Tf, Tf.T.copy()
+
+
+def id_derivatives_from_pinocchio(robot: Robot, q, v, a, dq, dv, M, tau):
+    """zrp's d tau / d q (MuJoCo's tangent) and d tau / d v from Pinocchio's
+    ``computeRNEADerivatives`` (``dq, dv, M`` at Pinocchio's q, v, a; ``tau`` its rnea).
+
+    tau = Tf(q) rnea(q, T(q) v, A(q, v, a)) with A's linear part R^T pddot - omega x R^T pdot:
+    the chain rule, with d(R^T z) / d omega = [R^T z]x and d(R w) / d omega = -R [w]x."""
+    if not robot.floating:
+        return dq, dv
+    R, x, Tf, T = _maps(robot, q, v)
+    w = v[3:6]
+    y = R.T @ a[:3]
+    Vq = np.zeros((robot.nv, robot.nv))
+    Vq[:3, 3:6] = _skew(x)
+    Aq = np.zeros_like(Vq)
+    Aq[:3, 3:6] = _skew(y) - _skew(w) @ _skew(x)
+    Av = np.zeros_like(Vq)
+    Av[:3, :3] = -_skew(w) @ R.T
+    Av[:3, 3:6] = _skew(x)
+    out_q = Tf @ (dq @ T + dv @ Vq + M @ Aq)
+    out_q[:3, 3:6] -= R @ _skew(tau[:3])
+    return out_q, Tf @ (dv @ T + M @ Av)
+
+
+def fd_derivatives_from_pinocchio(robot: Robot, q, v, tau, dq, dv, Minv, a):
+    """zrp's d qdd / d q, d qdd / d v, d qdd / d tau from Pinocchio's
+    ``computeABADerivatives`` (at Pinocchio's q, v and tau_pin = T tau; ``a`` its aba).
+
+    qdd = Tf a_pin + (R (omega x R^T pdot), 0) with a_pin = aba(q, T v, T tau)."""
+    if not robot.floating:
+        return dq, dv, Minv
+    R, x, Tf, T = _maps(robot, q, v)
+    w = v[3:6]
+    t = R.T @ tau[:3]
+    Vq = np.zeros((robot.nv, robot.nv))
+    Vq[:3, 3:6] = _skew(x)
+    Tq = np.zeros_like(Vq)
+    Tq[:3, 3:6] = _skew(t)
+    out_q = Tf @ (dq @ T + dv @ Vq + Minv @ Tq)
+    out_q[:3, 3:6] += -R @ _skew(a[:3] + np.cross(w, x)) + R @ _skew(w) @ _skew(x)
+    out_v = Tf @ dv @ T
+    out_v[:3, :3] += R @ _skew(w) @ R.T
+    out_v[:3, 3:6] -= R @ _skew(x)
+    return out_q, out_v, Tf @ Minv @ T
+
+
+def regressor_from_pinocchio(robot: Robot, q, Y):
+    """Pinocchio's joint-torque regressor with the base force's rows in world axes."""
+    Y = np.array(Y, float)
+    if robot.floating:
+        Y[:3] = quat_matrix(q[3:7]) @ Y[:3]
+    return Y

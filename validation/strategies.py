@@ -130,3 +130,72 @@ def arms(
         hand_axial=axial,
         hand_transverse=transverse,
     )
+
+
+# -- kinematic trees -------------------------------------------------------------------------
+
+
+@st.composite
+def trees(
+    draw,
+    min_joints: int = 1,
+    max_joints: int = 8,
+    joint_types: str = "RP",
+    floating: bool | None = None,
+    massless: bool = False,
+    gravity: bool | None = None,
+):
+    """A random physically valid SI :class:`zrp.Robot`: a tree in depth-first order (each
+    joint hangs from the joint before it or from one of that joint's ancestors, so MuJoCo's
+    and Pinocchio's joint orders are the robot's), branching anywhere.
+
+    Args:
+        min_joints, max_joints: number of joints (1 to 8 by default).
+        joint_types: "R", "P" or "RP" (mixed).
+        floating: a free base (True), a fixed one (False), or either (None).
+        massless: whether some links may have no mass and no inertia (MuJoCo refuses a
+            massless body with a joint: leave it False for comparisons with MuJoCo).
+        gravity: True for standard gravity in a random direction, False for none, None for
+            either.
+    """
+    from zrp.robot import Robot
+
+    n = draw(st.integers(min_joints, max_joints))
+    parents: list[int] = []
+    for j in range(n):
+        path = [j - 1]
+        while path[-1] >= 0:
+            path.append(parents[path[-1]])
+        parents.append(draw(st.sampled_from(path)))
+    vec = st.lists(st.floats(-0.5, 0.5, **_FINITE), min_size=3, max_size=3)
+    centres = np.zeros((n, 3))
+    for j, p in enumerate(parents):
+        centres[j] = (centres[p] if p >= 0 else 0.0) + np.array(draw(vec))
+    com = centres + np.array([draw(vec) for _ in range(n)])
+    # masses spanning three orders of magnitude: 10^U(-2, 1) kg
+    mass = np.array([10.0 ** draw(st.floats(-2.0, 1.0, **_FINITE)) for _ in range(n)])
+    if massless:
+        mass *= np.array([draw(st.sampled_from([0.0, 1.0, 1.0])) for _ in range(n)])
+    size = np.maximum(np.linalg.norm(com - centres, axis=1), 0.05)
+    inertia = np.array([draw(inertias(mass[j], size[j])) for j in range(n)]).reshape(n, 3, 3)
+    prismatic = np.array([draw(st.sampled_from(sorted(joint_types))) == "P" for _ in range(n)])
+    with_gravity = draw(st.booleans()) if gravity is None else gravity
+    g = 9.80665 * draw(unit_vectors()) if with_gravity else np.zeros(3)
+    base_mass = 10.0 ** draw(st.floats(-1.0, 1.0, **_FINITE))
+    base_com = np.array(draw(vec))
+    return Robot(
+        parents=parents,
+        axes=np.array([draw(unit_vectors()) for _ in range(n)]),
+        centres=centres,
+        prismatic=prismatic,
+        mass=mass,
+        com=com,
+        inertia=inertia,
+        joint_names=tuple(f"j{k + 1}" for k in range(n)),
+        base_mass=base_mass,
+        base_com=base_com,
+        base_inertia=draw(inertias(base_mass, 0.3)),
+        floating=draw(st.booleans()) if floating is None else floating,
+        name=f"random-tree-{n}{''.join('P' if p else 'R' for p in prismatic)}",
+        gravity=g,
+    )

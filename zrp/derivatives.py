@@ -75,6 +75,8 @@ from ._jit import (
 from .arguments import dynamics_arguments, joint_array
 from .arm import Arm
 from .direct_dynamics import _ldlt_factor, _ldlt_substitute, _not_positive_definite
+from .errors import StateError
+from .robot import Robot
 from .spatial import compose, cross, dot, rotate, rotation
 
 
@@ -84,6 +86,24 @@ def _sym(I, x, y, z):
     return (I[0] * x + I[3] * y + I[4] * z,
             I[3] * x + I[1] * y + I[5] * z,
             I[4] * x + I[5] * y + I[2] * z)
+
+
+@kernel
+def velocity_block(Sym, j, wx, wy, wz, ox, oy, oz, hx, hy, hz, Ixx, Iyy, Izz, Ixy, Ixz, Iyz):
+    """Row j of ``Sym``: the symmetric block of B (see the module docstring) of a body with
+    angular velocity omega, velocity v_O of the point at the origin, first moment h and
+    inertia [I_O] about the origin: [omega][I_O] - [I_O][omega] - (h v_O^T + v_O h^T)
+    + 2 (h.v_O) 1."""
+    ax, ay, az = cross(wx, wy, wz, Ixx, Ixy, Ixz)
+    bx, by, bz = cross(wx, wy, wz, Ixy, Iyy, Iyz)
+    sx, sy, sz = cross(wx, wy, wz, Ixz, Iyz, Izz)
+    hv = dot(hx, hy, hz, ox, oy, oz)
+    Sym[j, 0] = 2.0 * (ax - hx * ox + hv)
+    Sym[j, 1] = 2.0 * (by - hy * oy + hv)
+    Sym[j, 2] = 2.0 * (sz - hz * oz + hv)
+    Sym[j, 3] = bx + ay - hx * oy - ox * hy
+    Sym[j, 4] = sx + az - hx * oz - ox * hz
+    Sym[j, 5] = sy + bz - hy * oz - oy * hz
 
 
 @kernel
@@ -226,17 +246,7 @@ def _link_kinematics(u, c, b, mass, inertia, prismatic, q, qd, S, Io, hG, v, psi
         vh[j, 3] = ax
         vh[j, 4] = ay
         vh[j, 5] = az
-        # B's symmetric block: [omega][I_O] - [I_O][omega] - (h v_O^T + v_O h^T) + 2 (h.v_O) 1
-        ax, ay, az = cross(wx, wy, wz, Ixx, Ixy, Ixz)
-        bx, by, bz = cross(wx, wy, wz, Ixy, Iyy, Iyz)
-        sx, sy, sz = cross(wx, wy, wz, Ixz, Iyz, Izz)
-        hv = dot(hx, hy, hz, ox, oy, oz)
-        Sym[j, 0] = 2.0 * (ax - hx * ox + hv)
-        Sym[j, 1] = 2.0 * (by - hy * oy + hv)
-        Sym[j, 2] = 2.0 * (sz - hz * oz + hv)
-        Sym[j, 3] = bx + ay - hx * oy - ox * hy
-        Sym[j, 4] = sx + az - hx * oz - ox * hz
-        Sym[j, 5] = sy + bz - hy * oz - oy * hz
+        velocity_block(Sym, j, wx, wy, wz, ox, oy, oz, hx, hy, hz, Ixx, Iyy, Izz, Ixy, Ixz, Iyz)
     # the hand point h = Q_n + R_n b_0,n+1
     dx, dy, dz = rotate(C, b[n - 1, 0], b[n - 1, 1], b[n - 1, 2])
     return Px + dx, Py + dy, Pz + dz
@@ -640,6 +650,14 @@ def _derivatives_one(floats, flags, q, qd, x, forward, dq, dqd, dtau):
             and all_finite(dtau.ravel()))
 
 
+def _no_hand(hand_wrench) -> dict:
+    """A tree has frames, not one hand: its derivatives take no hand wrench."""
+    if hand_wrench is not None:
+        raise StateError("hand_wrench: a zrp.Robot has no hand point; its derivatives take "
+                         "q, v and a (or tau) only")
+    return {}
+
+
 #: placeholder for the H^-1 output of a single-state inverse-dynamics call
 _NO_SQUARE = np.empty((0, 0))
 
@@ -679,7 +697,15 @@ def inverse_dynamics_derivatives(arm: Arm, q, qd, qdd, *, gravity=None,
     >>> dq, dqd = zrp.inverse_dynamics_derivatives(arm, np.zeros(6), np.ones(6), np.zeros(6))
     >>> dq.shape, dqd.shape
     ((6, 6), (6, 6))
+
+    A :class:`zrp.Robot` (a tree, its base fixed or floating) goes to
+    :func:`zrp.tree_derivatives.inverse_dynamics_derivatives`: (q, v, a) in MuJoCo's
+    coordinates, q's columns in its tangent space, ``(..., nv, nv)`` each.
     """
+    if isinstance(arm, Robot):
+        from .tree_derivatives import inverse_dynamics_derivatives as tree
+
+        return tree(arm, q, qd, qdd, gravity=gravity, **_no_hand(hand_wrench))
     floats, flags, n = packed_model(arm)
     if gravity is None and hand_wrench is None and are_states(q, qd, qdd):
         dq, dqd = np.empty((n, n)), np.empty((n, n))
@@ -730,7 +756,13 @@ def forward_dynamics_derivatives(arm: Arm, q, qd, tau, *, gravity=None, hand_wre
     >>> _, _, Hinv = zrp.forward_dynamics_derivatives(arm, q, q, q)
     >>> bool(np.allclose(Hinv @ zrp.mass_matrix(arm, q), np.eye(6)))
     True
+
+    A :class:`zrp.Robot` goes to :func:`zrp.tree_derivatives.forward_dynamics_derivatives`.
     """
+    if isinstance(arm, Robot):
+        from .tree_derivatives import forward_dynamics_derivatives as tree
+
+        return tree(arm, q, qd, tau, gravity=gravity, **_no_hand(hand_wrench))
     floats, flags, n = packed_model(arm)
     if gravity is None and hand_wrench is None and are_states(q, qd, tau):
         dq, dqd, dtau = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))

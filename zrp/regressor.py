@@ -45,6 +45,7 @@ import numpy as np
 from ._jit import kernel, model_arrays, row, run_batch
 from .arguments import dynamics_arguments, joint_array
 from .arm import Arm
+from .robot import Robot
 from .spatial import cross, rotate, rotate_t, rotation
 
 #: names of the 10 parameters of a link, in order
@@ -58,7 +59,14 @@ def inertial_parameters(arm: Arm) -> np.ndarray:
     with c = c_0,k+1 (joint k's centre to the mass centre G_k+1) and the inertia taken about
     joint k's centre by the parallel-axis theorem, all in base axes at the zero position and
     in the arm's units (Pinocchio's ``Inertia.toDynamicParameters`` order).
+
+    A :class:`zrp.Robot` goes to :func:`zrp.tree_derivatives.inertial_parameters` (its base
+    link's row first when the base floats).
     """
+    if isinstance(arm, Robot):
+        from .tree_derivatives import inertial_parameters as tree
+
+        return tree(arm)
     m = np.asarray(arm.mass, float)
     c = np.asarray(arm.c, float)
     h = m[:, None] * c
@@ -276,7 +284,14 @@ def regressor(arm: Arm, q, qd, qdd, *, gravity=None) -> np.ndarray:
 
     Raises:
         StateError: an argument of the wrong shape, or with NaN or inf.
+
+    A :class:`zrp.Robot` goes to :func:`zrp.tree_derivatives.regressor`: (q, v, a) in
+    MuJoCo's coordinates, ``(..., nv, 10 (n + 1))`` with a floating base.
     """
+    if isinstance(arm, Robot):
+        from .tree_derivatives import regressor as tree
+
+        return tree(arm, q, qd, qdd, gravity=gravity)
     arrays = [joint_array(arm, q, "q"), joint_array(arm, qd, "qd"), joint_array(arm, qdd, "qdd")]
     batch, (q_, qd_, qdd_), g, _ = dynamics_arguments(arm, arrays, gravity)
     m = model_arrays(arm)

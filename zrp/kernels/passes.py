@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 
 from .._jit import kernel
-from ..spatial import cross, dot, rotate, rotate_t, rotation
+from ..spatial import compose, cross, dot, rotate, rotate_t, rotation
 
 
 @kernel
@@ -65,6 +65,27 @@ def add3(a, j, x, y, z):
     a[j, 0] += x
     a[j, 1] += y
     a[j, 2] += z
+
+
+@kernel
+def base_motion(floating, q, qd, qdd, g, W, AL, A):
+    """The base link's row (-1) of W, AL, A, and its rotation (row major): a floating base's
+    angular velocity and acceleration (base axes, q's v and a) and the acceleration of its
+    origin less g in base axes; a fixed base at rest, accelerating by -g (gravity as the
+    base's acceleration)."""
+    n = W.shape[0] - 1
+    if floating:
+        Rb = quaternion_rotation(q, 3)
+        set3(W, n, qd[3], qd[4], qd[5])
+        set3(AL, n, qdd[3], qdd[4], qdd[5])
+        x, y, z = rotate_t(Rb, qdd[0] - g[0], qdd[1] - g[1], qdd[2] - g[2])
+        set3(A, n, x, y, z)
+    else:
+        Rb = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        set3(W, n, 0.0, 0.0, 0.0)
+        set3(AL, n, 0.0, 0.0, 0.0)
+        set3(A, n, -g[0], -g[1], -g[2])
+    return Rb
 
 
 @kernel
@@ -190,3 +211,75 @@ def inward_forces(parent, prismatic, u, R, L, F, T, tau, off):
         p = parent[j]
         add3(F, p, fx, fy, fz)
         add3(T, p, nx, ny, nz)
+
+
+# ------------------------------------------------------------------------------------------
+# world (base) axes: poses, joint screws and spatial motion, for the derivatives
+# ------------------------------------------------------------------------------------------
+
+
+@kernel
+def outward_poses(parent, R, L, C, P):
+    """Each link's rotation C[j] from its zero position (row major) and the place P[j] of its
+    O_j, in world axes, from the base link's (row -1, set by the caller): C_j = C_p R_j,
+    P_j = P_p + C_p L_j (eq 3 on the tree; eq 17 undone)."""
+    for j in range(parent.shape[0]):
+        p = parent[j]
+        Cp = C[p]
+        x, y, z = rotate(Cp, L[j, 0], L[j, 1], L[j, 2])
+        set3(P, j, P[p, 0] + x, P[p, 1] + y, P[p, 2] + z)
+        Cj = compose(Cp, R[j])
+        for m in range(9):
+            C[j, m] = Cj[m]
+
+
+@kernel
+def joint_component(prismatic, u, j, fx, fy, fz, nx, ny, nz):
+    """The part of a force f and moment n about O_j (link j's axes) that joint j carries
+    (eq 29): u . f for a prismatic joint, u . n for a revolute one."""
+    if prismatic[j]:
+        return dot(u[j, 0], u[j, 1], u[j, 2], fx, fy, fz)
+    return dot(u[j, 0], u[j, 1], u[j, 2], nx, ny, nz)
+
+
+@kernel
+def set6(a, j, x):
+    for m in range(6):
+        a[j, m] = x[m]
+
+
+@kernel
+def spatial_cross(a, b):
+    """a x b of two spatial motions (angular, linear; about the world origin): (a_w x b_w,
+    a_w x b_v + a_v x b_w)."""
+    wx, wy, wz = cross(a[0], a[1], a[2], b[0], b[1], b[2])
+    x1, y1, z1 = cross(a[0], a[1], a[2], b[3], b[4], b[5])
+    x2, y2, z2 = cross(a[3], a[4], a[5], b[0], b[1], b[2])
+    return (wx, wy, wz, x1 + x2, y1 + y2, z1 + z2)
+
+
+@kernel
+def outward_spatial(parent, prismatic, u, C, P, qd, qdd, off, S, Psi, V, Acc):
+    """World-axes spatial motion about the world origin, from the base link's (row -1 of V
+    and Acc, set by the caller) outward: joint j's screw S (row off + j: (u, P_j x u)
+    revolute, (0, u) prismatic, u = C_p u_0j), the link's velocity V_j = V_p + S qd_j
+    (eq 40), psi = S x V_p (the qd_j omega* x u_0j terms of eqs 41, 43: d S / dt = -psi)
+    and acceleration Acc_j = Acc_p + S qdd_j - psi qd_j (eqs 41-44 as one spatial equation;
+    gravity is in the base's)."""
+    for j in range(parent.shape[0]):
+        p = parent[j]
+        r = off + j
+        ux, uy, uz = rotate(C[p], u[j, 0], u[j, 1], u[j, 2])
+        if prismatic[j]:
+            s = (0.0, 0.0, 0.0, ux, uy, uz)
+        else:
+            mx, my, mz = cross(P[j, 0], P[j, 1], P[j, 2], ux, uy, uz)
+            s = (ux, uy, uz, mx, my, mz)
+        set6(S, r, s)
+        psi = spatial_cross(s, V[p])
+        set6(Psi, r, psi)
+        rate = qd[r]
+        acc = qdd[r]
+        for m in range(6):
+            V[j, m] = V[p, m] + s[m] * rate
+            Acc[j, m] = Acc[p, m] + s[m] * acc - psi[m] * rate

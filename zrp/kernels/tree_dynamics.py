@@ -26,6 +26,7 @@ import numpy as np
 from .._jit import kernel, row
 from ..spatial import cross, dot, rotate, rotate_t
 from .passes import (
+    base_motion,
     inward_forces,
     link_load,
     outward_motion,
@@ -55,20 +56,9 @@ def rnea_state(floats, ints, q, qd, qdd, g, tau, ws):
     parent, prismatic, floating, u, lever, c, mass, inertia, base, _ = unpack(floats, ints)
     R, L, W, AL, A, V, F, T = ws
     n = u.shape[0]
-    if floating:
-        Rb = quaternion_rotation(q, 3)
-        set3(W, n, qd[3], qd[4], qd[5])
-        set3(AL, n, qdd[3], qdd[4], qdd[5])
-        x, y, z = rotate_t(Rb, qdd[0] - g[0], qdd[1] - g[1], qdd[2] - g[2])
-        set3(A, n, x, y, z)
-        oq = 7
-        ov = 6
-    else:
-        set3(W, n, 0.0, 0.0, 0.0)
-        set3(AL, n, 0.0, 0.0, 0.0)
-        set3(A, n, -g[0], -g[1], -g[2])  # gravity as the base's acceleration
-        oq = 0
-        ov = 0
+    Rb = base_motion(floating, q, qd, qdd, g, W, AL, A)
+    oq = 7 if floating else 0
+    ov = 6 if floating else 0
     outward_positions(prismatic, u, lever, q, oq, R, L)
     outward_motion(parent, prismatic, u, R, L, qd, qdd, ov, W, AL, A)
     for j in range(n):
