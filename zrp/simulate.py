@@ -30,6 +30,7 @@ from .arguments import broadcast, joint_array, kernel_array, vector_array
 from .arm import Arm
 from .direct_dynamics import forward_dynamics_rows
 from .errors import StateError
+from .robot import Robot
 
 METHODS = ("abm4", "rk4")
 # t_end / dt may exceed a whole number of steps by this much (round-off of e.g. 2.0 / 1e-3)
@@ -68,6 +69,14 @@ def _positive(value, name: str) -> float:
     if not (math.isfinite(x) and x > 0.0):
         raise StateError(f"{name} must be a positive finite number of seconds, got {value!r}")
     return x
+
+
+def gravity_row(gravity) -> np.ndarray:
+    """One gravity ``(3,)`` for the whole simulation as the kernels' row ``(1, 3)``."""
+    g = np.asarray(vector_array(gravity, "gravity"), float)
+    if g.ndim != 1:
+        raise StateError(f"gravity has shape {g.shape}; expected (3,)")
+    return kernel_array(g.reshape(1, 3))
 
 
 def step_count(t_end: float, dt: float) -> int:
@@ -137,16 +146,22 @@ def sampled_torque(t: np.ndarray, tau: np.ndarray) -> Torque:
     return torque
 
 
-def _torque_function(arm: Arm, torque, batch: tuple[int, ...]) -> Callable:
-    """(t, q, qd) -> tau as a C-contiguous (N, n) array, checked."""
-    shape = batch + (arm.n,)
+def _torque_function(arm: Arm, torque, batch: tuple[int, ...], size: int | None = None,
+                     check: Callable | None = None) -> Callable:
+    """(t, q, qd) -> tau as a C-contiguous (N, size) array, checked by ``check(value, name)``
+    (default: the arm's n joint values, :func:`zrp.arguments.joint_array`)."""
+    size = arm.n if size is None else size
+    if check is None:
+        def check(value, name):
+            return joint_array(arm, value, name)
+    shape = batch + (size,)
     if torque is None:
-        zeros = np.zeros((int(np.prod(batch, dtype=int)), arm.n))
+        zeros = np.zeros((int(np.prod(batch, dtype=int)), size))
         return lambda t, q, qd: zeros
     if not callable(torque):
-        tau = joint_array(arm, torque, "torque")
+        tau = check(torque, "torque")
         try:
-            tau = kernel_array(np.broadcast_to(tau, shape).reshape(-1, arm.n))
+            tau = kernel_array(np.broadcast_to(tau, shape).reshape(-1, size))
         except ValueError:
             raise StateError(
                 f"torque has shape {np.shape(torque)}; it does not broadcast to the initial "
@@ -155,10 +170,10 @@ def _torque_function(arm: Arm, torque, batch: tuple[int, ...]) -> Callable:
         return lambda t, q, qd: tau
 
     def evaluate(t, q, qd):
-        value = torque(t, q.reshape(shape), qd.reshape(shape))
-        tau = joint_array(arm, value, f"torque({t!r}, q, qd)")
+        value = torque(t, q.reshape(batch + q.shape[-1:]), qd.reshape(shape))
+        tau = check(value, f"torque({t!r}, q, qd)")
         try:
-            return kernel_array(np.broadcast_to(tau, shape).reshape(-1, arm.n))
+            return kernel_array(np.broadcast_to(tau, shape).reshape(-1, size))
         except ValueError:
             raise StateError(
                 f"torque({t!r}, q, qd) returned shape {tau.shape}; expected {shape}"
@@ -214,20 +229,25 @@ def simulate(
     ...                    t_end=0.1, dt=0.01)
     >>> res.q.shape, float(abs(res.q).max()) < 1e-12  # held in static equilibrium
     ((11, 6), True)
+
+    A :class:`zrp.Robot` goes to :func:`zrp.tree_simulate.simulate_tree`: q0 ``(..., nq)``,
+    qd0 and the forces ``(..., nv)``, a floating base's quaternion integrated on the unit
+    sphere.
     """
+    if isinstance(arm, Robot):
+        from .tree_simulate import simulate_tree
+
+        return simulate_tree(arm, q0, qd0, torque, t_end, dt, method, gravity=gravity,
+                             progress=progress)
     if method not in METHODS:
         raise StateError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
     steps = step_count(t_end, dt)
     t_end = float(t_end)
-    h = t_end / steps
     q0 = joint_array(arm, q0, "q0")
     qd0 = joint_array(arm, qd0, "qd0")
     batch, (q_start, qd_start) = broadcast(q0, qd0)
     count, n = q_start.shape
-    g = np.asarray(arm.gravity if gravity is None else vector_array(gravity, "gravity"), float)
-    if g.ndim != 1:
-        raise StateError(f"gravity has shape {g.shape}; expected (3,)")
-    g = kernel_array(g.reshape(1, 3))
+    g = gravity_row(arm.gravity if gravity is None else gravity)
     tau_of = _torque_function(arm, torque, batch)
     no_wrench = np.zeros((0, 6))
     t = np.linspace(0.0, t_end, steps + 1)
@@ -241,9 +261,44 @@ def simulate(
         return forward_dynamics_rows(arm, q, qd, tau_of(time, q, qd), g, no_wrench, batch,
                                      method="auto")
 
-    Q = np.empty((steps + 1, count, n))
-    QD = np.empty((steps + 1, count, n))
-    QDD = np.empty((steps + 1, count, n))
+    Q, QD, QDD = integrate(accel, q_start, qd_start, t, method, EUCLIDEAN, progress)
+    shape = (steps + 1,) + batch + (n,)
+    return SimulationResult(t=t, q=Q.reshape(shape), qd=QD.reshape(shape),
+                            qdd=QDD.reshape(shape))
+
+
+class Geometry:
+    """How positions move with velocities: Euclidean for an arm (q + h qd); a floating
+    base's orientation lives on the unit sphere (see :mod:`zrp.tree_simulate`)."""
+
+    @staticmethod
+    def retract(q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """q moved by the tangent vector xi (q + xi)."""
+        return q + xi
+
+    @staticmethod
+    def tangent(q: np.ndarray, v: np.ndarray, xi: np.ndarray | None) -> np.ndarray:
+        """The rate of the chart coordinates xi (q = q0 moved by xi) of velocity v: v."""
+        return v
+
+    @staticmethod
+    def difference(q0: np.ndarray, q1: np.ndarray) -> np.ndarray | None:
+        """xi with q1 = q0 moved by xi (None: not needed, :meth:`tangent` ignores it)."""
+        return None
+
+
+EUCLIDEAN = Geometry()
+
+
+def integrate(accel, q_start: np.ndarray, qd_start: np.ndarray, t: np.ndarray, method: str,
+              geometry: Geometry, progress: bool):
+    """Q, QD, QDD ``(steps + 1, N, ...)`` from the initial state, RK4 or ABM4 steps of the
+    equal length t[1] - t[0] (the samples t), positions moved as ``geometry`` says."""
+    steps = t.shape[0] - 1
+    h = t[1] - t[0]
+    Q = np.empty((steps + 1,) + q_start.shape)
+    QD = np.empty((steps + 1,) + qd_start.shape)
+    QDD = np.empty((steps + 1,) + qd_start.shape)
     Q[0] = q_start
     QD[0] = qd_start
     QDD[0] = accel(0.0, Q[0], QD[0])
@@ -258,49 +313,63 @@ def simulate(
     try:
         for k in range(steps):
             if method == "rk4" or k < 3:
-                _rk4_step(accel, t[k], t[k + 1], h, Q, QD, QDD, k)
+                _rk4_step(accel, t[k], t[k + 1], h, Q, QD, QDD, k, geometry)
             else:
-                _abm4_step(accel, t[k + 1], h, Q, QD, QDD, k)
+                _abm4_step(accel, t[k + 1], h, Q, QD, QDD, k, geometry)
             if bar is not None and (k + 1) % every == 0:
                 bar.update(every)
     finally:
         if bar is not None:
             bar.close()
-    shape = (steps + 1,) + batch + (n,)
-    return SimulationResult(t=t, q=Q.reshape(shape), qd=QD.reshape(shape),
-                            qdd=QDD.reshape(shape))
+    return Q, QD, QDD
 
 
-def _rk4_step(accel, t, t_next, h, Q, QD, QDD, k) -> None:
+def _rk4_step(accel, t, t_next, h, Q, QD, QDD, k, geometry=EUCLIDEAN) -> None:
     """Classic RK4 from sample k (time t) to k+1 (time t_next = t + h); QDD[k] = f(t, y_k)
-    is the first stage."""
+    is the first stage. Positions are stepped in the chart around Q[k] (Munthe-Kaas: each
+    stage's velocity turned into the rate of the chart coordinates by ``geometry``), which
+    for an arm is q + h qd itself."""
     q, qd, a1 = Q[k], QD[k], QDD[k]
     half = 0.5 * h
+    move, rate = geometry.retract, geometry.tangent
     # stages of y' = (qd, qdd(t, q, qd))
-    q2, qd2 = q + half * qd, qd + half * a1
+    f1 = rate(q, qd, None)
+    x2 = half * f1
+    q2, qd2 = move(q, x2), qd + half * a1
     a2 = accel(t + half, q2, qd2)
-    q3, qd3 = q + half * qd2, qd + half * a2
+    f2 = rate(q, qd2, x2)
+    x3 = half * f2
+    q3, qd3 = move(q, x3), qd + half * a2
     a3 = accel(t + half, q3, qd3)
-    q4, qd4 = q + h * qd3, qd + h * a3
+    f3 = rate(q, qd3, x3)
+    x4 = h * f3
+    q4, qd4 = move(q, x4), qd + h * a3
     a4 = accel(t_next, q4, qd4)
+    f4 = rate(q, qd4, x4)
     sixth = h / 6.0
-    Q[k + 1] = q + sixth * (qd + 2.0 * (qd2 + qd3) + qd4)
+    Q[k + 1] = move(q, sixth * (f1 + 2.0 * (f2 + f3) + f4))
     QD[k + 1] = qd + sixth * (a1 + 2.0 * (a2 + a3) + a4)
     QDD[k + 1] = accel(t_next, Q[k + 1], QD[k + 1])
 
 
-def _abm4_step(accel, t_next, h, Q, QD, QDD, k) -> None:
-    """One Adams-Bashforth-Moulton PECE step from sample k (k >= 3) to k+1."""
+def _abm4_step(accel, t_next, h, Q, QD, QDD, k, geometry=EUCLIDEAN) -> None:
+    """One Adams-Bashforth-Moulton PECE step from sample k (k >= 3) to k+1, positions in the
+    chart around Q[k] (the past velocities as rates of its coordinates)."""
     w = h / 24.0
     b0, b1, b2, b3 = _AB4
     c0, c1, c2, c3 = _AM4
+    move, rate, diff = geometry.retract, geometry.tangent, geometry.difference
+    q = Q[k]
+    f0, f1, f2, f3 = (rate(q, QD[k - i], None if i == 0 else diff(q, Q[k - i]))
+                      for i in range(4))
     # predict: y_{k+1} = y_k + h/24 (55 f_k - 59 f_{k-1} + 37 f_{k-2} - 9 f_{k-3})
-    qp = Q[k] + w * (b0 * QD[k] + b1 * QD[k - 1] + b2 * QD[k - 2] + b3 * QD[k - 3])
+    xp = w * (b0 * f0 + b1 * f1 + b2 * f2 + b3 * f3)
+    qp = move(q, xp)
     qdp = QD[k] + w * (b0 * QDD[k] + b1 * QDD[k - 1] + b2 * QDD[k - 2] + b3 * QDD[k - 3])
     # evaluate
     ap = accel(t_next, qp, qdp)
     # correct: y_{k+1} = y_k + h/24 (9 f*_{k+1} + 19 f_k - 5 f_{k-1} + f_{k-2})
-    Q[k + 1] = Q[k] + w * (c0 * qdp + c1 * QD[k] + c2 * QD[k - 1] + c3 * QD[k - 2])
+    Q[k + 1] = move(q, w * (c0 * rate(q, qdp, xp) + c1 * f0 + c2 * f1 + c3 * f2))
     QD[k + 1] = QD[k] + w * (c0 * ap + c1 * QDD[k] + c2 * QDD[k - 1] + c3 * QDD[k - 2])
     # evaluate
     QDD[k + 1] = accel(t_next, Q[k + 1], QD[k + 1])
