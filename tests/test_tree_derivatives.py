@@ -211,3 +211,24 @@ def test_bad_arguments_are_named():
     massless = robot.replace(mass=np.zeros(6), inertia=np.zeros((6, 3, 3)))
     with pytest.raises(zrp.StateError, match="not positive definite"):
         zrp.forward_dynamics_derivatives(massless, q, np.zeros(12), np.zeros(12))
+
+
+SWEEP = settings(max_examples=300, derandomize=True, deadline=None)
+
+
+@pytest.mark.slow
+@SWEEP
+@given(st.data(), trees(max_joints=12, massless=True))
+def test_sweep_inverse_dynamics_derivatives_and_regressor(data, robot):
+    test_inverse_dynamics_derivatives_equal_pinocchio.hypothesis.inner_test(data, robot)
+    test_regressor_equals_pinocchio_and_gives_inverse_dynamics.hypothesis.inner_test(data,
+                                                                                     robot)
+
+
+@pytest.mark.slow
+@SWEEP
+@given(st.data(), trees(max_joints=12))
+def test_sweep_forward_dynamics_derivatives(data, robot):
+    test_forward_dynamics_derivatives_equal_pinocchio.hypothesis.inner_test(data, robot)
+    test_forward_dynamics_derivatives_equal_mujoco_finite_differences.hypothesis.inner_test(
+        data, robot)

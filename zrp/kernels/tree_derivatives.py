@@ -359,6 +359,34 @@ def id_derivatives_batch(floats, ints, q, qd, qdd, g, dq, dv, start, stop):
 
 
 @kernel
+def ltdl_solve_columns(H, lam, B):
+    """Solve L^T D L X = B in place for every column of B at once, with
+    :func:`zrp.kernels.tree_dynamics.ltdl`'s factor: the substitutions of
+    :func:`~zrp.kernels.tree_dynamics.ltdl_solve` as operations on whole rows of B, so the
+    columns, which are independent, run side by side."""
+    n = H.shape[0]
+    m = B.shape[1]
+    for i in range(n - 1, -1, -1):
+        j = lam[i]
+        while j >= 0:
+            h = H[i, j]
+            for c in range(m):
+                B[j, c] -= h * B[i, c]
+            j = lam[j]
+    for i in range(n):
+        d = H[i, i]
+        for c in range(m):
+            B[i, c] /= d
+    for i in range(n):
+        j = lam[i]
+        while j >= 0:
+            h = H[i, j]
+            for c in range(m):
+                B[i, c] -= h * B[j, c]
+            j = lam[j]
+
+
+@kernel
 def fd_derivatives_batch(floats, ints, q, qd, tau, g, dq, dv, dtau, start, stop):
     """d qdd / d q, d qdd / d v and d qdd / d tau = H^-1 for the states start..stop-1: qdd =
     H^-1 (tau - (C + g)) by the paper's method (H by composite rigid bodies, C + g by the
@@ -376,7 +404,6 @@ def fd_derivatives_batch(floats, ints, q, qd, tau, g, dq, dv, dtau, start, stop)
     bias = np.empty(nv)
     qdd = np.empty(nv)
     H = np.empty((nv, nv))
-    col = np.empty(nv)
     for i in range(start, stop):
         gi = row(g, i)
         rnea_state(floats, ints, q[i], qd[i], zero, gi, bias, ws)
@@ -390,22 +417,17 @@ def fd_derivatives_batch(floats, ints, q, qd, tau, g, dq, dv, dtau, start, stop)
         dq[i] = 0.0
         dv[i] = 0.0
         id_derivatives_state(floats, ints, q[i], qd[i], qdd, gi, dq[i], dv[i], ws, dw)
-        for c_ in range(nv):
-            for r in range(nv):
-                col[r] = -dq[i, r, c_]
-            ltdl_solve(H, lam, col)
-            for r in range(nv):
-                dq[i, r, c_] = col[r]
-            for r in range(nv):
-                col[r] = -dv[i, r, c_]
-            ltdl_solve(H, lam, col)
-            for r in range(nv):
-                dv[i, r, c_] = col[r]
-            for r in range(nv):
-                col[r] = 1.0 if r == c_ else 0.0
-            ltdl_solve(H, lam, col)
-            for r in range(nv):
-                dtau[i, r, c_] = col[r]
+        D = dq[i]
+        E = dv[i]
+        T = dtau[i]
+        for r in range(nv):
+            for c_ in range(nv):
+                D[r, c_] = -D[r, c_]
+                E[r, c_] = -E[r, c_]
+                T[r, c_] = 1.0 if r == c_ else 0.0
+        ltdl_solve_columns(H, lam, D)
+        ltdl_solve_columns(H, lam, E)
+        ltdl_solve_columns(H, lam, T)
     return -1
 
 
