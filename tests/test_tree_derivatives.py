@@ -160,12 +160,14 @@ def test_regressor_equals_pinocchio_and_gives_inverse_dynamics(data, robot):
     qp, vp, ap = E.to_pinocchio(robot, q, v, a)
     pdata = model.createData()
     Yp = np.array(pin.computeJointTorqueRegressor(model, pdata, qp, vp, ap))
-    close(Y, E.regressor_from_pinocchio(robot, q, Yp), PIN_RTOL)
+    # where the motion gives Y no entries but round-off: the scale of its accelerations
+    floor = np.array(1.0 + np.abs(v).max() ** 2 + np.abs(a).max() + np.abs(robot.gravity).max())
+    close(Y, E.regressor_from_pinocchio(robot, q, Yp), PIN_RTOL, floor)
     # Pinocchio's own parameters of the same links
     pins = [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
     close(pi.ravel(), np.concatenate(pins), 1e-13)
     tau = trees_api.inverse_dynamics(robot, q, v, a)
-    close(Y @ pi.ravel(), tau, 1e-13, Y * np.abs(pi.ravel()))
+    close(Y @ pi.ravel(), tau, 1e-13, Y * np.abs(pi.ravel()), floor * np.abs(pi).max())
 
 
 @settings(max_examples=5, derandomize=True, deadline=None)
