@@ -210,6 +210,14 @@ def test_bad_arguments_are_named():
     with pytest.raises(zrp.StateError, match="hand_wrench"):
         zrp.inverse_dynamics_derivatives(robot, q, np.zeros(12), np.zeros(12),
                                          hand_wrench=np.zeros(6))
+    # the single-state path refuses them in compiled code, the checked path names them
+    bad = q.copy()
+    bad[8] = np.nan
+    with pytest.raises(zrp.StateError, match="q: NaN"):
+        zrp.forward_dynamics_derivatives(robot, bad, np.zeros(12), np.zeros(12))
+    bad[3:] = 0.0
+    with pytest.raises(zrp.StateError, match="quaternion"):
+        zrp.inverse_dynamics_derivatives(robot, bad, np.zeros(12), np.zeros(12))
     massless = robot.replace(mass=np.zeros(6), inertia=np.zeros((6, 3, 3)))
     with pytest.raises(zrp.StateError, match="not positive definite"):
         zrp.forward_dynamics_derivatives(massless, q, np.zeros(12), np.zeros(12))

@@ -28,12 +28,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import run_batch
+from ._jit import are_states, run_batch
+from .arm import MAX_MAGNITUDE
 from .errors import StateError
-from .kernels.tree_derivatives import fd_derivatives_batch, id_derivatives_batch, regressor_batch
+from .kernels.tree_derivatives import (
+    derivatives_one,
+    fd_derivatives_batch,
+    id_derivatives_batch,
+    regressor_batch,
+)
 from .kernels.tree_model import packed
 from .robot import Robot
 from .trees import _states
+
+#: placeholder for the H^-1 output of a single-state inverse-dynamics call
+_NO_SQUARE = np.empty((0, 0))
 
 
 def inverse_dynamics_derivatives(robot: Robot, q, v, a, *, gravity=None
@@ -58,11 +67,19 @@ def inverse_dynamics_derivatives(robot: Robot, q, v, a, *, gravity=None
     the module docstring: ``dtau_dq = Tf (dtau_dq_pin T + dtau_dv_pin dV + M_pin dA)`` and
     ``dtau_dv = Tf (dtau_dv_pin V + M_pin dA/dv)`` plus the rotation of the base force, with
     Tf = diag(R, 1) and V, A the velocity and acceleration maps.
+
+    Single states: when q, v and a are each a C-contiguous float64 array ``(nq,)``, ``(nv,)``
+    and gravity is left out, one compiled call checks and computes them (bad values take the
+    checked path and give its errors).
     """
-    batch, (q, v, a), g = _states(robot, (q, "q", robot.nq), (v, "v", robot.nv),
-                                  (a, "a", robot.nv), gravity=gravity)
     floats, ints = packed(robot)
     nv = robot.nv
+    if gravity is None and are_states(q, v, a):
+        dq, dv = np.empty((nv, nv)), np.empty((nv, nv))
+        if derivatives_one(floats, ints, q, v, a, MAX_MAGNITUDE, False, dq, dv, _NO_SQUARE):
+            return dq, dv
+    batch, (q, v, a), g = _states(robot, (q, "q", robot.nq), (v, "v", robot.nv),
+                                  (a, "a", robot.nv), gravity=gravity)
     dq = np.empty((len(q), nv, nv))
     dv = np.empty((len(q), nv, nv))
     run_batch(id_derivatives_batch, (floats, ints, q, v, a, g, dq, dv), len(q))
@@ -88,11 +105,17 @@ def forward_dynamics_derivatives(robot: Robot, q, v, tau, *, gravity=None
     Raises:
         StateError: wrong shapes, NaN or inf, or H not positive definite (a massless
             subtree that can move).
+
+    Single states: as for :func:`inverse_dynamics_derivatives`, one compiled call.
     """
-    batch, (q, v, tau), g = _states(robot, (q, "q", robot.nq), (v, "v", robot.nv),
-                                    (tau, "tau", robot.nv), gravity=gravity)
     floats, ints = packed(robot)
     nv = robot.nv
+    if gravity is None and are_states(q, v, tau):
+        one = np.empty((nv, nv)), np.empty((nv, nv)), np.empty((nv, nv))
+        if derivatives_one(floats, ints, q, v, tau, MAX_MAGNITUDE, True, *one):
+            return one
+    batch, (q, v, tau), g = _states(robot, (q, "q", robot.nq), (v, "v", robot.nv),
+                                    (tau, "tau", robot.nv), gravity=gravity)
     out = [np.empty((len(q), nv, nv)) for _ in range(3)]
     failed = run_batch(fd_derivatives_batch, (floats, ints, q, v, tau, g, *out), len(q))
     if failed >= 0:

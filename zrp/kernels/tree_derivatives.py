@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import kernel, row
+from .._jit import all_finite, in_range, kernel, row
 from ..derivatives import velocity_block
 from ..regressor import _link_block
 from ..spatial import cross, dot, rotate
@@ -387,48 +387,101 @@ def ltdl_solve_columns(H, lam, B):
 
 
 @kernel
+def fd_derivatives_state(floats, ints, q, qd, tau, g, dq, dv, dtau, ws, dw, comp, lam, H, zero,
+                         bias, qdd):
+    """d qdd / d q, d qdd / d v and d qdd / d tau = H^-1 of one state: qdd = H^-1 (tau - (C +
+    g)) by the paper's method (H by composite rigid bodies, C + g by the inverse dynamics at
+    qdd = 0, H = L^T D L with the tree's sparsity), then eq 39 differentiated, H d qdd +
+    d tau_ID = d tau: d qdd / d x = -H^-1 d tau_ID / d x at that qdd, all columns solved with
+    the one factorisation. Returns False if H is not positive definite."""
+    nv = qd.shape[0]
+    rnea_state(floats, ints, q, qd, zero, g, bias, ws)
+    H[:, :] = 0.0
+    crba_state(floats, ints, q, H, ws, comp[0], comp[1], comp[2])
+    if not ltdl(H, lam):
+        return False
+    for r in range(nv):
+        qdd[r] = tau[r] - bias[r]
+    ltdl_solve(H, lam, qdd)
+    dq[:, :] = 0.0
+    dv[:, :] = 0.0
+    id_derivatives_state(floats, ints, q, qd, qdd, g, dq, dv, ws, dw)
+    for r in range(nv):
+        for c_ in range(nv):
+            dq[r, c_] = -dq[r, c_]
+            dv[r, c_] = -dv[r, c_]
+            dtau[r, c_] = 1.0 if r == c_ else 0.0
+    ltdl_solve_columns(H, lam, dq)
+    ltdl_solve_columns(H, lam, dv)
+    ltdl_solve_columns(H, lam, dtau)
+    return True
+
+
+@kernel
+def fd_workspace(ints, nv):
+    """The work arrays of :func:`fd_derivatives_state` after ``ws`` and ``dw``: composites,
+    the parent of each dof, H, a zero acceleration, the bias forces and qdd."""
+    n = (ints.shape[0] - 1) // 2
+    return (composites(n), dof_parents(ints), np.empty((nv, nv)), np.zeros(nv), np.empty(nv),
+            np.empty(nv))
+
+
+@kernel
 def fd_derivatives_batch(floats, ints, q, qd, tau, g, dq, dv, dtau, start, stop):
-    """d qdd / d q, d qdd / d v and d qdd / d tau = H^-1 for the states start..stop-1: qdd =
-    H^-1 (tau - (C + g)) by the paper's method (H by composite rigid bodies, C + g by the
-    inverse dynamics at qdd = 0, H = L^T D L with the tree's sparsity), then eq 39
-    differentiated, H d qdd + d tau_ID = d tau: d qdd / d x = -H^-1 d tau_ID / d x at that
-    qdd, each column solved with the one factorisation. Returns the first state whose H is
-    not positive definite, or -1."""
+    """:func:`fd_derivatives_state` over the states start..stop-1. Returns the first state
+    whose H is not positive definite, or -1."""
     n = (ints.shape[0] - 1) // 2
     nv = qd.shape[1]
     ws = workspace(n)
     dw = derivative_workspace(n, nv)
-    CM, CH, CI = composites(n)
-    lam = dof_parents(ints)
-    zero = np.zeros(nv)
-    bias = np.empty(nv)
-    qdd = np.empty(nv)
-    H = np.empty((nv, nv))
+    comp, lam, H, zero, bias, qdd = fd_workspace(ints, nv)
     for i in range(start, stop):
-        gi = row(g, i)
-        rnea_state(floats, ints, q[i], qd[i], zero, gi, bias, ws)
-        H[:, :] = 0.0
-        crba_state(floats, ints, q[i], H, ws, CM, CH, CI)
-        if not ltdl(H, lam):
+        if not fd_derivatives_state(floats, ints, q[i], qd[i], tau[i], row(g, i), dq[i], dv[i],
+                                    dtau[i], ws, dw, comp, lam, H, zero, bias, qdd):
             return i
-        for r in range(nv):
-            qdd[r] = tau[i, r] - bias[r]
-        ltdl_solve(H, lam, qdd)
-        dq[i] = 0.0
-        dv[i] = 0.0
-        id_derivatives_state(floats, ints, q[i], qd[i], qdd, gi, dq[i], dv[i], ws, dw)
-        D = dq[i]
-        E = dv[i]
-        T = dtau[i]
-        for r in range(nv):
-            for c_ in range(nv):
-                D[r, c_] = -D[r, c_]
-                E[r, c_] = -E[r, c_]
-                T[r, c_] = 1.0 if r == c_ else 0.0
-        ltdl_solve_columns(H, lam, D)
-        ltdl_solve_columns(H, lam, E)
-        ltdl_solve_columns(H, lam, T)
     return -1
+
+
+@kernel
+def state_in_range(floats, ints, q, v, x, limit):
+    """Whether one state (q, v and a or tau, 1-D) has the robot's sizes, every value within
+    ``limit`` in magnitude (False for NaN) and, for a floating base, a non-zero quaternion:
+    the checks of :func:`zrp.trees.coordinates`, in compiled code."""
+    n = (ints.shape[0] - 1) // 2
+    floating = ints[ints.shape[0] - 1] != 0
+    nv = n + 6 * floating
+    if q.shape[0] != n + 7 * floating or v.shape[0] != nv or x.shape[0] != nv:
+        return False
+    if not (in_range(q, limit) and in_range(v, limit) and in_range(x, limit)):
+        return False
+    return not floating or q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6] > 1e-24
+
+
+@kernel
+def derivatives_one(floats, ints, q, v, x, limit, forward, dq, dv, dtau):
+    """The derivatives of one state with the robot's gravity: inverse dynamics (``forward``
+    false, x = a) or forward dynamics (x = tau; ``dtau`` gets H^-1). Returns False, with
+    nothing promised about the outputs, when an input or a result is not finite or H is not
+    positive definite: the caller then takes the checked path, which says what is wrong."""
+    if not state_in_range(floats, ints, q, v, x, limit):
+        return False
+    n = (ints.shape[0] - 1) // 2
+    nv = v.shape[0]
+    g = unpack(floats, ints)[9]
+    ws = workspace(n)
+    dw = derivative_workspace(n, nv)
+    if forward:
+        comp, lam, H, zero, bias, qdd = fd_workspace(ints, nv)
+        if not fd_derivatives_state(floats, ints, q, v, x, g, dq, dv, dtau, ws, dw, comp, lam,
+                                    H, zero, bias, qdd):
+            return False
+        if not all_finite(dtau.ravel()):
+            return False
+    else:
+        dq[:, :] = 0.0
+        dv[:, :] = 0.0
+        id_derivatives_state(floats, ints, q, v, x, g, dq, dv, ws, dw)
+    return all_finite(dq.ravel()) and all_finite(dv.ravel())
 
 
 # ------------------------------------------------------------------------------------------
