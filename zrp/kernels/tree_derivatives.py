@@ -82,8 +82,10 @@ from .tree_model import unpack, workspace
 
 
 @kernel
-def dot6(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
+def dot6(A, i, B, j):
+    """Row i of A . row j of B, 6-vectors (indexed in place: no views in the pair loops)."""
+    return (A[i, 0] * B[j, 0] + A[i, 1] * B[j, 1] + A[i, 2] * B[j, 2] + A[i, 3] * B[j, 3]
+            + A[i, 4] * B[j, 4] + A[i, 5] * B[j, 5])
 
 
 @kernel
@@ -323,7 +325,7 @@ def id_derivatives_state(floats, ints, q, qd, qdd, g, dq, dv, ws, dw):
 @kernel
 def composite_q(Rr, Cw, Eta, Psb, k, r):
     """S_k . (IC_k eta_r - C_k psibar_r): d tau_k / d q_r for k moved by q_r."""
-    return dot6(Rr[k], Eta[r]) - dot(Cw[k, 0], Cw[k, 1], Cw[k, 2], Psb[r, 0], Psb[r, 1],
+    return dot6(Rr, k, Eta, r) - dot(Cw[k, 0], Cw[k, 1], Cw[k, 2], Psb[r, 0], Psb[r, 1],
                                      Psb[r, 2])
 
 
@@ -331,7 +333,7 @@ def composite_q(Rr, Cw, Eta, Psb, k, r):
 def composite_v(Rr, Cw, S, Psb, Psi, k, r):
     """S_k . (C_k S_r - IC_k (psibar_r + psi_r)): d tau_k / d v_r for k moved by q_r."""
     return (dot(Cw[k, 0], Cw[k, 1], Cw[k, 2], S[r, 0], S[r, 1], S[r, 2])
-            - dot6(Rr[k], Psb[r]) - dot6(Rr[k], Psi[r]))
+            - dot6(Rr, k, Psb, r) - dot6(Rr, k, Psi, r))
 
 
 @kernel
@@ -341,8 +343,8 @@ def below(S, Psb, Psi, Eta, Rr, Cw, Phi, Ps, k, ok, r, dq, dv):
     dq[ok, r] = composite_q(Rr, Cw, Eta, Psb, ok, r)
     dv[ok, r] = composite_v(Rr, Cw, S, Psb, Psi, ok, r)
     if r != ok:
-        dq[r, ok] = dot6(S[r], Phi[k])
-        dv[r, ok] = dot6(S[r], Ps[k])
+        dq[r, ok] = dot6(S, r, Phi, k)
+        dv[r, ok] = dot6(S, r, Ps, k)
 
 
 @kernel
