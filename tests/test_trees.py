@@ -54,7 +54,7 @@ def mujoco_state(m, robot, q, v, a=None):
 
 
 #: MuJoCo refuses a moving body without mass; massless links are compared with Pinocchio
-MUJOCO_TREES = trees(max_joints=7, massless=False)
+MUJOCO_TREES = trees(max_joints=7)
 
 
 @SETTINGS
@@ -84,7 +84,7 @@ def test_dynamics_equal_mujoco(robot, seed):
 
 
 @SETTINGS
-@given(trees(max_joints=7), st.integers(0, 2**31))
+@given(trees(max_joints=7, massless=True), st.integers(0, 2**31))
 def test_dynamics_equal_pinocchio(robot, seed):
     model = te.pinocchio_model(robot)
     data = model.createData()
@@ -106,8 +106,20 @@ def test_dynamics_equal_pinocchio(robot, seed):
         R = te.quat_matrix(q[3:7])
         ap_fd = ap_fd.copy()
         ap_fd[:3] = R @ (ap_fd[:3] + np.cross(vp[3:6], vp[:3]))
-    close(ap_fd, a, 1e-8)
-    close(zrp.forward_dynamics(robot, q, v, tau), ap_fd, RTOL_FD)
+    # accelerations to the conditioning of H (two massless links turning about one axis make
+    # it singular: then Pinocchio divides by zero and zrp says H is not positive definite)
+    cond = np.linalg.cond(H)
+    if not cond < 1e12:
+        try:
+            qdd = zrp.forward_dynamics(robot, q, v, tau)
+        except StateError as exc:
+            assert "not positive definite" in str(exc)
+        else:  # nearly singular: the equations of motion still hold, with Pinocchio's H
+            Hz = te.matrix_from_pinocchio(robot, q, H)
+            close(Hz @ qdd + zrp.bias_forces(robot, q, v), tau, 1e-6)
+        return
+    close(ap_fd, a, max(1e-8, 1e-14 * cond))
+    close(zrp.forward_dynamics(robot, q, v, tau), ap_fd, max(RTOL_FD, 1e-14 * cond))
 
 
 @SETTINGS

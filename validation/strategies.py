@@ -133,18 +133,21 @@ def arms(
     )
 
 
+# -- kinematic trees -------------------------------------------------------------------------
+
+
 @st.composite
 def parent_arrays(draw, n: int) -> list[int]:
-    """Parents of n joints in depth-first order: each joint hangs from a joint on the path
-    from the base to the joint before it (-1: the base), so the order is MuJoCo's and
-    Pinocchio's."""
-    parents = [-1]
-    for j in range(1, n):
+    """Parents of n joints in depth-first order: each joint hangs from the joint before it or
+    from one of that joint's ancestors (-1: the base), so MuJoCo's and Pinocchio's joint
+    orders are the robot's."""
+    parents: list[int] = []
+    for j in range(n):
         path = [j - 1]
         while path[-1] >= 0:
             path.append(parents[path[-1]])
         parents.append(draw(st.sampled_from(path)))
-    return parents[:n]
+    return parents
 
 
 @st.composite
@@ -154,43 +157,59 @@ def trees(
     max_joints: int = 8,
     joint_types: str = "RP",
     floating: bool | None = None,
-    massless: bool = True,
+    massless: bool = False,
     gravity: bool | None = None,
 ) -> Robot:
-    """A random physically valid SI robot: a branching tree, fixed or floating base.
+    """A random physically valid SI :class:`zrp.Robot`: a tree in depth-first order
+    (:func:`parent_arrays`), branching anywhere, fixed or floating base, a tool frame on the
+    last link.
 
     Args:
         min_joints, max_joints: number of joints (the floating base not counted).
         joint_types: "R", "P" or "RP" (mixed).
-        floating: the base floats (True), is fixed (False), or either (None).
-        massless: whether some links (never all, and never the base of a floating robot) may
-            be massless, as virtual links between joints are in real files.
-        gravity: as in :func:`arms`.
+        floating: a free base (True), a fixed one (False), or either (None).
+        massless: whether some links may have no mass and no inertia, as virtual links
+            between joints have in real files (never a leaf's, so that H stays positive
+            definite; MuJoCo refuses a massless body with a joint: leave it False for
+            comparisons with MuJoCo).
+        gravity: True for standard gravity in a random direction, False for none, None for
+            either.
     """
     n = draw(st.integers(min_joints, max_joints))
     parents = draw(parent_arrays(n))
-    axes = np.array([draw(unit_vectors()) for _ in range(n)])
     vec = st.lists(st.floats(-0.5, 0.5, **_FINITE), min_size=3, max_size=3)
-    centres = np.array([draw(vec) for _ in range(n)])
-    com = centres + 0.5 * np.array([draw(vec) for _ in range(n)])
+    centres = np.zeros((n, 3))
+    for j, p in enumerate(parents):
+        centres[j] = (centres[p] if p >= 0 else 0.0) + np.array(draw(vec))
+    com = centres + np.array([draw(vec) for _ in range(n)])
+    # masses spanning three orders of magnitude: 10^U(-2, 1) kg
     mass = np.array([10.0 ** draw(st.floats(-2.0, 1.0, **_FINITE)) for _ in range(n)])
-    if massless and n > 1:
-        mass *= np.array([draw(st.sampled_from([1.0, 1.0, 1.0, 0.0])) for _ in range(n)])
+    if massless:
+        mass *= np.array([draw(st.sampled_from([0.0, 1.0, 1.0])) for _ in range(n)])
         for leaf in set(range(n)) - set(parents):  # every joint moves some mass: H > 0
             mass[leaf] = mass[leaf] or 1.0
-    inertia = np.array([draw(inertias(max(mass[j], 1e-300), 0.2)) if mass[j] else np.zeros((3, 3))
-                        for j in range(n)])
+    size = np.maximum(np.linalg.norm(com - centres, axis=1), 0.05)
+    inertia = np.array([draw(inertias(mass[j], size[j])) if mass[j] else np.zeros((3, 3))
+                        for j in range(n)]).reshape(n, 3, 3)
     prismatic = np.array([draw(st.sampled_from(sorted(joint_types))) == "P" for _ in range(n)])
-    is_floating = draw(st.booleans()) if floating is None else floating
-    base_mass = 10.0 ** draw(st.floats(-1.0, 1.0, **_FINITE))
     with_gravity = draw(st.booleans()) if gravity is None else gravity
     g = 9.80665 * draw(unit_vectors()) if with_gravity else np.zeros(3)
-    leaf = n - 1
-    tool = Frame("tool", f"link{leaf + 1}", np.array(draw(vec)), draw(rotations()))
+    base_mass = 10.0 ** draw(st.floats(-1.0, 1.0, **_FINITE))
+    tool = Frame("tool", f"link{n}", centres[-1] + np.array(draw(vec)), draw(rotations()))
     return Robot(
-        parents=parents, axes=axes, centres=centres, prismatic=prismatic, mass=mass, com=com,
-        inertia=inertia, joint_names=tuple(f"j{k + 1}" for k in range(n)),
-        base_mass=base_mass, base_com=np.array(draw(vec)) * 0.2,
-        base_inertia=draw(inertias(base_mass, 0.3)), floating=is_floating, frames=(tool,),
-        gravity=g, name=f"tree-{n}{''.join('P' if p else 'R' for p in prismatic)}",
+        parents=parents,
+        axes=np.array([draw(unit_vectors()) for _ in range(n)]),
+        centres=centres,
+        prismatic=prismatic,
+        mass=mass,
+        com=com,
+        inertia=inertia,
+        joint_names=tuple(f"j{k + 1}" for k in range(n)),
+        base_mass=base_mass,
+        base_com=np.array(draw(vec)) * 0.2,
+        base_inertia=draw(inertias(base_mass, 0.3)),
+        floating=draw(st.booleans()) if floating is None else floating,
+        frames=(tool,),
+        name=f"random-tree-{n}{''.join('P' if p else 'R' for p in prismatic)}",
+        gravity=g,
     )
