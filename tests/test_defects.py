@@ -191,16 +191,20 @@ def test_a_perturbed_file_is_named_from_the_model_read_back(tmp_path, capsys):
                                 f"mass: {arm.mass[2]:.10g} vs {mass[2]:.10g} kg")
 
 
-@pytest.mark.parametrize("engine", ["pinocchio", "mujoco", "drake"])
+@pytest.mark.parametrize("engine", ["pinocchio", "mujoco", "drake", "pybullet"])
 def test_a_changed_model_is_read_back_exactly(engine, tmp_path):
     """The model an engine holds, changed in the library after parsing (a link's mass set in
     its own data structure), is what its read-back says, to the digit."""
+    import zrp.converters
     from zrp.validation import registry
     from zrp.validation.causes import model_causes
     from zrp.validation.run import build_engines, load_model
 
     path = tmp_path / "ur5e_like.xml"
     path.write_text(ROOT_POSE.replace('pos="0.1 0.2 0.3" quat="1 0 0 1"', ""))
+    if engine == "pybullet":  # it reads URDF
+        zrp.converters.save_model(load_model(path).arm, path.with_suffix(".urdf"))
+        path = path.with_suffix(".urdf")
     model = load_model(path)
     (built,) = build_engines(model, registry.select([engine]))
     e = built.engine
@@ -208,6 +212,13 @@ def test_a_changed_model_is_read_back_exactly(engine, tmp_path):
         e.pin_model.inertias[2].mass = 9.5
     elif engine == "mujoco":
         e.mj_model.body_mass[3] = 9.5
+    elif engine == "pybullet":
+        import pybullet as pb
+
+        link = next(k for k in range(pb.getNumJoints(e.body, physicsClientId=e.client))
+                    if pb.getJointInfo(e.body, k, physicsClientId=e.client)[1].decode()
+                    == "shoulder_lift_joint")
+        pb.changeDynamics(e.body, link, mass=9.5, physicsClientId=e.client)
     else:
         from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
@@ -232,3 +243,33 @@ def test_readme_lists_every_known_defect_with_its_test():
         assert defect.reference in row and f"`{defect.test}`" in row
         test = defect.test.split("::")[1]
         assert f"def {test}(" in (ROOT / defect.test.split("::")[0]).read_text()
+
+
+def test_a_cause_is_printed_only_under_what_it_can_move(tmp_path, capsys):
+    """The MJCF of an arm with damping 200 on every joint (which no engine computes with) and
+    a tool frame 1 cm off: every torque agrees and the hand pose disagrees, so the tool frame
+    is named and the damping is not (it cannot move a hand pose)."""
+    import zrp.converters
+    from zrp.converters.robots import load_robot
+
+    arm = load_robot("ur5")
+    zrp.converters.save_model(arm, tmp_path / "a.urdf")
+    d = arm.d.copy()
+    d[-1] += [0.0, 0.01, 0.0]
+    zrp.converters.save_model(arm.replace(d=d), tmp_path / "b.xml")
+    text = (tmp_path / "b.xml").read_text()
+    (tmp_path / "b.xml").write_text(text.replace('damping="0"', 'damping="200"', 1))
+    rc = main(["validate", str(tmp_path / "a.urdf"), str(tmp_path / "b.xml"), "--states", "16",
+               "--no-progress", "--engines", "zrp,pinocchio,mujoco", "--report",
+               str(tmp_path / "report")])
+    causes = [x for x in capsys.readouterr().out.splitlines() if x.startswith("cause: ")]
+    run = json.loads((tmp_path / "report" / "run.json").read_text())
+    failed = {c["quantity"] for c in run["comparisons"] if not c["passed"]}
+    assert rc == 1 and failed == {"hand_pose", "hand_jacobian"}, failed
+    assert any(": arm: tool frame: " in c for c in causes), causes
+    assert not any("damping" in c or "not found" in c for c in causes), causes
+    # zrp diff does list the damping: the run leaves it out because it moves no hand pose
+    from zrp.diff import diff_files
+
+    said = diff_files(tmp_path / "a.urdf", tmp_path / "b.xml").differences
+    assert {d.quantity for d in said} == {"tool frame", "damping"}

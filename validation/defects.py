@@ -159,8 +159,8 @@ def _geom_mass(ctx: Context) -> str | None:
     if mine and mine[0] is not d:
         return ""  # said under the joint's first
     held = ", ".join(f"{x.quantity} {x.a} vs {x.b}" for x in mine or [d])
-    return (f"{d.where}: mass: " + "; ".join(said) + f" (the description's {held}): it ignores "
-            "a mesh geom's mass attribute and mesh-derived inertia")
+    return (f"{d.where}: mass: " + "; ".join(said) + f" (the file vs its model: {held}): it "
+            "ignores a mesh geom's mass attribute and mesh-derived inertia")
 
 
 

@@ -174,14 +174,25 @@ class PinocchioEngine:
         BODY, JOINT = pin.FrameType.BODY, pin.FrameType.JOINT
         bodies = [TreeBody("world", -1, np.eye(4), "Pinocchio's universe")]
         index = {0: 0}  # frame id -> body
+
+        def parent(u: int) -> int:
+            # a joint buildReducedModel locked is a fixed frame that is its own parent: it
+            # hangs from the nearest earlier body frame on the same joint (frames are made
+            # depth first)
+            up = m.frames[u].parentFrame
+            if up != u:
+                return up
+            return next((k for k in range(u - 1, 0, -1) if m.frames[k].type == BODY
+                         and m.frames[k].parentJoint == m.frames[u].parentJoint), 0)
+
         for f, fr in enumerate(m.frames):
             if f == 0 or fr.type != BODY:
                 continue
-            joints, up = [], fr.parentFrame
+            joints, up = [], parent(f)
             while up != 0 and m.frames[up].type != BODY:
                 if m.frames[up].type == JOINT:
                     joints.insert(0, m.frames[up].parentJoint)
-                up = m.frames[up].parentFrame
+                up = parent(up)
             tree_joints, parts = [], []
             for i in joints:
                 S = np.asarray(d.joints[i].S).reshape(6, -1)
@@ -201,9 +212,9 @@ class PinocchioEngine:
         tip_frame = None
         if hand.type != BODY:  # an MJCF site: an operational frame on its body
             tip_frame = frame(d.oMf[self.hand_frame].rotation, d.oMf[self.hand_frame].translation)
-            up = hand.parentFrame
+            up = parent(self.hand_frame)
             while up != 0 and m.frames[up].type != BODY:
-                up = m.frames[up].parentFrame
+                up = parent(up)
             hand = m.frames[up]
         return tree_arm(bodies, base=base_link, tip_body=hand.name, gravity=m.gravity.linear,
                         name=self.model or "arm", source=f"{self.name}'s model",

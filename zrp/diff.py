@@ -447,6 +447,8 @@ def _placement(pa: _Points, pb: _Points, reach: float, tolerance: float
     Ub = np.vstack([pb.axes[j0:], pb.hand_axial, pb.hand_transverse])
     ca, cb = A.mean(axis=0), B.mean(axis=0)
     H = (A - ca).T @ (B - cb) / reach**2 + Ua.T @ Ub
+    if not np.isfinite(H).all():
+        return None
     U, _, Vt = np.linalg.svd(H)
     R = Vt.T @ U.T
     if np.linalg.det(R) < 0:
