@@ -67,6 +67,13 @@ class ZrpEngine:
     def forward_dynamics_derivatives(self, q, qd, tau) -> tuple[np.ndarray, ...]:
         return forward_dynamics_derivatives(self.arm, q, qd, tau)
 
+    def read_back(self, base_link: str | None, tip_link: str):
+        """The model it computes on: the description's arm itself (so a cause is never looked
+        for in zrp's reading of a file, nor guessed from its torques)."""
+        from .readback import ReadBack
+
+        return ReadBack(self.arm, [])
+
 
 class ZrpPaperEngine(ZrpEngine):
     """The paper's direct dynamics on ``arm``: H and C + g from one outward pass (eqs 40-44)
