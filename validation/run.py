@@ -502,26 +502,59 @@ def _chunk_result(own: _Engines, job: _Job, start: int, chunk: StateSet,
         floors: each comparison's floor, fixed by the first chunk; None: this is the first.
         warm: one state through every quantity first, outside the timed calls.
     """
-    values, errors, elapsed, warned = {}, {}, {}, {}
+    names = [b.engine.name for b in own.built]
+    values: dict[str, dict] = {name: {} for name in names}
+    elapsed: dict[str, dict] = {name: {} for name in names}
+    errors = {}
     for b in own.built:
-        e = b.engine
-        if hasattr(e, "warnings"):  # this chunk's own, merged by the run in chunk order
-            e.warnings = []
+        if hasattr(b.engine, "warnings"):  # this chunk's own, merged by the run in chunk order
+            b.engine.warnings = []
         if warm:
-            _warm_up(e, chunk, b.spec.quantities)
-        elapsed[e.name] = {}
-        values[e.name], said = evaluate(e, chunk, b.spec.quantities, elapsed[e.name])
-        errors.update({(e.name, q): why for q, why in said.items()})
-        warned[e.name] = list(getattr(e, "warnings", ()))
-    accs, rel = [], []
-    for k, p in enumerate(own.pairs):
-        a, b = own.built[p.a].engine, own.built[p.b].engine
-        acc = Accumulator(p.quantity, a.name, b.name, model=p.model, tolerance=p.tolerance,
-                          seed=job.seed)
-        acc.floor = None if floors is None else floors[k]
-        rel.append(compare_chunk(acc, start, values[a.name], values[b.name], chunk,
-                                 arm_scale=own.scales[k]))
-        accs.append(acc)
+            _warm_up(b.engine, chunk, b.spec.quantities)
+    # quantity by quantity (each engine still computes its quantities in the table's order),
+    # each compared as soon as it and its weight are there and then dropped: a chunk holds
+    # the mass matrices and one quantity of every engine, not every quantity of every engine
+    computes = {b.engine.name: b.spec.quantities for b in own.built}
+
+    def ready(k: int) -> bool:
+        """Whether pair k's values are all there: its quantity, the matrix it is weighted by,
+        on the first chunk the mass matrices its effort scale takes (compare_chunk); one an
+        engine does not compute is there as nothing."""
+        p = own.pairs[k]
+        spec = TABLE[p.quantity]
+        need = {p.quantity, spec.weight, "mass_matrix" if spec.effort and floors is None
+                else None} - {None}
+        return all(x in values[name] or x not in computes[name]
+                   for name in (names[p.a], names[p.b]) for x in need)
+
+    todo = dict.fromkeys(range(len(own.pairs)))
+    accs: list = [None] * len(own.pairs)
+    rel: list = [None] * len(own.pairs)
+    for q in TABLE:
+        for b in own.built:
+            if q in b.spec.quantities:
+                got, said = evaluate(b.engine, chunk, [q], elapsed[b.engine.name])
+                values[b.engine.name].update(got)
+                errors.update({(b.engine.name, k): why for k, why in said.items()})
+        for k in [k for k in todo if ready(k)]:
+            p = own.pairs[k]
+            a, b = names[p.a], names[p.b]
+            acc = Accumulator(p.quantity, a, b, model=p.model, tolerance=p.tolerance,
+                              seed=job.seed)
+            acc.floor = None if floors is None else floors[k]
+            rel[k] = compare_chunk(acc, start, values[a], values[b], chunk,
+                                   arm_scale=own.scales[k])
+            accs[k] = acc
+            del todo[k]
+        pending = {own.pairs[k].quantity for k in todo}
+        for v in values.values():  # the mass matrices stay: weights and effort scales
+            for x in [x for x in v if x not in pending and x != "mass_matrix"]:
+                v[x] = None if v[x] is None else True  # computed (or not), values gone
+    # the errors in the order one engine after the other gives them
+    order = {(b.engine.name, q): (i, j) for i, b in enumerate(own.built)
+             for j, q in enumerate(b.spec.quantities)}
+    errors = {k: errors[k] for k in sorted(errors, key=order.__getitem__)}
+    warned = {b.engine.name: list(getattr(b.engine, "warnings", ())) for b in own.built}
     keep = job.keep_rel
     return _ChunkResult(start, chunk.count, accs, errors, elapsed, warned,
                         chunk.arrays() if keep else None,
