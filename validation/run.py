@@ -604,6 +604,18 @@ def _chunk_task(job: _Job, start: int, floors: list[float]) -> _ChunkResult:
         return _chunk_result(own, job, start, chunk, floors)
 
 
+def _return_memory() -> None:
+    """The freed heap back to the system (glibc's ``malloc_trim``), once this process has
+    done its chunk and the workers do the rest: it keeps its peak otherwise, held while the
+    workers reach theirs. (Dask's workers trim their own: its ``MALLOC_TRIM_THRESHOLD_``.)"""
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: nothing to do
+        pass
+
+
 def _on_cluster(client, job: _Job, floors: list[float], starts) -> Iterator[_ChunkResult]:
     """The chunks starting at ``starts`` on the client's cluster, yielded in order; at most
     two per worker submitted and not yet yielded, so that the results waiting to be merged
@@ -786,6 +798,8 @@ def validate(
                                 tolerance=a.tolerance, seed=seed) for a in r.accs]
             merge(r)
             floors = [acc.floor for acc in accs]
+            if spread:
+                _return_memory()
             rest = range(CHUNK, states, CHUNK)
             for r in (_on_cluster(client, job, floors, rest) if spread else
                       (_chunk_result(own, job, s, state_chunk(own.arm, states, seed, s // CHUNK),
