@@ -55,7 +55,7 @@ import numpy as np
 from zrp.arm import Arm
 from zrp.errors import ModelError, one_line
 from zrp.io import utf8
-from zrp.robot import Robot
+from zrp.robot import Geom, Robot
 
 from .tree import (
     Chain,
@@ -168,6 +168,19 @@ def _plan(arm: Arm) -> list[_Body]:
     return bodies
 
 
+def _joint_terms(attrs: dict, si, j: int, limits: bool = True) -> dict:
+    """Joint j's limits (where known, unless ``limits`` is off) and passive terms, of an arm
+    or robot in SI, added to its MJCF attributes."""
+    lo, hi = si.limits[j]
+    if limits and (np.isfinite(lo) or np.isfinite(hi)):
+        attrs.update(limited="true", range=f"{fmt(write_limit(lo))} {fmt(write_limit(hi))}")
+    else:
+        attrs["limited"] = "false"
+    attrs.update({attr: fmt(getattr(si, fld)[j]) for fld, attr in MJCF_PASSIVE.items()
+                  if getattr(si, fld)[j]})
+    return attrs
+
+
 def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
     si = arm.to_si()
     check_names(si, "MJCF")
@@ -229,14 +242,7 @@ def _write(arm: Arm, limits: bool) -> tuple[str, list[_Body]]:
                 "pos": fmt_vec(centres[j] - origin),
                 "axis": fmt_vec(si.axes[j]),
             }
-            lo, hi = si.limits[j]
-            if limits and (np.isfinite(lo) or np.isfinite(hi)):
-                attrs.update(limited="true", range=f"{fmt(write_limit(lo))} {fmt(write_limit(hi))}")
-            else:
-                attrs["limited"] = "false"
-            attrs.update({attr: fmt(getattr(si, fld)[j]) for fld, attr in MJCF_PASSIVE.items()
-                          if getattr(si, fld)[j]})
-            ET.SubElement(body, "joint", attrs)
+            ET.SubElement(body, "joint", _joint_terms(attrs, si, j, limits))
         I = b.inertia
         ET.SubElement(body, "inertial", pos=fmt_vec(si.c[b.link]), mass=fmt(b.mass),
                       fullinertia=fmt_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
@@ -519,10 +525,59 @@ def mjcf_tree(source):
                          f"needs were replaced by the exact ones of <numeric "
                          f"name='{EXACT_NUMERIC}{body}'>")
     bodies, joint_ids = compiled_tree(m, d, masses, com_world, inertia_world, collars)
+    notes += _read_geoms(spec, m, d, src, bodies)
     gravity = np.array(m.opt.gravity, dtype=float)
     if m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY):
         gravity = np.zeros(3)
     return bodies, spec.modelname or "arm", gravity, src, notes, m, names, joint_ids
+
+
+def _read_geoms(spec, m, d, src: str, bodies: list[TreeBody]) -> list[str]:
+    """Put the compiled model's geoms on their bodies (:class:`zrp.robot.Geom`, world
+    coordinates at ``qpos0``), and say what has no Geom kind (planes, ellipsoids, ...).
+
+    Sizes and poses are the compiled ones (``fromto`` and defaults applied); a mesh geom's
+    pose is the file's, not the compiled one, which MuJoCo moves to the mesh's own inertial
+    frame (``mesh_pos``, ``mesh_quat``). A geom that touches nothing (``contype`` and
+    ``conaffinity`` 0) is visual, any other collision; the colour is its material's, else its
+    own."""
+    import mujoco
+
+    from .tree import resolve_mesh
+
+    kinds = {int(mujoco.mjtGeom.mjGEOM_BOX): "box", int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
+             int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
+             int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule", int(mujoco.mjtGeom.mjGEOM_MESH): "mesh"}
+    here = str(Path(src).parent) if not src.startswith("<") else None
+    other = []
+    for k in range(m.ngeom):
+        kind = kinds.get(int(m.geom_type[k]))
+        if kind is None:
+            other.append(mujoco.mjtGeom(int(m.geom_type[k])).name[7:].lower())
+            continue
+        T = rigid(d.geom_xmat[k].reshape(3, 3), d.geom_xpos[k])
+        mesh, scale = None, np.ones(3)
+        if kind == "mesh":
+            i = int(m.geom_dataid[k])
+            R = np.zeros(9)
+            mujoco.mju_quat2Mat(R, m.mesh_quat[i])
+            offset = rigid(R.reshape(3, 3), m.mesh_pos[i])
+            T = T @ rigid(offset[:3, :3].T, -offset[:3, :3].T @ offset[:3, 3])
+            sm = spec.meshes[i]
+            mesh = resolve_mesh(str(Path(spec.meshdir or "") / sm.file), here)
+            scale = np.asarray(sm.scale, dtype=float)
+        size = np.asarray(m.geom_size[k], dtype=float)
+        size = {"box": 2 * size, "sphere": size[:1], "cylinder": size[:2] * (1, 2),
+                "capsule": size[:2] * (1, 2), "mesh": np.zeros(0)}[kind]
+        mat = int(m.geom_matid[k])
+        rgba = m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[k]
+        visual = m.geom_contype[k] == 0 and m.geom_conaffinity[k] == 0
+        bodies[int(m.geom_bodyid[k])].geoms.append(Geom(
+            bodies[int(m.geom_bodyid[k])].name, kind, size, T[:3, 3].copy(), T[:3, :3].copy(),
+            "visual" if visual else "collision", mesh, scale,
+            tuple(float(x) for x in rgba), m.geom(k).name or None))
+    return [f"geoms with no place in the robot's geometry left out: {', '.join(other)}"] \
+        if other else []
 
 
 def compiled_mass(m, d) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -810,3 +865,147 @@ def file_notes(arm: Arm) -> list[str]:
     if any(b.balanced or b.placeholder for b in plan):
         notes.append("zrp.converters.mujoco_model restores the exact values in the compiled model")
     return notes
+
+
+# -- a whole robot ----------------------------------------------------------------------------
+
+#: a Geom's kind -> MuJoCo's geom type, and its sizes as MJCF writes them (half lengths)
+MJCF_GEOM = {"box": ("box", 0.5), "cylinder": ("cylinder", (1.0, 0.5)),
+             "capsule": ("capsule", (1.0, 0.5)), "sphere": ("sphere", 1.0), "mesh": ("mesh", 1.0)}
+#: mesh files MuJoCo's compiler reads (by suffix)
+MUJOCO_MESHES = (".stl", ".obj", ".msh")
+
+
+def _pose(attrs: dict, T: np.ndarray) -> dict:
+    """``pos`` and, unless the axes are the parent's, ``xyaxes``: a pose as MJCF writes it."""
+    attrs["pos"] = fmt_vec(T[:3, 3])
+    if not np.array_equal(T[:3, :3], np.eye(3)):
+        attrs["xyaxes"] = fmt_vec(np.concatenate([T[:3, 0], T[:3, 1]]))
+    return attrs
+
+
+def _write_robot(robot: Robot, directory: str | None) -> tuple[str, list[str]]:
+    """:func:`robot_to_mjcf` and notes on what it did."""
+    from .tree import mesh_reference, relative, robot_layout
+
+    si = robot.to_si()
+    links, notes = robot_layout(si)
+    root = ET.Element("mujoco", model=si.name or "robot")
+    root.append(ET.Comment(
+        f" {si.name}: written by zrp from its zero reference position description, SI units "
+        f"(m, kg, kg m^2, rad). Every link is a body, every other named frame a site; explicit "
+        f"inertials (fullinertia); gravity, limits, armature, damping and friction loss as the "
+        f"robot has them. "))
+    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false",
+                  autolimits="false")
+    ET.SubElement(root, "option", gravity=fmt_vec(si.gravity))
+    default = ET.SubElement(root, "default")
+    ET.SubElement(default, "joint", armature="0", damping="0", frictionloss="0", stiffness="0")
+    asset = ET.Element("asset")
+    custom = ET.Element("custom")
+    meshes: dict[tuple, str] = {}
+    skipped = []
+    for j in range(si.n):
+        if si.prismatic[j] and si.distal[j]:
+            ET.SubElement(custom, "text", name=COLLAR_TEXT + si.joint_names[j], data="distal")
+    parent_el = {-1: ET.SubElement(root, "worldbody")}
+    base_world = si.base_link == WORLD and not si.floating
+    for i, w in enumerate(links):
+        up = links[w.parent].frame if w.parent >= 0 else np.eye(4)
+        if i == 0 and base_world:
+            body = parent_el[-1]
+        else:
+            body = ET.SubElement(parent_el[w.parent if i else -1], "body",
+                                 _pose({"name": w.name}, relative(up, w.frame)))
+        parent_el[i] = body
+        if i == 0 and si.floating:
+            ET.SubElement(body, "freejoint", name=f"{w.name}_freejoint")
+        if w.joint >= 0:
+            j = w.joint
+            R, p = w.frame[:3, :3], w.frame[:3, 3]
+            attrs = {"name": si.joint_names[j], "type": "slide" if si.prismatic[j] else "hinge",
+                     "pos": fmt_vec(R.T @ (si.centres[j] - p)), "axis": fmt_vec(R.T @ si.axes[j])}
+            ET.SubElement(body, "joint", _joint_terms(attrs, si, j))
+        if not (i == 0 and base_world):
+            mass, I = w.mass, w.inertia
+            moving = i > 0 or si.floating
+            moments = np.linalg.eigvalsh(I)
+            if moving and (mass < _MIN_MASS or moments[0] < _MIN_MOMENT + _MOMENT_RTOL *
+                           max(moments.sum(), 0.0)):
+                ET.SubElement(custom, "numeric", name=EXACT_NUMERIC + w.name, data=fmt_vec(
+                    [mass, I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+                notes.append(f"body {w.name!r}: mass {mass:.6g} kg is below what MuJoCo's "
+                             f"compiler accepts for a moving body; written with a placeholder, "
+                             f"the exact values in <numeric name='{EXACT_NUMERIC}{w.name}'>")
+                mass, I = max(mass, PLACEHOLDER_MASS), I + PLACEHOLDER_MOMENT * np.eye(3)
+            ET.SubElement(body, "inertial", pos=fmt_vec(w.com), mass=fmt(mass),
+                          fullinertia=fmt_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2],
+                                               I[1, 2]]))
+        for g in w.geoms:
+            kind, half = MJCF_GEOM[g.kind]
+            attrs = {"name": g.name} if g.name else {}
+            attrs["type"] = kind
+            if g.kind == "mesh":
+                if Path(g.mesh).suffix.lower() not in MUJOCO_MESHES:
+                    skipped.append(g.mesh)
+                    continue
+                key = (g.mesh, tuple(g.scale))
+                if key not in meshes:
+                    stem = Path(g.mesh).stem
+                    name, k = stem, 1
+                    while name in meshes.values():
+                        k += 1
+                        name = f"{stem}_{k}"
+                    meshes[key] = name
+                    a = {"name": name, "file": mesh_reference(g.mesh, directory)}
+                    if not np.array_equal(g.scale, np.ones(3)):
+                        a["scale"] = fmt_vec(g.scale)
+                    ET.SubElement(asset, "mesh", a)
+                attrs["mesh"] = meshes[key]
+            else:
+                attrs["size"] = fmt_vec(g.size * np.asarray(half))
+            _pose(attrs, rigid(g.rotation, g.position))
+            if g.role == "visual":  # seen, never touched
+                attrs.update(contype="0", conaffinity="0", group="1")
+            else:
+                attrs["group"] = "3"
+            if g.rgba is not None:
+                attrs["rgba"] = fmt_vec(g.rgba)
+            ET.SubElement(body, "geom", attrs)
+        for f in w.frames:
+            ET.SubElement(body, "site", _pose({"name": f.name}, rigid(f.rotation, f.position)))
+    if skipped:
+        notes.append(f"{len(skipped)} meshes MuJoCo cannot read ({', '.join(MUJOCO_MESHES)} "
+                     f"only) left out, e.g. {skipped[0]}")
+    at = 3
+    for el in (asset, custom):
+        if len(el):
+            root.insert(at, el)
+            at += 1
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n", notes
+
+
+def robot_to_mjcf(robot: Robot, *, directory: str | None = None) -> str:
+    """The whole robot as MJCF text, SI units, a usable simulation model: every link a body
+    (its frame its own, else its joint's centre in base axes), every other named frame a
+    site, a floating base a ``<freejoint>``, shapes as geoms (visual ones seen and never
+    touched: ``contype="0" conaffinity="0"``, group 1; collision ones group 3), numbers
+    written losslessly, gravity explicit, ``inertiafromgeom="false"``.
+
+    Args:
+        robot: the robot (any units; written in SI).
+        directory: where the file goes: mesh files are named relative to it.
+    """
+    return _write_robot(robot, directory)[0]
+
+
+def mujoco_shapes(geometry) -> tuple:
+    """The shapes :func:`robot_to_mjcf` writes: all but meshes MuJoCo cannot read."""
+    return tuple(g for g in geometry
+                 if g.kind != "mesh" or Path(g.mesh).suffix.lower() in MUJOCO_MESHES)
+
+
+def robot_notes(robot: Robot) -> list[str]:
+    """What :func:`robot_to_mjcf` had to do (placeholders, meshes left out), as it says."""
+    return _write_robot(robot, None)[1]

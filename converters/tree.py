@@ -35,7 +35,7 @@ import numpy as np
 
 from zrp.arm import PASSIVE, Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
-from zrp.robot import Frame, Robot
+from zrp.robot import Frame, Geom, Robot
 from zrp.rotation import rpy_matrix  # noqa: F401  (the converters' name for it)
 from zrp.units import SI, Units
 
@@ -96,6 +96,7 @@ class TreeBody:
     inertial: Inertial | None = None  # None: the file gives no mass properties (massless)
     defect: str | None = None  # what is wrong with its mass data: refused when the chain uses
     # it, a warning otherwise
+    geoms: list[Geom] = field(default_factory=list)  # its shapes, poses in world coordinates
 
 
 @dataclass(frozen=True)
@@ -687,6 +688,15 @@ def robot_from_tree(
         carrier = link_of[i]
         frames.append(Frame(site, link_names[carrier] if carrier >= 0 else base_name, p, R))
         taken.add(site)
+    shapes = []  # the bodies' shapes on the links carrying them (those of bodies left out go)
+    for i, g in ((i, g) for i, b in enumerate(bodies) for g in b.geoms):
+        if i in link_of:
+            carrier = link_of[i]
+            R, p = pose(rigid(g.rotation, g.position))
+            shapes.append(replace(g, link=link_names[carrier] if carrier >= 0 else base_name,
+                                  position=p, rotation=R))
+    order = {name: k for k, name in enumerate([base_name, *link_names])}
+    shapes.sort(key=lambda g: order[g.link])  # by link, in the robot's order (any file's)
     mimics = [f"{jt.name} (mimics {jt.mimic})" for jt, *_ in joints if jt.mimic is not None]
     if mimics:
         notes.append("mimic joints read as independent joints: " + ", ".join(mimics))
@@ -716,6 +726,7 @@ def robot_from_tree(
         gravity=np.asarray(gravity, dtype=float) if free is not None else
         R_b.T @ np.asarray(gravity, dtype=float),
         source=source,
+        geometry=tuple(shapes),
     )
     for msg in robot.triangle_violations():
         warnings.warn(msg, NonPhysicalInertiaWarning, stacklevel=3)
@@ -842,6 +853,43 @@ def link_names(arm: Arm) -> tuple[str, list[str], str]:
     return arm.base_link, links, arm.tip_link
 
 
+def resolve_mesh(filename: str, directory: str | None) -> str:
+    """A mesh reference of a file -> an absolute path where the mesh is found, else as given.
+
+    ``package://PKG/REST`` is looked for in the folders above the file (a folder named PKG, or
+    one holding PKG: example-robot-data installs ``share/example-robot-data/robots/*/meshes``
+    beside the URDFs that name ``package://example-robot-data/robots/...``) and in
+    ``ROS_PACKAGE_PATH``; ``file://`` and relative paths are taken from the file's folder.
+    """
+    import os
+    from pathlib import Path
+
+    here = Path(directory or ".").resolve()
+    if filename.startswith("package://"):
+        pkg, _, rest = filename[len("package://"):].partition("/")
+        roots = [here, *here.parents]
+        roots += [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+        for root in roots:
+            for top in (root, root / pkg):
+                if top.name == pkg and (top / rest).is_file():
+                    return os.path.normpath(top / rest)
+        return filename
+    path = Path(filename[len("file://"):] if filename.startswith("file://") else filename)
+    path = path if path.is_absolute() else here / path
+    return os.path.normpath(path) if path.is_file() else filename
+
+
+def mesh_reference(mesh: str, directory: str | None) -> str:
+    """How a file written in ``directory`` names a mesh: relative to it where the mesh was
+    found (an absolute path), else as the source gave it."""
+    import os
+    from pathlib import Path
+
+    if directory is None or not Path(mesh).is_absolute():
+        return mesh
+    return os.path.relpath(mesh, Path(directory).resolve())
+
+
 def read_source(source) -> tuple[bytes, str, str | None]:
     """A path or the text itself -> (bytes, name for messages, directory or None).
 
@@ -868,3 +916,69 @@ def triangle_notes(arm: Arm) -> list[str]:
     """:meth:`Arm.triangle_violations` without the source file prefix, for file comments."""
     prefix = f"{arm.source}: "
     return [m[len(prefix):] if m.startswith(prefix) else m for m in arm.triangle_violations()]
+
+
+# -- writing a whole robot ------------------------------------------------------------------
+
+
+@dataclass
+class Written:
+    """One link of a whole robot as a file writes it (:func:`robot_layout`)."""
+
+    name: str
+    parent: int  # index in the layout of the link it hangs from, -1 for the base link
+    frame: np.ndarray  # (4, 4) its frame in base coordinates at the zero position
+    joint: int  # the robot's joint that moves it, -1 for the base link
+    mass: float
+    com: np.ndarray  # in its frame
+    inertia: np.ndarray  # about the mass centre, its axes
+    frames: list[Frame] = field(default_factory=list)  # named frames on it, in its frame
+    geoms: list[Geom] = field(default_factory=list)  # its shapes, in its frame
+
+
+def robot_layout(robot: Robot, *, on_axis: bool = False) -> tuple[list[Written], list[str]]:
+    """The robot's links as files write them, each quantity in its link's frame, and notes.
+
+    A link's frame is its own :class:`Frame` where it has one, else its joint's centre in base
+    axes. ``on_axis`` (URDF, whose link frame is its joint's frame): a revolute joint's link
+    frame must lie on the joint's axis, so one that does not (an MJCF body whose joint has a
+    ``pos``) is moved to the joint's centre, its axes kept, and a note says so.
+    """
+    own = {f.name: f for f in robot.frames if f.name == f.link}
+    links = [Written(robot.base_link, -1, np.eye(4), -1, robot.base_mass, robot.base_com,
+                     robot.base_inertia)]
+    notes = []
+    for j in range(robot.n):
+        name, f = robot.link_names[j], own.get(robot.link_names[j])
+        T = rigid(np.eye(3), robot.centres[j]) if f is None else rigid(f.rotation, f.position)
+        if on_axis and f is not None and not robot.prismatic[j]:
+            r = f.position - robot.centres[j]
+            off = r - (r @ robot.axes[j]) * robot.axes[j]
+            if np.linalg.norm(off) > 1e-12 * max(1.0, float(np.abs(f.position).max())):
+                T = rigid(f.rotation, robot.centres[j])
+                notes.append(f"link {name!r}: its frame is off its joint's axis; written at "
+                             f"the joint's centre")
+        R, p = T[:3, :3], T[:3, 3]
+        links.append(Written(name, int(robot.parents[j]) + 1, T, j, float(robot.mass[j]),
+                             R.T @ (robot.com[j] - p), R.T @ robot.inertia[j] @ R))
+    index = {w.name: i for i, w in enumerate(links)}
+    for w in links[:1]:
+        R, p = w.frame[:3, :3], w.frame[:3, 3]
+        w.com, w.inertia = R.T @ (w.com - p), R.T @ w.inertia @ R
+    for f in robot.frames:
+        if f.name in index:
+            continue
+        w = links[index[f.link]]
+        R, p = w.frame[:3, :3], w.frame[:3, 3]
+        w.frames.append(Frame(f.name, f.link, R.T @ (f.position - p), R.T @ f.rotation))
+    for g in robot.geometry:
+        w = links[index[g.link]]
+        R, p = w.frame[:3, :3], w.frame[:3, 3]
+        w.geoms.append(replace(g, position=R.T @ (g.position - p), rotation=R.T @ g.rotation))
+    return links, notes
+
+
+def relative(parent: np.ndarray, child: np.ndarray) -> np.ndarray:
+    """A frame's pose in its parent's frame (both 4x4 in one coordinate system)."""
+    R = parent[:3, :3]
+    return rigid(R.T @ child[:3, :3], R.T @ (child[:3, 3] - parent[:3, 3]))

@@ -46,7 +46,7 @@ import numpy as np
 
 from zrp.arm import Arm
 from zrp.errors import ModelError
-from zrp.robot import Robot
+from zrp.robot import Geom, Robot
 
 from .tree import (
     UNLIMITED,
@@ -64,6 +64,8 @@ from .tree import (
     matrix_rpy,
     read_limit,
     read_source,
+    resolve_mesh,
+    rigid,
     robot_from_tree,
     triangle_notes,
     write_limit,
@@ -73,6 +75,134 @@ _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "pla
 
 
 # -- writing --------------------------------------------------------------------------------
+
+
+def _passive(joint, si, j: int) -> None:
+    """Joint j's damping and friction (URDF's ``<dynamics>``), and its armature and collar
+    (zrp's extension element ``<zrp>``), of an arm or robot in SI."""
+    if si.damping[j] or si.friction[j]:
+        ET.SubElement(joint, "dynamics", damping=fmt(si.damping[j]),
+                      friction=fmt(si.friction[j]))
+    extension = {"collar": "distal"} if si.prismatic[j] and si.distal[j] else {}
+    if si.armature[j]:
+        extension["armature"] = fmt(si.armature[j])
+    if extension:
+        ET.SubElement(joint, "zrp", extension)
+
+
+def _joint_type(si, j: int, continuous: bool = True) -> str:
+    """URDF's type of joint j: an unlimited revolute joint is ``continuous``."""
+    if si.prismatic[j]:
+        return "prismatic"
+    lo, hi = si.limits[j]
+    return "revolute" if np.isfinite(lo) or np.isfinite(hi) or not continuous else "continuous"
+
+
+def _limit(joint, si, j: int, jtype: str) -> None:
+    if jtype != "continuous":
+        lo, hi = si.limits[j]
+        ET.SubElement(joint, "limit", lower=fmt(write_limit(lo)), upper=fmt(write_limit(hi)),
+                      effort=fmt(UNLIMITED), velocity=fmt(UNLIMITED))
+
+
+def _origin(el, T: np.ndarray) -> None:
+    ET.SubElement(el, "origin", xyz=fmt_vec(T[:3, 3]), rpy=fmt_vec(matrix_rpy(T[:3, :3])))
+
+
+def robot_to_urdf(robot: Robot, *, directory: str | None = None) -> str:
+    """The whole robot as URDF text, SI units: every link a link (its frame its own, else its
+    joint's centre in base axes; a revolute joint's frame on its axis), every other named
+    frame a fixed child link ``NAME`` by joint ``NAME_joint``, shapes as ``<visual>`` and
+    ``<collision>`` (meshes named relative to ``directory``, colours as ``<material>``),
+    gravity and armature in zrp's extension elements as :func:`to_urdf` writes them.
+
+    URDF has no floating base: a floating robot is written as its tree, and read back with
+    ``floating_base=True`` (``zrp convert --floating-base``); URDF has no capsule either: a
+    capsule is written as the cylinder between its caps' centres (a comment says so).
+    """
+    from .tree import mesh_reference, relative, robot_layout
+
+    si = robot.to_si()
+    links, _ = robot_layout(si, on_axis=True)
+    root = ET.Element("robot", name=si.name or "robot")
+    root.append(ET.Comment(
+        f" {si.name}: written by zrp from its zero reference position description, SI units "
+        f"(m, kg, kg m^2, rad). URDF has no element for gravity: it is in zrp's extension "
+        f"element <zrp>. "))
+    if si.floating:
+        root.append(ET.Comment(" the base floats: URDF has no element for it; read this file "
+                               "with a floating base (zrp: the floating-base option, "
+                               "Pinocchio: JointModelFreeFlyer) "))
+    ET.SubElement(root, "zrp", gravity=fmt_vec(si.gravity))
+    for msg in triangle_notes(si):
+        root.append(ET.Comment(f" {msg} "))
+    taken = {*si.joint_names}
+    for w in links:
+        if w.joint >= 0:
+            j = w.joint
+            jtype = _joint_type(si, j)
+            joint = ET.SubElement(root, "joint", name=si.joint_names[j], type=jtype)
+            ET.SubElement(joint, "parent", link=links[w.parent].name)
+            ET.SubElement(joint, "child", link=w.name)
+            _origin(joint, relative(links[w.parent].frame, w.frame))
+            ET.SubElement(joint, "axis", xyz=fmt_vec(w.frame[:3, :3].T @ si.axes[j]))
+            _limit(joint, si, j, jtype)
+            _passive(joint, si, j)
+        link = ET.SubElement(root, "link", name=w.name)
+        if w.mass or np.any(w.inertia):
+            inertial = ET.SubElement(link, "inertial")
+            ET.SubElement(inertial, "origin", xyz=fmt_vec(w.com), rpy="0.0 0.0 0.0")
+            ET.SubElement(inertial, "mass", value=fmt(w.mass))
+            I = w.inertia
+            ET.SubElement(inertial, "inertia", ixx=fmt(I[0, 0]), ixy=fmt(I[0, 1]),
+                          ixz=fmt(I[0, 2]), iyy=fmt(I[1, 1]), iyz=fmt(I[1, 2]), izz=fmt(I[2, 2]))
+        for g in w.geoms:
+            item = ET.SubElement(link, g.role, {"name": g.name} if g.name else {})
+            _origin(item, rigid(g.rotation, g.position))
+            shape = ET.SubElement(item, "geometry")
+            if g.kind == "mesh":
+                a = {"filename": mesh_reference(g.mesh, directory)}
+                if not np.array_equal(g.scale, np.ones(3)):
+                    a["scale"] = fmt_vec(g.scale)
+                ET.SubElement(shape, "mesh", a)
+            elif g.kind == "box":
+                ET.SubElement(shape, "box", size=fmt_vec(g.size))
+            elif g.kind == "sphere":
+                ET.SubElement(shape, "sphere", radius=fmt(g.size[0]))
+            else:
+                if g.kind == "capsule":
+                    item.insert(0, ET.Comment(" a capsule: URDF has none "))
+                ET.SubElement(shape, "cylinder", radius=fmt(g.size[0]), length=fmt(g.size[1]))
+            if g.role == "visual" and g.rgba is not None:
+                material = ET.SubElement(item, "material", name=f"rgba {fmt_vec(g.rgba)}")
+                ET.SubElement(material, "color", rgba=fmt_vec(g.rgba))
+        for f in w.frames:
+            name = f"{f.name}_joint"
+            while name in taken:
+                name += "_"
+            taken.add(name)
+            joint = ET.SubElement(root, "joint", name=name, type="fixed")
+            ET.SubElement(joint, "parent", link=w.name)
+            ET.SubElement(joint, "child", link=f.name)
+            _origin(joint, rigid(f.rotation, f.position))
+            ET.SubElement(root, "link", name=f.name)
+    ET.indent(root, space="  ")
+    return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def robot_notes(robot: Robot) -> list[str]:
+    """What :func:`robot_to_urdf` had to do: a floating base and capsules URDF has no
+    element for, link frames moved onto their joints' axes."""
+    from .tree import robot_layout
+
+    notes = robot_layout(robot.to_si(), on_axis=True)[1]
+    if robot.floating:
+        notes.append("URDF has no floating base: the tree is written; read it with "
+                     "--floating-base")
+    capsules = sum(g.kind == "capsule" for g in robot.geometry)
+    if capsules:
+        notes.append(f"URDF has no capsule: {capsules} written as cylinders")
+    return notes
 
 
 def to_urdf(arm: Arm, *, continuous: bool = True) -> str:
@@ -105,28 +235,14 @@ def to_urdf(arm: Arm, *, continuous: bool = True) -> str:
     parent, offset = base, si.origin
     for j in range(si.n):
         child = links[j]
-        lo, hi = si.limits[j]
-        known = np.isfinite(lo) or np.isfinite(hi)
-        if si.prismatic[j]:
-            jtype = "prismatic"
-        else:
-            jtype = "revolute" if known or not continuous else "continuous"
+        jtype = _joint_type(si, j, continuous)
         joint = ET.SubElement(robot, "joint", name=si.joint_names[j], type=jtype)
         ET.SubElement(joint, "parent", link=parent)
         ET.SubElement(joint, "child", link=child)
         ET.SubElement(joint, "origin", xyz=fmt_vec(offset), rpy="0.0 0.0 0.0")
         ET.SubElement(joint, "axis", xyz=fmt_vec(si.axes[j]))
-        if jtype != "continuous":
-            ET.SubElement(joint, "limit", lower=fmt(write_limit(lo)), upper=fmt(write_limit(hi)),
-                          effort=fmt(UNLIMITED), velocity=fmt(UNLIMITED))
-        if si.damping[j] or si.friction[j]:
-            ET.SubElement(joint, "dynamics", damping=fmt(si.damping[j]),
-                          friction=fmt(si.friction[j]))
-        extension = {"collar": "distal"} if si.prismatic[j] and si.distal[j] else {}
-        if si.armature[j]:
-            extension["armature"] = fmt(si.armature[j])
-        if extension:
-            ET.SubElement(joint, "zrp", extension)
+        _limit(joint, si, j, jtype)
+        _passive(joint, si, j)
         link = ET.SubElement(robot, "link", name=child)
         inertial = ET.SubElement(link, "inertial")
         ET.SubElement(inertial, "origin", xyz=fmt_vec(si.c[j]), rpy="0.0 0.0 0.0")
@@ -319,6 +435,41 @@ def _limits(limit) -> tuple[float, float]:
     return read_limit(lo, hi)
 
 
+def _link_geoms(link, frame: np.ndarray, colours: dict, directory: str | None) -> list[Geom]:
+    """A link's ``<visual>`` and ``<collision>`` shapes, poses in the root's frame (a
+    ``<material>`` by name takes the colour the robot's own material of that name gives)."""
+    out = []
+    for role, items in (("visual", link.visuals), ("collision", link.collisions)):
+        for item in items:
+            g = item.geometry
+            T = frame @ (np.eye(4) if item.origin is None else np.asarray(item.origin))
+            if g.box is not None:
+                kind, size = "box", g.box.size
+            elif g.cylinder is not None:
+                kind, size = "cylinder", (g.cylinder.radius, g.cylinder.length)
+            elif g.sphere is not None:
+                kind, size = "sphere", (g.sphere.radius,)
+            elif g.mesh is not None:
+                kind, size = "mesh", ()
+            else:
+                continue
+            mesh, scale = None, np.ones(3)
+            if kind == "mesh":
+                mesh = resolve_mesh(g.mesh.filename, directory)
+                if g.mesh.scale is not None:
+                    scale = np.broadcast_to(np.asarray(g.mesh.scale, dtype=float), (3,))
+            rgba = None
+            material = getattr(item, "material", None)
+            if material is not None:
+                rgba = (material.color.rgba if material.color is not None
+                        else colours.get(material.name))
+            out.append(Geom(link.name, kind, np.asarray(size, dtype=float),
+                            T[:3, 3].copy(), T[:3, :3].copy(), role, mesh, scale,
+                            None if rgba is None else tuple(np.asarray(rgba, dtype=float)),
+                            item.name or None))
+    return out
+
+
 def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
     """A URDF (path or text) as a tree of bodies at the zero position (root frame).
 
@@ -327,7 +478,7 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
     """
     import yourdfpy
 
-    data, src, _ = read_source(source)
+    data, src, directory = read_source(source)
     root = _parse_xml(data, src)
     named = bool(root.get("name"))
     link_el, joint_el, defects = _check_document(root, src)
@@ -367,6 +518,7 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
     for joint in robot.joints:
         children[joint.parent].append(joint)
     by_name = {link.name: link for link in robot.links}
+    colours = {m.name: m.color.rgba for m in robot.materials if m.color is not None}
 
     bodies: list[TreeBody] = []
     index: dict[str, int] = {}
@@ -417,7 +569,8 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
         index[name] = len(bodies)
         bodies.append(TreeBody(name=name, parent=parent, frame=frame, element=_where(link_el[name]),
                                joints=joints, inertial=inertial,
-                               defect=defects.get(("link", name))))
+                               defect=defects.get(("link", name)),
+                               geoms=_link_geoms(link, frame, colours, directory)))
         for child_joint in children[name]:
             origin = np.eye(4) if child_joint.origin is None else np.asarray(child_joint.origin)
             queue.append((child_joint.child, index[name], child_joint, frame @ origin))

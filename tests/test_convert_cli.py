@@ -64,7 +64,9 @@ def test_panda_conversion_says_which_joints_it_locked(tmp_path, capsys):
 
 BAD = [
     ("malformed.urdf", "<robot name='x'><link name='a'>", "malformed XML"),
-    ("ambiguous.urdf", (DATA / "skewed_arm.urdf").read_text(), "ambiguous tip"),
+    ("planar.urdf", (DATA / "skewed_arm.urdf").read_text().replace("</robot>", (
+        "<link name='slider'/><joint name='plane' type='planar'><parent link='l1'/>"
+        "<child link='slider'/></joint></robot>")), "planar joints are not supported yet"),
     ("bad.xml", "<mujoco><worldbody><body><joint type='ball'/><inertial pos='0 0 0' mass='1' "
                 "diaginertia='1 1 1'/></body></worldbody></mujoco>", "a ball joint on the chain"),
     ("bad.toml", "name = 'x'\n[[joint]]\ntype = 'R'\n", "joint 1: axis: missing"),

@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "with its chain)")
     p.add_argument("output", help="output file: .toml, .urdf, .xml or .mjcf")
     _chain_arguments(p)
+    p.add_argument("--floating-base", action="store_true",
+                   help="URDF: the root link floats (URDF has no element for it); the whole "
+                   "robot is converted, with a free joint")
 
     p = sub.add_parser(
         "validate", help="compare zrp and the other engines on random states, write a report"

@@ -53,6 +53,10 @@ class FileFormat:
             chain of.
         model_reader: ``"module:function"``, ``(path, *, floating_base) -> Arm | Robot``: the
             whole model (:func:`load`).
+        robot_writer: ``"module:function"``, ``(robot, *, directory) -> text``: a whole
+            :class:`zrp.Robot` (``directory``: where the file goes, which mesh paths are
+            relative to); empty: the format writes robots with ``writer``.
+        shapes: whether the format holds a robot's geometry (:class:`zrp.robot.Geom`).
     """
 
     name: str
@@ -62,6 +66,8 @@ class FileFormat:
     writer: str
     chains: bool
     model_reader: str
+    robot_writer: str = ""
+    shapes: bool = False
 
     def read(self, path: Path, base_link: str | None = None, tip_link: str | None = None):
         """``(arm, chain)`` from ``path`` (chain None for a format without chains, whose one
@@ -79,11 +85,10 @@ class FileFormat:
                                  f"link {given!r}")
         return arm, chain
 
-    def dumps(self, arm: Arm | Robot) -> str:
-        """The arm (a robot: ZRP files only, for now) as text of this format."""
-        if isinstance(arm, Robot) and self.name != "zrp":
-            raise ModelError(f"{arm.source}: a whole robot is written as ZRP TOML only, for now; "
-                             f"write a chain of it (robot.chain(base, tip)) as {self.title}")
+    def dumps(self, arm: Arm | Robot, directory: str | None = None) -> str:
+        """The arm or robot as text of this format (``directory``: where the file goes)."""
+        if isinstance(arm, Robot) and self.robot_writer:
+            return _call(self.robot_writer)(arm, directory=directory)
         return _call(self.writer)(arm)
 
 
@@ -121,9 +126,11 @@ FORMATS: tuple[FileFormat, ...] = (
     FileFormat("zrp", "ZRP", (".toml",), "zrp.formats:read_toml", "zrp.io:dumps", False,
                "zrp.formats:load_toml"),
     FileFormat("urdf", "URDF", (".urdf",), "zrp.converters.urdf:import_urdf",
-               "zrp.converters.urdf:to_urdf", True, "zrp.converters.urdf:load_urdf"),
+               "zrp.converters.urdf:to_urdf", True, "zrp.converters.urdf:load_urdf",
+               "zrp.converters.urdf:robot_to_urdf", True),
     FileFormat("mjcf", "MJCF", (".xml", ".mjcf"), "zrp.converters.mjcf:import_mjcf",
-               "zrp.converters.mjcf:to_mjcf", True, "zrp.converters.mjcf:load_mjcf"),
+               "zrp.converters.mjcf:to_mjcf", True, "zrp.converters.mjcf:load_mjcf",
+               "zrp.converters.mjcf:robot_to_mjcf", True),
 )
 
 #: suffix -> format
@@ -288,6 +295,9 @@ def read_back(arm, text: str, fmt: FileFormat, dst: Path) -> None:
 
     from .io import loads
 
+    if isinstance(arm, Robot):
+        return read_back_robot(arm, text, fmt, dst)
+
     def refuse(reason: str):
         return ModelError(f"{dst}: not written: {fmt.title} that {reason}")
 
@@ -315,6 +325,107 @@ def read_back(arm, text: str, fmt: FileFormat, dst: Path) -> None:
                                            same_limits):
         raise refuse(f"reads back as another {'robot' if isinstance(arm, Robot) else 'arm'} (a "
                      f"value the format cannot hold)")
+
+
+#: What a whole robot written must read back as: its tree dynamics (inverse dynamics, mass
+#: matrix at random states) to this relative tolerance, every name and shape kept.
+ROBOT_READ_BACK_RTOL = 1e-10
+
+
+def robot_difference(robot: Robot, back: Robot, *, shapes: bool = True,
+                     rtol: float = ROBOT_READ_BACK_RTOL, states: int = 3) -> str | None:
+    """How ``back`` differs from ``robot`` as a whole robot, or None: names of joints, links
+    and frames, the base, the tree dynamics at random states (relative to each quantity's
+    largest entry), and with ``shapes`` the number of shapes per link and role."""
+    import numpy as np
+
+    from . import trees
+
+    for what in ("joint_names", "link_names", "base_link", "floating"):
+        if getattr(robot, what) != getattr(back, what):
+            return f"has other {what.replace('_', ' ')}"
+    if {f.name for f in robot.frames} != {f.name for f in back.frames}:
+        lost = {f.name for f in robot.frames} ^ {f.name for f in back.frames}
+        return f"has other frames ({', '.join(sorted(lost)[:5])})"
+    robot, back = robot.to_si(), back.to_si()
+    rng = np.random.default_rng(0)
+    for _ in range(states):
+        q = robot.neutral()
+        q[robot.nq - robot.n:] = rng.uniform(-1, 1, robot.n)
+        if robot.floating:
+            q[:3] = rng.uniform(-1, 1, 3)
+            quat = rng.standard_normal(4)
+            q[3:7] = quat / np.linalg.norm(quat)
+        v, a = rng.uniform(-1, 1, robot.nv), rng.uniform(-1, 1, robot.nv)
+        for name, x, y in (
+                ("inverse dynamics", trees.inverse_dynamics(robot, q, v, a),
+                 trees.inverse_dynamics(back, q, v, a)),
+                ("mass matrix", trees.mass_matrix(robot, q), trees.mass_matrix(back, q))):
+            err = np.abs(x - y).max() / max(np.abs(x).max(), 1e-300)
+            if not err <= rtol:
+                return f"has other dynamics ({name}: relative difference {err:.3g})"
+    if shapes:
+        def count(r):
+            out: dict = {}
+            for g in r.geometry:
+                out[(g.link, g.role)] = out.get((g.link, g.role), 0) + 1
+            return out
+
+        a, b = count(robot), count(back)
+        if a != b:
+            key = next(k for k in {*a, *b} if a.get(k, 0) != b.get(k, 0))
+            return (f"has {b.get(key, 0)} {key[1]} shapes on link {key[0]!r}, not "
+                    f"{a.get(key, 0)}")
+    return None
+
+
+def read_back_robot(robot: Robot, text: str, fmt: FileFormat, dst: Path) -> None:
+    """:func:`read_back` of a whole robot: the text is written beside ``dst`` (so that mesh
+    paths relative to it resolve) and read by zrp's reader of ``fmt``, whose MJCF reader is
+    MuJoCo's compiler, and by Pinocchio for a URDF (a free flyer for a floating base); the
+    robot read back must be ``robot`` (:func:`robot_difference`) but for the shapes ``fmt``
+    cannot hold (:func:`zrp.converters.mjcf.mujoco_shapes`: MuJoCo reads no COLLADA mesh)."""
+    import tempfile
+
+    def refuse(reason: str):
+        return ModelError(f"{dst}: not written: {fmt.title} that {reason}")
+
+    expected = robot
+    if fmt.name == "mjcf":
+        from .converters.mjcf import mujoco_shapes
+
+        expected = robot.replace(geometry=mujoco_shapes(robot.geometry))
+    directory = dst.parent if str(dst.parent) else Path(".")
+    # beside dst, under a name of its own: the very text, its mesh paths resolving as they will
+    handle, name = tempfile.mkstemp(dir=directory, prefix=".zrp-", suffix=dst.suffix)
+    path = Path(name)
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8") as f:
+            f.write(text)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # said once already, when the input was read
+            try:
+                back = _call(fmt.model_reader)(path, floating_base=robot.floating and
+                                               fmt.name != "mjcf")
+            except ModelError as exc:
+                raise refuse(f"zrp would not read back: {one_line(exc)}") from None
+            if fmt.name == "urdf":
+                import pinocchio as pin
+
+                try:
+                    if robot.floating:
+                        pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+                    else:
+                        pin.buildModelFromUrdf(str(path))
+                except (RuntimeError, ValueError) as exc:
+                    raise refuse(f"Pinocchio refuses: {one_line(exc)}") from None
+    finally:
+        path.unlink(missing_ok=True)
+    if isinstance(back, Arm):
+        back = Robot.from_arm(back)
+    why = robot_difference(expected, back, shapes=fmt.shapes)
+    if why is not None:
+        raise refuse(f"reads back as another robot: it {why}")
 
 
 def save(arm: Arm | Robot, path: str | os.PathLike) -> None:

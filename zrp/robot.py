@@ -31,6 +31,10 @@ field             shape       meaning
                               frame is the base frame
 ================  ==========  ===========================================================
 
+``geometry``                  the links' shapes, :class:`Geom` (visual and collision boxes,
+                              cylinders, spheres, capsules, meshes): carried from file to file
+                              by the converters; the rigid-body algorithms never read them
+
 Per joint also ``distal`` (prismatic collar on the moved link), ``limits``, the passive terms
 ``armature``, ``damping`` and ``friction`` (kept for comparison and conversion; the rigid-body
 algorithms ignore them), ``joint_names`` and ``link_names`` (the link each joint moves).
@@ -93,6 +97,55 @@ class Frame:
         self.rotation.setflags(write=False)
 
 
+#: the shapes a :class:`Geom` can be -> the sizes it is given by (lengths, in the robot's units)
+GEOM_KINDS: dict[str, tuple[str, ...]] = {
+    "box": ("length x", "length y", "length z"),  # full side lengths, URDF's <box size>
+    "cylinder": ("radius", "length"),  # along its z axis, centred
+    "capsule": ("radius", "length"),  # the cylinder between the caps' centres, along z
+    "sphere": ("radius",),
+    "mesh": (),  # the file's vertices, times ``scale``
+}
+#: what a :class:`Geom` is for: seen, or touched (contacts)
+GEOM_ROLES = ("visual", "collision")
+
+
+@dataclass(frozen=True, eq=False)
+class Geom:
+    """A shape fixed to a link, at the zero position in base coordinates, for conversion and
+    comparison of files (a usable simulation model needs its shapes; the dynamics does not).
+
+    Attributes:
+        link: the link it is fixed to (a link name of the robot, or its base link).
+        kind: a key of :data:`GEOM_KINDS`.
+        size: the sizes :data:`GEOM_KINDS` lists for the kind (none for a mesh).
+        position, rotation: its frame (origin; axes as columns).
+        role: ``"visual"`` or ``"collision"``.
+        mesh: the mesh file (an absolute path, or a path as the file gave it); meshes only.
+        scale: the mesh's scale per axis.
+        rgba: its colour, red green blue alpha in [0, 1], or None (the format's default).
+        name: its name in the file, if it had one.
+    """
+
+    link: str
+    kind: str
+    size: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    role: str = "visual"
+    mesh: str | None = None
+    scale: np.ndarray = field(default_factory=lambda: np.ones(3))
+    rgba: tuple[float, float, float, float] | None = None
+    name: str | None = None
+
+    def __post_init__(self):
+        for fld in ("size", "position", "rotation", "scale"):
+            a = np.array(getattr(self, fld), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, fld, a)
+        if self.rgba is not None:
+            object.__setattr__(self, "rgba", tuple(float(x) for x in self.rgba))
+
+
 def _where(source: str, j: int | None, name: str | None, fld: str) -> str:
     parts = [source]
     if j is not None:
@@ -134,6 +187,7 @@ class Robot:
     gravity: np.ndarray | None = None
     units: Units = SI
     source: str = "<robot>"
+    geometry: tuple[Geom, ...] = ()
 
     def __post_init__(self):
         src = self.source
@@ -226,6 +280,7 @@ class Robot:
         g = (0.0, 0.0, -self.units.standard_gravity) if self.gravity is None else self.gravity
         set_(self, "gravity", arr(g, (3,), "gravity"))
         set_(self, "frames", tuple(self.frames))
+        set_(self, "geometry", tuple(self.geometry))
         self._check()
 
     # -- validation ---------------------------------------------------------------------------
@@ -265,6 +320,41 @@ class Robot:
             if R.shape != (3, 3) or not np.isfinite(R).all() or np.abs(
                     R.T @ R - np.eye(3)).max() > _ORTHO_TOL or np.linalg.det(R) < 0:
                 raise ModelError(f"{where}: rotation: not a rotation matrix: {R.tolist()}")
+
+        for k, g in enumerate(self.geometry):
+            self._check_geom(k, g, links)
+
+    def _check_geom(self, k: int, g: Geom, links: set[str]) -> None:
+        """A shape must be on a link of the robot and have a real size (a zero-radius sphere
+        or a negative box is a typo, not a shape)."""
+        if not isinstance(g, Geom):
+            raise ModelError(f"{self.source}: geometry: expected zrp.robot.Geom, got {g!r}")
+        where = f"{self.source}: geom {printable(g.name)!r}" if g.name else \
+            f"{self.source}: geom {k + 1}"
+        if g.link not in links:
+            raise ModelError(f"{where}: link {printable(g.link)!r} is not a link of the robot")
+        if g.kind not in GEOM_KINDS:
+            raise ModelError(f"{where}: kind {printable(g.kind)!r}; known: "
+                             f"{', '.join(GEOM_KINDS)}")
+        if g.role not in GEOM_ROLES:
+            raise ModelError(f"{where}: role {printable(g.role)!r}; known: "
+                             f"{', '.join(GEOM_ROLES)}")
+        sizes = GEOM_KINDS[g.kind]
+        if g.size.shape != (len(sizes),) or not np.isfinite(g.size).all() or (g.size <= 0).any():
+            raise ModelError(f"{where}: a {g.kind} needs {len(sizes)} positive sizes "
+                             f"({', '.join(sizes) or 'none'}), got {g.size.tolist()}")
+        if (g.kind == "mesh") != bool(g.mesh):
+            raise ModelError(f"{where}: a mesh file is given for meshes, and only for them")
+        if g.scale.shape != (3,) or not np.isfinite(g.scale).all() or (g.scale == 0).any():
+            raise ModelError(f"{where}: scale: expected 3 non-zero numbers, got "
+                             f"{g.scale.tolist()}")
+        if g.rgba is not None and (len(g.rgba) != 4 or not all(0 <= x <= 1 for x in g.rgba)):
+            raise ModelError(f"{where}: rgba: expected 4 numbers in [0, 1], got {g.rgba}")
+        R = g.rotation
+        if g.position.shape != (3,) or not np.isfinite(g.position).all() or R.shape != (3, 3) \
+                or not np.isfinite(R).all() or np.abs(R.T @ R - np.eye(3)).max() > _ORTHO_TOL \
+                or np.linalg.det(R) < 0:
+            raise ModelError(f"{where}: pose: not a position and a rotation matrix")
 
     def moment_scale(self) -> float:
         """The largest moment of inertia, or the heaviest link's mass times the robot's reach
@@ -384,6 +474,8 @@ class Robot:
             friction=self.friction * effort, base_mass=self.base_mass * M,
             base_com=self.base_com * L, base_inertia=self.base_inertia * J,
             frames=tuple(replace(f, position=f.position * L) for f in self.frames),
+            geometry=tuple(replace(g, position=g.position * L, size=g.size * L)
+                           for g in self.geometry),
             gravity=self.gravity * L, units=units,
         )
 
