@@ -35,7 +35,7 @@ import numpy as np
 
 from zrp.arm import PASSIVE, Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
-from zrp.robot import Frame, Geom, Robot
+from zrp.robot import GEOM_ROLES, Frame, Geom, Robot
 from zrp.rotation import rpy_matrix  # noqa: F401  (the converters' name for it)
 from zrp.units import SI, Units
 
@@ -696,7 +696,8 @@ def robot_from_tree(
             shapes.append(replace(g, link=link_names[carrier] if carrier >= 0 else base_name,
                                   position=p, rotation=R))
     order = {name: k for k, name in enumerate([base_name, *link_names])}
-    shapes.sort(key=lambda g: order[g.link])  # by link, in the robot's order (any file's)
+    # by link in the robot's order, visual before collision: the same order from any file
+    shapes.sort(key=lambda g: (order[g.link], GEOM_ROLES.index(g.role)))
     mimics = [f"{jt.name} (mimics {jt.mimic})" for jt, *_ in joints if jt.mimic is not None]
     if mimics:
         notes.append("mimic joints read as independent joints: " + ", ".join(mimics))

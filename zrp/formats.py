@@ -344,8 +344,11 @@ def robot_difference(robot: Robot, back: Robot, *, shapes: bool = True,
     for what in ("joint_names", "link_names", "base_link", "floating"):
         if getattr(robot, what) != getattr(back, what):
             return f"has other {what.replace('_', ' ')}"
-    if {f.name for f in robot.frames} != {f.name for f in back.frames}:
-        lost = {f.name for f in robot.frames} ^ {f.name for f in back.frames}
+    # a link's own frame is there either way (a file may give it at the joint's centre in
+    # base axes, where a frame of its name is not needed): the other frames are compared
+    ours, theirs = ({f.name for f in r.frames} - set(r.links) for r in (robot, back))
+    if ours != theirs:
+        lost = ours ^ theirs
         return f"has other frames ({', '.join(sorted(lost)[:5])})"
     robot, back = robot.to_si(), back.to_si()
     rng = np.random.default_rng(0)
