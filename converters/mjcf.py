@@ -774,15 +774,38 @@ def _import_robot(tree) -> tuple[Robot, tuple[str, ...]]:
                                    base=_world_base(bodies), sites=sites, notes=tuple(notes))
     joints = list(robot.joint_names)
     dropped = _dropped(m, joints, [joint_ids[j] for j in joints], names, names)
+    mimics = []
     for e in range(m.neq):
-        if m.eq_active0[e]:
+        mm = _mimic(m, e)
+        if mm is not None and {mm.joint, mm.leader} <= set(joints):
+            mimics.append(mm)
+        elif m.eq_active0[e]:
             ename = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_EQUALITY, e) or f"<equality {e}>"
             kind = mujoco.mjtEq(int(m.eq_type[e])).name[5:].lower()
             dropped.append(f"equality constraint {ename!r} ({kind})")
     if dropped:
         warnings.warn(f"{src}: the ZRP description has no place for: {'; '.join(dropped)}; "
                       f"dropped", ConversionWarning, stacklevel=3)
+    if mimics:
+        robot = robot.replace(mimics=tuple(mimics))
+        notes = (*notes, "joint equalities kept as mimics, independent joints for the "
+                 "dynamics: " + ", ".join(f"{mm.joint} (mimics {mm.leader})" for mm in mimics))
     return robot, notes
+
+
+def _mimic(m, e: int):
+    """Equality ``e`` as a :class:`zrp.robot.Mimic` (an active joint equality of two joints,
+    linear: q1 = offset + multiplier q2), else None."""
+    import mujoco
+
+    from zrp.robot import Mimic
+
+    if not m.eq_active0[e] or int(m.eq_type[e]) != int(mujoco.mjtEq.mjEQ_JOINT) or \
+            m.eq_obj2id[e] < 0 or np.any(m.eq_data[e][2:5]):
+        return None
+    offset, multiplier = (float(x) for x in m.eq_data[e][:2])
+    return Mimic(m.joint(int(m.eq_obj1id[e])).name, m.joint(int(m.eq_obj2id[e])).name,
+                 multiplier, offset)
 
 
 def robot_from_mjcf(source) -> Robot:
@@ -974,6 +997,12 @@ def _write_robot(robot: Robot, directory: str | None) -> tuple[str, list[str]]:
             ET.SubElement(body, "geom", attrs)
         for f in w.frames:
             ET.SubElement(body, "site", _pose({"name": f.name}, rigid(f.rotation, f.position)))
+    if si.mimics:
+        equality = ET.Element("equality")
+        for mm in si.mimics:
+            ET.SubElement(equality, "joint", joint1=mm.joint, joint2=mm.leader,
+                          polycoef=fmt_vec([mm.offset, mm.multiplier, 0.0, 0.0, 0.0]))
+        root.append(equality)
     if skipped:
         notes.append(f"{len(skipped)} meshes MuJoCo cannot read ({', '.join(MUJOCO_MESHES)} "
                      f"only) left out, e.g. {skipped[0]}")

@@ -35,7 +35,7 @@ import numpy as np
 
 from zrp.arm import PASSIVE, Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning
-from zrp.robot import GEOM_ROLES, Frame, Geom, Robot
+from zrp.robot import GEOM_ROLES, Frame, Geom, Mimic, Robot
 from zrp.rotation import rpy_matrix  # noqa: F401  (the converters' name for it)
 from zrp.units import SI, Units
 
@@ -76,6 +76,8 @@ class TreeJoint:
     element: str  # how messages name it: "joint 'elbow' (line 12)"
     limits: tuple[float, float] = (-np.inf, np.inf)
     mimic: str | None = None  # name of the joint it mimics (URDF <mimic>)
+    mimic_multiplier: float = 1.0  # q = multiplier * q_mimicked + offset
+    mimic_offset: float = 0.0
     distal: bool = False  # prismatic collar on the moved link (zrp's own extension element)
     defect: str | None = None  # what is wrong with it: refused on the chain, a warning off it
     # the passive terms (zrp.Arm's armature, damping, friction), SI, as the file gives them
@@ -698,9 +700,12 @@ def robot_from_tree(
     order = {name: k for k, name in enumerate([base_name, *link_names])}
     # by link in the robot's order, visual before collision: the same order from any file
     shapes.sort(key=lambda g: (order[g.link], GEOM_ROLES.index(g.role)))
-    mimics = [f"{jt.name} (mimics {jt.mimic})" for jt, *_ in joints if jt.mimic is not None]
+    moving = {jt.name for jt, *_ in joints}
+    mimics = tuple(Mimic(jt.name, jt.mimic, jt.mimic_multiplier, jt.mimic_offset)
+                   for jt, *_ in joints if jt.mimic is not None and jt.mimic in moving)
     if mimics:
-        notes.append("mimic joints read as independent joints: " + ", ".join(mimics))
+        notes.append("mimic joints kept as mimics, independent joints for the dynamics: "
+                     + ", ".join(f"{mm.joint} (mimics {mm.leader})" for mm in mimics))
     robot = Robot(
         parents=np.array([p for _, p, _, _ in joints], dtype=np.int64),
         axes=axes,
@@ -728,6 +733,7 @@ def robot_from_tree(
         R_b.T @ np.asarray(gravity, dtype=float),
         source=source,
         geometry=tuple(shapes),
+        mimics=mimics,
     )
     for msg in robot.triangle_violations():
         warnings.warn(msg, NonPhysicalInertiaWarning, stacklevel=3)

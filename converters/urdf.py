@@ -137,6 +137,7 @@ def robot_to_urdf(robot: Robot, *, directory: str | None = None) -> str:
     for msg in triangle_notes(si):
         root.append(ET.Comment(f" {msg} "))
     taken = {*si.joint_names}
+    mimic = {mm.joint: mm for mm in si.mimics}
     for w in links:
         if w.joint >= 0:
             j = w.joint
@@ -147,6 +148,10 @@ def robot_to_urdf(robot: Robot, *, directory: str | None = None) -> str:
             _origin(joint, relative(links[w.parent].frame, w.frame))
             ET.SubElement(joint, "axis", xyz=fmt_vec(w.frame[:3, :3].T @ si.axes[j]))
             _limit(joint, si, j, jtype)
+            if si.joint_names[j] in mimic:
+                mm = mimic[si.joint_names[j]]
+                ET.SubElement(joint, "mimic", joint=mm.leader, multiplier=fmt(mm.multiplier),
+                              offset=fmt(mm.offset))
             _passive(joint, si, j)
         link = ET.SubElement(root, "link", name=w.name)
         if w.mass or np.any(w.inertia):
@@ -553,6 +558,10 @@ def urdf_tree(source) -> tuple[list[TreeBody], str, str]:
                 element=_where(el),
                 limits=limits,
                 mimic=joint.mimic.joint if joint.mimic is not None else None,
+                mimic_multiplier=1.0 if joint.mimic is None or joint.mimic.multiplier is None
+                else float(joint.mimic.multiplier),
+                mimic_offset=0.0 if joint.mimic is None or joint.mimic.offset is None
+                else float(joint.mimic.offset),
                 distal=collar is not None and collar.get("collar") == "distal",
                 defect=defect,
                 **passive,

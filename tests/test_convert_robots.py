@@ -225,3 +225,18 @@ def test_shapes_are_checked_by_the_model():
     scaled = robot.replace(geometry=(box,)).to_units(mm)
     factor = robot.units.length_to_si / mm.length_to_si
     assert np.allclose(scaled.geometry[0].size, factor * np.array([0.1, 0.2, 0.3]))
+
+
+def test_mimic_joints_become_joint_equalities_and_back(tmp_path):
+    """panda's second finger mimics the first: an MJCF joint equality, a URDF <mimic> again."""
+    src = robots_dir() / "panda_description/urdf/panda.urdf"
+    robot, _ = quiet_convert(src, tmp_path / "panda.xml")
+    assert [(m.joint, m.leader) for m in robot.mimics] == [("panda_finger_joint2",
+                                                            "panda_finger_joint1")]
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "panda.xml"))
+    assert m.neq == 1 and int(m.eq_type[0]) == int(mujoco.mjtEq.mjEQ_JOINT)
+    back, _ = quiet_convert(tmp_path / "panda.xml", tmp_path / "panda.urdf")
+    assert back.mimics == robot.mimics
+    mimic = ET.parse(tmp_path / "panda.urdf").getroot().find("joint[@name='panda_finger_joint2']"
+                                                             "/mimic")
+    assert mimic.get("joint") == "panda_finger_joint1"

@@ -190,12 +190,13 @@ def test_chains_of_the_robot_are_the_importers(name):
     assert compared >= 2
 
 
-def test_mimic_joints_are_independent_joints_with_a_note():
+def test_mimic_joints_are_independent_joints_kept_as_mimics_with_a_note():
     robot, notes = _quiet(import_robot_urdf, _path("romeo"))
     assert "LFinger12" in robot.joint_names
     (note,) = [n for n in notes if "mimic" in n]
-    assert note.startswith("mimic joints read as independent joints: ")
+    assert note.startswith("mimic joints kept as mimics, independent joints for the dynamics: ")
     assert "LFinger12 (mimics LHand)" in note
+    assert ("LFinger12", "LHand") in [(m.joint, m.leader) for m in robot.mimics]
 
 
 def test_whole_file_is_an_arm_where_it_is_one_fixed_chain(tmp_path):

@@ -6,9 +6,9 @@ format   suffixes                read by (a chain; the whole model) / written by
 =======  ======================  ==========================================================
 zrp      ``.toml``               :func:`read_toml`; :func:`zrp.io.load` / :func:`zrp.io.dumps`
 urdf     ``.urdf``               ``zrp.converters.urdf.import_urdf``; ``load_urdf`` /
-                                 ``zrp.converters.to_urdf``
+                                 ``zrp.converters.to_urdf``; a robot: ``robot_to_urdf``
 mjcf     ``.xml``, ``.mjcf``     ``zrp.converters.mjcf.import_mjcf``; ``load_mjcf`` /
-                                 ``zrp.converters.to_mjcf``
+                                 ``zrp.converters.to_mjcf``; a robot: ``robot_to_mjcf``
 =======  ======================  ==========================================================
 
 URDF and MJCF describe trees of links: their chain readers take the chain's ``base_link`` and
@@ -333,10 +333,12 @@ ROBOT_READ_BACK_RTOL = 1e-10
 
 
 def robot_difference(robot: Robot, back: Robot, *, shapes: bool = True,
-                     rtol: float = ROBOT_READ_BACK_RTOL, states: int = 3) -> str | None:
+                     rtol: float = ROBOT_READ_BACK_RTOL, states: int = 3,
+                     implicit: frozenset[str] = frozenset()) -> str | None:
     """How ``back`` differs from ``robot`` as a whole robot, or None: names of joints, links
-    and frames, the base, the tree dynamics at random states (relative to each quantity's
-    largest entry), and with ``shapes`` the number of shapes per link and role."""
+    and frames (but the ``implicit`` ones a format always has, MJCF's world body), the base,
+    mimic joints, the tree dynamics at random states (relative to each quantity's largest
+    entry), and with ``shapes`` the number of shapes per link and role."""
     import numpy as np
 
     from . import trees
@@ -346,11 +348,18 @@ def robot_difference(robot: Robot, back: Robot, *, shapes: bool = True,
             return f"has other {what.replace('_', ' ')}"
     # a link's own frame is there either way (a file may give it at the joint's centre in
     # base axes, where a frame of its name is not needed): the other frames are compared
-    ours, theirs = ({f.name for f in r.frames} - set(r.links) for r in (robot, back))
+    ours, theirs = ({f.name for f in r.frames} - set(r.links) - implicit for r in (robot, back))
     if ours != theirs:
         lost = ours ^ theirs
         return f"has other frames ({', '.join(sorted(lost)[:5])})"
     robot, back = robot.to_si(), back.to_si()
+    def coupling(r):
+        return [(mm.joint, mm.leader) for mm in r.mimics], np.array(
+            [(mm.multiplier, mm.offset) for mm in r.mimics]).reshape(-1, 2)
+
+    (pairs, numbers), (pairs_back, numbers_back) = coupling(robot), coupling(back)
+    if pairs != pairs_back or not np.allclose(numbers, numbers_back, rtol=1e-12, atol=1e-15):
+        return "has other mimic joints"
     rng = np.random.default_rng(0)
     for _ in range(states):
         q = robot.neutral()
@@ -426,14 +435,15 @@ def read_back_robot(robot: Robot, text: str, fmt: FileFormat, dst: Path) -> None
         path.unlink(missing_ok=True)
     if isinstance(back, Arm):
         back = Robot.from_arm(back)
-    why = robot_difference(expected, back, shapes=fmt.shapes)
+    implicit = frozenset({"world"}) if fmt.name == "mjcf" else frozenset()
+    why = robot_difference(expected, back, shapes=fmt.shapes, implicit=implicit)
     if why is not None:
         raise refuse(f"reads back as another robot: it {why}")
 
 
 def save(arm: Arm | Robot, path: str | os.PathLike) -> None:
-    """Write an arm (a robot: to ZRP TOML) to a file, the format by suffix; URDF and MJCF in
-    SI. The file is written
+    """Write an arm or a whole robot to a file, the format by suffix; URDF and MJCF in
+    SI (a robot's mesh paths relative to the file). The file is written
     whole or not at all (through a temporary file renamed onto it), and only once zrp's reader
     reads the text back as the same arm (:func:`read_back`).
 
@@ -445,7 +455,7 @@ def save(arm: Arm | Robot, path: str | os.PathLike) -> None:
 
     path = Path(path)
     fmt = of(path)
-    text = fmt.dumps(arm)
+    text = fmt.dumps(arm, directory=str(path.parent if str(path.parent) else Path(".")))
     check_output_file(path)
     read_back(arm, text, fmt, path)
     write_atomically(path, text)

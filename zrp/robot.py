@@ -146,6 +146,23 @@ class Geom:
             object.__setattr__(self, "rgba", tuple(float(x) for x in self.rgba))
 
 
+@dataclass(frozen=True)
+class Mimic:
+    """A joint that follows another: q_joint = multiplier * q_leader + offset (URDF's
+    ``<mimic>``, MJCF's joint equality), kept for conversion; the rigid-body algorithms treat
+    both joints as independent.
+
+    Attributes:
+        joint, leader: joint names of the robot.
+        multiplier, offset: the coupling (offset in rad or length units).
+    """
+
+    joint: str
+    leader: str
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+
 def _where(source: str, j: int | None, name: str | None, fld: str) -> str:
     parts = [source]
     if j is not None:
@@ -188,6 +205,7 @@ class Robot:
     units: Units = SI
     source: str = "<robot>"
     geometry: tuple[Geom, ...] = ()
+    mimics: tuple[Mimic, ...] = ()
 
     def __post_init__(self):
         src = self.source
@@ -281,6 +299,7 @@ class Robot:
         set_(self, "gravity", arr(g, (3,), "gravity"))
         set_(self, "frames", tuple(self.frames))
         set_(self, "geometry", tuple(self.geometry))
+        set_(self, "mimics", tuple(self.mimics))
         self._check()
 
     # -- validation ---------------------------------------------------------------------------
@@ -323,6 +342,19 @@ class Robot:
 
         for k, g in enumerate(self.geometry):
             self._check_geom(k, g, links)
+        followers: set[str] = set()
+        for mm in self.mimics:
+            where = f"{src}: mimic of joint {printable(getattr(mm, 'joint', mm))!r}"
+            if not isinstance(mm, Mimic):
+                raise ModelError(f"{src}: mimics: expected zrp.robot.Mimic, got {mm!r}")
+            for name in (mm.joint, mm.leader):
+                if name not in self.joint_names:
+                    raise ModelError(f"{where}: {printable(name)!r} is not a joint of the robot")
+            if mm.joint == mm.leader or mm.joint in followers:
+                raise ModelError(f"{where}: a joint follows one other joint, not itself")
+            if not (np.isfinite(mm.multiplier) and np.isfinite(mm.offset)):
+                raise ModelError(f"{where}: multiplier and offset must be finite")
+            followers.add(mm.joint)
 
     def _check_geom(self, k: int, g: Geom, links: set[str]) -> None:
         """A shape must be on a link of the robot and have a real size (a zero-radius sphere
