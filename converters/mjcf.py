@@ -827,6 +827,16 @@ def robot_from_mjcf(source) -> Robot:
     return import_robot_mjcf(source)[0]
 
 
+def read_robot_mjcf(source, *, floating_base: bool = False) -> Robot:
+    """:func:`robot_from_mjcf` in the form of the formats' table (an MJCF says itself whether
+    its base floats: ``floating_base`` is for a model with a ``<freejoint>``)."""
+    robot = robot_from_mjcf(source)
+    if floating_base and not robot.floating:
+        raise ModelError(f"{robot.source}: floating_base: an MJCF model says itself whether "
+                         f"its base floats; add a <freejoint/> to the body hanging from the world")
+    return robot
+
+
 def load_mjcf(source, *, floating_base: bool = False) -> Arm | Robot:
     """What :func:`zrp.load` reads from an MJCF: the arm :func:`from_mjcf` gives when the model
     is one serial chain on a fixed base, else the whole :func:`robot_from_mjcf`.
@@ -916,7 +926,8 @@ def _write_robot(robot: Robot, directory: str | None) -> tuple[str, list[str]]:
     root = ET.Element("mujoco", model=si.name or "robot")
     root.append(ET.Comment(
         f" {si.name}: written by zrp from its zero reference position description, SI units "
-        f"(m, kg, kg m^2, rad). Every link is a body, every other named frame a site; explicit "
+        f"(m, kg, kg m^2, rad). Every link is a body, every other named frame a body without "
+        f"joints; explicit "
         f"inertials (fullinertia); gravity, limits, armature, damping and friction loss as the "
         f"robot has them. "))
     ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false",
@@ -995,8 +1006,8 @@ def _write_robot(robot: Robot, directory: str | None) -> tuple[str, list[str]]:
             if g.rgba is not None:
                 attrs["rgba"] = fmt_vec(g.rgba)
             ET.SubElement(body, "geom", attrs)
-        for f in w.frames:
-            ET.SubElement(body, "site", _pose({"name": f.name}, rigid(f.rotation, f.position)))
+        for f in w.frames:  # a body without joints, as a URDF's fixed link (MuJoCo: massless)
+            ET.SubElement(body, "body", _pose({"name": f.name}, rigid(f.rotation, f.position)))
     if si.mimics:
         equality = ET.Element("equality")
         for mm in si.mimics:
@@ -1018,9 +1029,11 @@ def _write_robot(robot: Robot, directory: str | None) -> tuple[str, list[str]]:
 def robot_to_mjcf(robot: Robot, *, directory: str | None = None) -> str:
     """The whole robot as MJCF text, SI units, a usable simulation model: every link a body
     (its frame its own, else its joint's centre in base axes), every other named frame a
-    site, a floating base a ``<freejoint>``, shapes as geoms (visual ones seen and never
-    touched: ``contype="0" conaffinity="0"``, group 1; collision ones group 3), numbers
-    written losslessly, gravity explicit, ``inertiafromgeom="false"``.
+    body without joints (a fixed link, never fused away), a floating base a ``<freejoint>``,
+    shapes as geoms (visual ones seen and never touched: ``contype="0" conaffinity="0"``,
+    group 1; collision ones group 3), mimic joints as joint equalities, numbers written
+    losslessly, gravity explicit, ``inertiafromgeom="false"``; contacts on, so that the file
+    is a simulation model.
 
     Args:
         robot: the robot (any units; written in SI).

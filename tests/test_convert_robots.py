@@ -240,3 +240,17 @@ def test_mimic_joints_become_joint_equalities_and_back(tmp_path):
     mimic = ET.parse(tmp_path / "panda.urdf").getroot().find("joint[@name='panda_finger_joint2']"
                                                              "/mimic")
     assert mimic.get("joint") == "panda_finger_joint1"
+
+
+def test_fixed_frames_stay_bodies_so_a_serial_arm_converts_whole_both_ways(tmp_path):
+    """UR10's fixed links (base, ee_link, tool0) are MJCF bodies without joints, so the MJCF
+    is a tree again and converts back whole, every frame kept; its COLLADA visuals, which
+    MuJoCo cannot read, are said to be left out."""
+    src = robots_dir() / "ur_description/urdf/ur10_robot.urdf"
+    robot, notes = quiet_convert(src, tmp_path / "ur10.xml")
+    assert any("MuJoCo cannot read" in n for n in notes)
+    back, _ = quiet_convert(tmp_path / "ur10.xml", tmp_path / "ur10.urdf")
+    assert isinstance(back, zrp.Robot)
+    assert {f.name for f in back.frames} - {"world"} == {f.name for f in robot.frames}
+    links, _ = urdf_names(src)
+    assert links <= urdf_names(tmp_path / "ur10.urdf")[0]

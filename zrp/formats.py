@@ -56,7 +56,10 @@ class FileFormat:
         robot_writer: ``"module:function"``, ``(robot, *, directory) -> text``: a whole
             :class:`zrp.Robot` (``directory``: where the file goes, which mesh paths are
             relative to); empty: the format writes robots with ``writer``.
-        shapes: whether the format holds a robot's geometry (:class:`zrp.robot.Geom`).
+        shapes: whether the format holds a robot's geometry (:class:`zrp.robot.Geom`) and
+            mimic joints.
+        robot_reader: ``"module:function"``, ``(path, *, floating_base) -> Robot``: the whole
+            tree as a robot even where it is one chain; empty: ``model_reader``.
     """
 
     name: str
@@ -68,6 +71,7 @@ class FileFormat:
     model_reader: str
     robot_writer: str = ""
     shapes: bool = False
+    robot_reader: str = ""
 
     def read(self, path: Path, base_link: str | None = None, tip_link: str | None = None):
         """``(arm, chain)`` from ``path`` (chain None for a format without chains, whose one
@@ -127,10 +131,10 @@ FORMATS: tuple[FileFormat, ...] = (
                "zrp.formats:load_toml"),
     FileFormat("urdf", "URDF", (".urdf",), "zrp.converters.urdf:import_urdf",
                "zrp.converters.urdf:to_urdf", True, "zrp.converters.urdf:load_urdf",
-               "zrp.converters.urdf:robot_to_urdf", True),
+               "zrp.converters.urdf:robot_to_urdf", True, "zrp.converters.urdf:robot_from_urdf"),
     FileFormat("mjcf", "MJCF", (".xml", ".mjcf"), "zrp.converters.mjcf:import_mjcf",
                "zrp.converters.mjcf:to_mjcf", True, "zrp.converters.mjcf:load_mjcf",
-               "zrp.converters.mjcf:robot_to_mjcf", True),
+               "zrp.converters.mjcf:robot_to_mjcf", True, "zrp.converters.mjcf:read_robot_mjcf"),
 )
 
 #: suffix -> format
@@ -402,7 +406,7 @@ def read_back_robot(robot: Robot, text: str, fmt: FileFormat, dst: Path) -> None
     def refuse(reason: str):
         return ModelError(f"{dst}: not written: {fmt.title} that {reason}")
 
-    expected = robot
+    expected = robot if fmt.shapes else robot.replace(geometry=(), mimics=())
     if fmt.name == "mjcf":
         from .converters.mjcf import mujoco_shapes
 
@@ -417,8 +421,8 @@ def read_back_robot(robot: Robot, text: str, fmt: FileFormat, dst: Path) -> None
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # said once already, when the input was read
             try:
-                back = _call(fmt.model_reader)(path, floating_base=robot.floating and
-                                               fmt.name != "mjcf")
+                back = _call(fmt.robot_reader or fmt.model_reader)(
+                    path, floating_base=robot.floating and fmt.name != "mjcf")
             except ModelError as exc:
                 raise refuse(f"zrp would not read back: {one_line(exc)}") from None
             if fmt.name == "urdf":
