@@ -254,3 +254,60 @@ def test_fixed_frames_stay_bodies_so_a_serial_arm_converts_whole_both_ways(tmp_p
     assert {f.name for f in back.frames} - {"world"} == {f.name for f in robot.frames}
     links, _ = urdf_names(src)
     assert links <= urdf_names(tmp_path / "ur10.urdf")[0]
+
+
+HUMANOID = """<mujoco model="little">
+  <option gravity="0 0 -9.81"/>
+  <compiler angle="radian"/>
+  <worldbody>
+    <body name="pelvis" pos="0 0 1">
+      <freejoint/>
+      <geom type="box" size="0.1 0.15 0.05" rgba="0.2 0.3 0.4 1"/>
+      <site name="imu" pos="0 0 0.05"/>
+      <body name="thigh" pos="0 0.1 -0.05" euler="0.1 0 0">
+        <joint name="hip" axis="0 1 0" pos="0 0 0.02" range="-1 1" damping="0.5" armature="0.01"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.05"/>
+        <body name="shin" pos="0 0 -0.4">
+          <joint name="knee" axis="0 1 0"/>
+          <geom type="cylinder" size="0.04 0.2" pos="0 0 -0.2" contype="0" conaffinity="0"/>
+          <body name="foot" pos="0 0 -0.4"><geom type="sphere" size="0.05"/></body>
+        </body>
+      </body>
+      <body name="arm" pos="0 -0.2 0.1">
+        <joint name="shoulder" axis="1 0 0"/>
+        <joint name="elbow_twist" axis="0 0 1"/>
+        <geom type="capsule" size="0.03 0.15" pos="0 0 -0.15"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_small_humanoid_mjcf_to_urdf_shapes_and_dynamics(tmp_path):
+    """An MJCF humanoid written here (a joint off its body's origin, a body with two joints,
+    capsules from ``fromto``, a site): Pinocchio's dynamics of the URDF are MuJoCo's of the
+    MJCF, and every shape arrives on its link."""
+    src = tmp_path / "little.xml"
+    src.write_text(HUMANOID)
+    out = tmp_path / "little.urdf"
+    robot, notes = quiet_convert(src, out)
+    assert robot.floating and robot.joint_names == ("hip", "knee", "shoulder", "elbow_twist")
+    assert any("capsule" in n for n in notes) and any("off its joint's axis" in n for n in notes)
+    m = rigid_body_only(mujoco.MjModel.from_xml_path(str(src)))
+    model = pin.buildModelFromUrdf(str(out), pin.JointModelFreeFlyer())
+    model.gravity = pin.Motion(np.asarray(m.opt.gravity, float), np.zeros(3))
+    worst = 0.0
+    for q, v, a in zip(*states(robot, 3, seed=5), strict=True):
+        tau_m, M_m = mujoco_terms(m, q, v, a)
+        tau_p, M_p = pinocchio_terms(model, robot, q, v, a)
+        worst = max(worst, rel(tau_m, tau_p), rel(M_m, M_p))
+    assert worst <= RTOL, worst
+    again = zrp.load(out, floating_base=True)
+    assert [(g.link, g.role) for g in again.geometry] == [(g.link, g.role) for g in robot.geometry]
+    assert [g.kind for g in robot.geometry] == ["box", "capsule", "cylinder", "sphere", "capsule"]
+    assert {f.name for f in again.frames} >= {"imu", "foot"}
+    xml = tmp_path / "little_again.xml"
+    quiet_convert(out, xml, floating_base=True)
+    m2 = mujoco.MjModel.from_xml_path(str(xml))
+    assert m2.ngeom == m.ngeom and m2.dof_damping[6] == 0.5 and m2.dof_armature[6] == 0.01
