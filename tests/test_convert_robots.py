@@ -78,6 +78,25 @@ def mujoco_order(m, robot) -> np.ndarray:
     return np.r_[0:6, dofs]
 
 
+def engines_difference(m, urdf, robot, seed: int) -> float:
+    """The largest relative difference of MuJoCo's (model ``m``) and Pinocchio's (reading
+    ``urdf``, free flyer, ``m``'s gravity) inverse dynamics and mass matrices, at random
+    states of ``robot`` mapped to each engine by joint name."""
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    model.gravity = pin.Motion(np.asarray(m.opt.gravity, float), np.zeros(3))
+    idx = mujoco_order(m, robot)
+    qidx = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+            for n in robot.joint_names]
+    worst = 0.0
+    for q, v, a in zip(*states(robot, 3, seed=seed), strict=True):
+        qm, vm, am = m.qpos0.copy(), np.zeros(m.nv), np.zeros(m.nv)
+        qm[:7], qm[qidx], vm[idx], am[idx] = q[:7], q[7:], v, a
+        tau_m, M_m = mujoco_terms(m, qm, vm, am)
+        tau_p, M_p = pinocchio_terms(model, robot, q, v, a)
+        worst = max(worst, rel(tau_m[idx], tau_p), rel(M_m[np.ix_(idx, idx)], M_p))
+    return worst
+
+
 def urdf_names(path) -> tuple[set[str], set[str]]:
     root = ET.parse(path).getroot()
     return ({e.get("name") for e in root.findall("link")},
@@ -96,16 +115,9 @@ def test_talos_urdf_to_mjcf_mujoco_equals_pinocchio(tmp_path):
     assert links <= bodies | sites, links - bodies - sites
     assert m.ngeom == len(robot.geometry) and m.nmesh > 0
     assert np.array_equal(m.opt.gravity, [0.0, 0.0, -9.80665])
-    model = pin.buildModelFromUrdf(str(src), pin.JointModelFreeFlyer())
-    model.gravity = pin.Motion(np.array([0.0, 0.0, -9.80665]), np.zeros(3))
     rigid_body_only(m)
-    idx = mujoco_order(m, robot)
-    assert np.array_equal(idx, np.arange(m.nv))  # the robot's order is MuJoCo's
-    worst = 0.0
-    for q, v, a in zip(*states(robot, 3, seed=2), strict=True):
-        tau_m, M_m = mujoco_terms(m, q, v, a)
-        tau_p, M_p = pinocchio_terms(model, robot, q, v, a)
-        worst = max(worst, rel(tau_m, tau_p), rel(M_m, M_p))
+    assert np.array_equal(mujoco_order(m, robot), np.arange(m.nv))  # the robot's order
+    worst = engines_difference(m, src, robot, seed=2)
     assert worst <= RTOL, worst
 
 
@@ -127,19 +139,7 @@ def test_mujoco_written_mjcf_to_urdf_pinocchio_equals_mujoco(tmp_path):
     robot, notes = quiet_convert(src, out)
     assert robot.floating and any("floating base" in n for n in notes)
     m = rigid_body_only(mujoco.MjModel.from_xml_path(str(src)))
-    model = pin.buildModelFromUrdf(str(out), pin.JointModelFreeFlyer())
-    model.gravity = pin.Motion(np.asarray(m.opt.gravity, float), np.zeros(3))
-    idx = mujoco_order(m, robot)
-    worst = 0.0
-    for q, v, a in zip(*states(robot, 3, seed=3), strict=True):
-        qm, vm, am = m.qpos0.copy(), np.zeros(m.nv), np.zeros(m.nv)
-        qm[:7] = q[:7]
-        qm[[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
-            for n in robot.joint_names]] = q[7:]
-        vm[idx], am[idx] = v, a
-        tau_m, M_m = mujoco_terms(m, qm, vm, am)
-        tau_p, M_p = pinocchio_terms(model, robot, q, v, a)
-        worst = max(worst, rel(tau_m[idx], tau_p), rel(M_m[np.ix_(idx, idx)], M_p))
+    worst = engines_difference(m, out, robot, seed=3)
     assert worst <= RTOL, worst
 
 
@@ -295,13 +295,7 @@ def test_small_humanoid_mjcf_to_urdf_shapes_and_dynamics(tmp_path):
     assert robot.floating and robot.joint_names == ("hip", "knee", "shoulder", "elbow_twist")
     assert any("capsule" in n for n in notes) and any("off its joint's axis" in n for n in notes)
     m = rigid_body_only(mujoco.MjModel.from_xml_path(str(src)))
-    model = pin.buildModelFromUrdf(str(out), pin.JointModelFreeFlyer())
-    model.gravity = pin.Motion(np.asarray(m.opt.gravity, float), np.zeros(3))
-    worst = 0.0
-    for q, v, a in zip(*states(robot, 3, seed=5), strict=True):
-        tau_m, M_m = mujoco_terms(m, q, v, a)
-        tau_p, M_p = pinocchio_terms(model, robot, q, v, a)
-        worst = max(worst, rel(tau_m, tau_p), rel(M_m, M_p))
+    worst = engines_difference(m, out, robot, seed=5)
     assert worst <= RTOL, worst
     again = zrp.load(out, floating_base=True)
     assert [(g.link, g.role) for g in again.geometry] == [(g.link, g.role) for g in robot.geometry]
