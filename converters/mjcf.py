@@ -917,6 +917,34 @@ def _pose(attrs: dict, T: np.ndarray) -> dict:
     return attrs
 
 
+def _merged_joints(si: Robot, links) -> dict[int, list[int]]:
+    """Massless links between the joints of one MJCF body (named ``f"{body}_{joint}"``, as
+    :func:`zrp.converters.tree.robot_from_tree` names them), by the body they lead to: their
+    joints are written in that body, ahead of its own, which is exact (MuJoCo applies a body's
+    joints one after the other) and what MuJoCo compiles (it refuses a massless moving body)."""
+    children: dict[int, list[int]] = {}
+    for i, w in enumerate(links[1:], 1):
+        children.setdefault(w.parent, []).append(i)
+
+    def bare(i: int) -> bool:
+        w = links[i]
+        return (i > 0 and w.mass == 0 and not np.any(w.inertia) and not w.frames
+                and not w.geoms and len(children.get(i, [])) == 1)
+
+    out: dict[int, list[int]] = {}
+    for i in range(1, len(links)):
+        if not bare(i) or (links[i].parent >= 0 and bare(links[i].parent)):
+            continue  # not the start of a run
+        run, end = [], i
+        while bare(end):
+            run.append(end)
+            end = children[end][0]
+        owner = links[end].name
+        if all(links[k].name == f"{owner}_{si.joint_names[links[k].joint]}" for k in run):
+            out[end] = run
+    return out
+
+
 def _write_robot(robot: Robot, directory: str | None) -> tuple[str, list[str]]:
     """:func:`robot_to_mjcf` and notes on what it did."""
     from .tree import mesh_reference, relative, robot_layout
@@ -944,19 +972,24 @@ def _write_robot(robot: Robot, directory: str | None) -> tuple[str, list[str]]:
             ET.SubElement(custom, "text", name=COLLAR_TEXT + si.joint_names[j], data="distal")
     parent_el = {-1: ET.SubElement(root, "worldbody")}
     base_world = si.base_link == WORLD and not si.floating
+    ahead = _merged_joints(si, links)
+    merged = {k for run in ahead.values() for k in run}
+    frame_of = {-1: np.eye(4)}  # the frame of the body each link is written in
     for i, w in enumerate(links):
-        up = links[w.parent].frame if w.parent >= 0 else np.eye(4)
+        up = frame_of[w.parent] if i else np.eye(4)
+        if i in merged:  # its joint goes into the body it leads to, ahead of that one's own
+            parent_el[i], frame_of[i] = parent_el[w.parent], up
+            continue
         if i == 0 and base_world:
             body = parent_el[-1]
         else:
             body = ET.SubElement(parent_el[w.parent if i else -1], "body",
                                  _pose({"name": w.name}, relative(up, w.frame)))
-        parent_el[i] = body
+        parent_el[i], frame_of[i] = body, w.frame
         if i == 0 and si.floating:
             ET.SubElement(body, "freejoint", name=f"{w.name}_freejoint")
-        if w.joint >= 0:
-            j = w.joint
-            R, p = w.frame[:3, :3], w.frame[:3, 3]
+        R, p = w.frame[:3, :3], w.frame[:3, 3]
+        for j in [links[k].joint for k in ahead.get(i, [])] + ([w.joint] if w.joint >= 0 else []):
             attrs = {"name": si.joint_names[j], "type": "slide" if si.prismatic[j] else "hinge",
                      "pos": fmt_vec(R.T @ (si.centres[j] - p)), "axis": fmt_vec(R.T @ si.axes[j])}
             ET.SubElement(body, "joint", _joint_terms(attrs, si, j))

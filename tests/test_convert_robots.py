@@ -302,6 +302,31 @@ def test_small_humanoid_mjcf_to_urdf_shapes_and_dynamics(tmp_path):
     assert [g.kind for g in robot.geometry] == ["box", "capsule", "cylinder", "sphere", "capsule"]
     assert {f.name for f in again.frames} >= {"imu", "foot"}
     xml = tmp_path / "little_again.xml"
-    quiet_convert(out, xml, floating_base=True)
+    _, notes = quiet_convert(out, xml, floating_base=True)
+    assert not any("placeholder" in n for n in notes)  # the two-joint body is one again
     m2 = mujoco.MjModel.from_xml_path(str(xml))
     assert m2.ngeom == m.ngeom and m2.dof_damping[6] == 0.5 and m2.dof_armature[6] == 0.01
+    assert m2.nbody == m.nbody + 1  # the site is a body without joints
+    rigid_body_only(m2)
+    q, v, a = (x[0] for x in states(robot, 1, seed=6))
+    for x, y in zip(mujoco_terms(m, q, v, a), mujoco_terms(m2, q, v, a), strict=True):
+        assert rel(x, y) <= RTOL
+
+
+@pytest.mark.parametrize("edit, why", [
+    (lambda t: t.replace('name="imu"', 'name="imu2"'), "other frames"),
+    (lambda t: t.replace('mass="', 'mass="1', 1), "other dynamics"),
+    (lambda t: t.replace('size="0.1 ', 'size="0.2 ', 1), "elsewhere or of another size"),
+])
+def test_a_writer_that_loses_something_writes_nothing(tmp_path, capsys, monkeypatch, edit, why):
+    import zrp.converters.mjcf as mjcf
+
+    writer = mjcf.robot_to_mjcf
+    monkeypatch.setattr(mjcf, "robot_to_mjcf", lambda robot, **kw: edit(writer(robot, **kw)))
+    src = tmp_path / "little.xml"
+    src.write_text(HUMANOID)
+    out = tmp_path / "out.xml"
+    assert main(["convert", str(src), str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "not written" in err and why in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["little.xml"]

@@ -341,8 +341,9 @@ def robot_difference(robot: Robot, back: Robot, *, shapes: bool = True,
                      implicit: frozenset[str] = frozenset()) -> str | None:
     """How ``back`` differs from ``robot`` as a whole robot, or None: names of joints, links
     and frames (but the ``implicit`` ones a format always has, MJCF's world body), the base,
-    mimic joints, the tree dynamics at random states (relative to each quantity's largest
-    entry), and with ``shapes`` the number of shapes per link and role."""
+    mimic joints, the tree dynamics and the named frames' poses at random states (relative to
+    each quantity's largest entry), and with ``shapes`` the shapes per link and role, their
+    poses and sizes."""
     import numpy as np
 
     from . import trees
@@ -373,10 +374,16 @@ def robot_difference(robot: Robot, back: Robot, *, shapes: bool = True,
             quat = rng.standard_normal(4)
             q[3:7] = quat / np.linalg.norm(quat)
         v, a = rng.uniform(-1, 1, robot.nv), rng.uniform(-1, 1, robot.nv)
-        for name, x, y in (
-                ("inverse dynamics", trees.inverse_dynamics(robot, q, v, a),
-                 trees.inverse_dynamics(back, q, v, a)),
-                ("mass matrix", trees.mass_matrix(robot, q), trees.mass_matrix(back, q))):
+        pairs = [("inverse dynamics", trees.inverse_dynamics(robot, q, v, a),
+                  trees.inverse_dynamics(back, q, v, a)),
+                 ("mass matrix", trees.mass_matrix(robot, q), trees.mass_matrix(back, q))]
+        if ours:  # the named frames (feet, hands, tools) where they were
+            names = sorted(ours)
+            shown = ", ".join(names[:3]) + ("..." if len(names) > 3 else "")
+            pairs.append((f"poses of frames {shown}", *(
+                np.concatenate([x.ravel() for x in trees.frame_poses(r, q, names)])
+                for r in (robot, back))))
+        for name, x, y in pairs:
             err = np.abs(x - y).max() / max(np.abs(x).max(), 1e-300)
             if not err <= rtol:
                 return f"has other dynamics ({name}: relative difference {err:.3g})"
@@ -392,6 +399,11 @@ def robot_difference(robot: Robot, back: Robot, *, shapes: bool = True,
             key = next(k for k in {*a, *b} if a.get(k, 0) != b.get(k, 0))
             return (f"has {b.get(key, 0)} {key[1]} shapes on link {key[0]!r}, not "
                     f"{a.get(key, 0)}")
+        for g, h in zip(robot.geometry, back.geometry, strict=True):
+            x, y = (np.concatenate([k.position, k.rotation.ravel(), k.size]) for k in (g, h))
+            scale = max(1.0, float(np.abs(g.position).max()))
+            if x.shape != y.shape or np.abs(x - y).max() > rtol * scale:
+                return f"has a {g.role} {g.kind} of link {g.link!r} elsewhere or of another size"
     return None
 
 
