@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("convert", help="convert between ZRP (.toml), URDF and MJCF (.xml)")
     p.add_argument("input", help="input file: .toml, .urdf, .xml or .mjcf (PATH::BASE..TIP: "
-                   "with its chain)")
+                   "with its chain; a tree without a chain: the whole robot, shapes included)")
     p.add_argument("output", help="output file: .toml, .urdf, .xml or .mjcf")
     _chain_arguments(p)
     p.add_argument("--floating-base", action="store_true",

@@ -29,11 +29,13 @@ field             shape       meaning
                               folded into a parent). A link without a frame of its name has
                               its frame at its joint's centre in base axes; the base link's
                               frame is the base frame
-================  ==========  ===========================================================
-
 ``geometry``                  the links' shapes, :class:`Geom` (visual and collision boxes,
                               cylinders, spheres, capsules, meshes): carried from file to file
                               by the converters; the rigid-body algorithms never read them
+``mimics``                    joints that follow others, :class:`Mimic` (URDF ``<mimic>``, MJCF
+                              joint equalities): kept for conversion; the dynamics treats
+                              every joint as independent
+================  ==========  ===========================================================
 
 Per joint also ``distal`` (prismatic collar on the moved link), ``limits``, the passive terms
 ``armature``, ``damping`` and ``friction`` (kept for comparison and conversion; the rigid-body
