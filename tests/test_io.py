@@ -305,7 +305,7 @@ ARM_RULES = [
     (dict(damping=np.array([0.0, -1.0])), r"joint 2 \(slide\): damping: must be >= 0, got -1.0"),
     (dict(friction=np.array([np.nan, 0.0])), r"joint 1 \(waist\): friction: NaN or inf"),
     (dict(armature=np.array([-0.1, 0.0])), r"joint 1 \(waist\): armature: must be >= 0"),
-    (dict(armature=np.zeros(3)), r"armature: expected shape \(2,\), got \(3,\)"),
+    (dict(armature=np.ones(3)), r"armature: expected shape \(2,\), got \(3,\)"),
 ]
 
 

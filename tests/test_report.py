@@ -163,22 +163,30 @@ def _figure_markup(dom: str, fid: str) -> str:
 
 
 def _assert_figures_paint(dom: str, figure_ids: list[str], tmp_path,
-                          cell: tuple[int, int] = (1000, 320)) -> None:
+                          width: int = 1000) -> None:
     """Each figure, as the browser built it, paints a non-blank picture with coloured lines.
 
-    The figures are laid out one per fixed-size cell on a sheet, so that each one's pixels are
-    known to be in its own band of the screenshot.
+    The figures are laid out one per cell on a sheet, each cell ``width`` wide and as tall as
+    its figure's own aspect ratio makes it (a figure of six engine pairs is taller than one of
+    three: squeezed into a fixed cell its lines would be too thin to count), so that each one's
+    pixels are known to be in its own band of the screenshot.
     """
-    cells = "".join(f'<div style="width:{cell[0]}px;height:{cell[1]}px;overflow:hidden">'
-                    f"{_figure_markup(dom, fid)}</div>" for fid in figure_ids)
+    heights = []
+    for fid in figure_ids:
+        box = re.search(r'viewBox="0 0 ([0-9.]+) ([0-9.]+)"', _figure_markup(dom, fid))
+        heights.append(int(round(width * float(box[2]) / float(box[1]))) if box else 320)
+    cells = "".join(f'<div style="width:{width}px;height:{h}px;overflow:hidden">'
+                    f"{_figure_markup(dom, fid)}</div>"
+                    for fid, h in zip(figure_ids, heights, strict=True))
     sheet = tmp_path / "figures.html"
     sheet.write_text('<!DOCTYPE html><html><head><meta charset="utf-8"><style>'
                      "body{margin:0;background:#fff}svg{width:100%;height:100%}</style></head>"
                      f"<body>{cells}</body></html>")
-    pixels = browser.screenshot(sheet, tmp_path / "figures.png",
-                                window=(cell[0], cell[1] * len(figure_ids)))
-    for k, fid in enumerate(figure_ids):
-        area = pixels[k * cell[1]:(k + 1) * cell[1]]
+    pixels = browser.screenshot(sheet, tmp_path / "figures.png", window=(width, sum(heights)))
+    top = 0
+    for fid, h in zip(figure_ids, heights, strict=True):
+        area = pixels[top:top + h]
+        top += h
         assert area.std() > MIN_PIXEL_STD, f"figure {fid} paints a blank area"
         spread = area.max(axis=-1) - area.min(axis=-1)  # saturated pixels: coloured lines
         assert np.mean(spread > 0.3) > MIN_COLOURED_FRACTION, f"figure {fid} paints no lines"

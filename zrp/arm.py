@@ -253,6 +253,8 @@ class Arm:
         set_(self, "hand_transverse", arr(self.hand_transverse, (3,), "hand.transverse"))
         for fld in PASSIVE:
             value = getattr(self, fld)
+            if value is not None and np.ndim(value) == 1 and not np.any(value):
+                value = None  # the default (none) of any length: e.g. replace() of the axes
             set_(self, fld, arr(np.zeros(n) if value is None else value, (n,), fld))
         self._check()
 
