@@ -436,8 +436,7 @@ QUADRUPED = """<mujoco model="quad">
     (["--tip-link", "FL_calf"], "joint 'root' (in body 'base'): a free joint on the chain; zrp "
      "describes serial chains of revolute and prismatic joints from a fixed base: start the "
      "chain below it, e.g. {path}::base..FL_calf"),
-    ([], "ambiguous tip: the bodies below 'world' end in several leaves ('FL_calf', 'FR_hip'); "
-     "choose one with --tip-link NAME or PATH::BASE..TIP, e.g. {path}::base..FL_calf"),
+    # (the file without a chain is the whole robot: tests/test_validate_robots.py)
     (["--tip-link", "FL_foot"], "--tip-link: no body named 'FL_foot'; bodies: 'world', "
      "'base', 'FL_hip', 'FL_thigh', 'FL_calf', 'FR_hip'"),
     (["--base-link", "FL_calf", "--tip-link", "base"],

@@ -41,6 +41,7 @@ from zrp.cli import BadInput
 from zrp.errors import printable
 
 from .compare import QUANTITIES, QuantityComparison, ValidationRun, _jsonable
+from .quantities import order as quantity_order
 from .report import fmt_exact
 
 #: version of the layout of :func:`summary_dict`
@@ -200,13 +201,17 @@ def quantity_line(quantity: str, comps: list[QuantityComparison], width: int = 0
 
 def digest(run: ValidationRun) -> str:
     """The terminal digest: the setting, one line per quantity, the round trips."""
-    lines = [printable(f"model {m.name}: {m.n} joints ({m.joint_types}), {m.kind}, {m.source}")
+    lines = [printable(f"model {m.name}: {m.n} joints ({m.joint_types}), {m.kind}, {m.source}"
+                       if not m.whole else
+                       f"model {m.name}: whole robot, {m.n} joints, nq {m.nq}, nv {m.nv}, "
+                       f"{'floating' if m.floating_base else 'fixed'} base, {m.kind}, "
+                       f"{m.source}")
              for m in run.models]
     lines.append(f"{run.states} states, seed {run.seed}, relative tolerance {run.tolerance:g}")
     by_q: dict[str, list[QuantityComparison]] = {}
     for c in run.comparisons:
         by_q.setdefault(c.quantity, []).append(c)
-    order = [q for q in QUANTITIES if q in by_q] + sorted(set(by_q) - set(QUANTITIES))
+    order = quantity_order(by_q)
     width = max((len(q) for q in order), default=0)
     lines += [quantity_line(q, by_q[q], width) for q in order]
     if not run.comparisons:
@@ -253,7 +258,10 @@ def summary_dict(run: ValidationRun) -> dict:
     - ``round_trips``: ``name``, ``passed``, ``max_error``;
     - ``coverage`` (:meth:`zrp.validation.coverage.Coverage.to_dict`: the engines compared on
       each quantity, the gaps), ``incomplete`` (why the run is incomplete, one line each)
-      and ``causes`` (list of ``"cause: ..."``, why engines disagree, where known).
+      and ``causes`` (list of ``"cause: ..."``, why engines disagree, where known);
+    - ``models``: ``name``, ``path`` (null for the built-in arm), ``kind``, ``whole`` (the
+      whole robot, not a chain), ``nq``, ``nv``, ``floating_base``, ``joints`` (names, in
+      the order of q and v).
     """
     return _jsonable({
         "schema": SUMMARY_SCHEMA, "verdict": run.verdict, "exit_code": run.exit_code,
@@ -268,6 +276,10 @@ def summary_dict(run: ValidationRun) -> dict:
                         for t in run.round_trips],
         "coverage": run.coverage.to_dict(), "incomplete": run.incomplete,
         "causes": causes(run),
+        "models": [{"name": m.name, "path": m.source if m.kind != "builtin" else None,
+                    "kind": m.kind, "whole": m.whole, "nq": m.nq, "nv": m.nv,
+                    "floating_base": m.floating_base, "joints": list(m.joints)}
+                   for m in run.models],
     })
 
 
@@ -379,6 +391,7 @@ def validate_command(args: argparse.Namespace) -> int:
                                 args.tip_link or r.tip_link))
     command = " ".join(["zrp", "validate", *args.models,
                         *(["--robot", args.robot] if args.robot else []),
+                        *(["--floating-base"] if args.floating_base else []),
                         "--states", str(args.states), "--seed", str(args.seed),
                         "--tolerance", str(args.tolerance)]
                        + (["--base-link", args.base_link] if args.base_link else [])
@@ -404,6 +417,7 @@ def validate_command(args: argparse.Namespace) -> int:
                        progress=bar, base_link=args.base_link, tip_link=args.tip_link,
                        command=command, engines=engines, allow_missing=allowed,
                        save_states=save_states, client=client,
+                       floating_base=args.floating_base,
                        workers=1 if client is not None else args.workers or cores())
         bar.set_description_str("zrp validate: writing the report")
         index = write_report(run, args.report)  # the pages and run.json, as a unit

@@ -69,11 +69,12 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .coverage import EXIT_CODES, Coverage, engine_kind
-from .quantities import TABLE
+from .quantities import CHAIN, TABLE
 
-#: the compared quantities, in report order, and the state arrays each is computed from (the
-#: keys of ``worst_state``): views of the one table, :data:`zrp.validation.quantities.TABLE`
-QUANTITIES = tuple(TABLE)
+#: the compared quantities of a chain, in report order, and the state arrays each quantity
+#: (a whole robot's too) is computed from (the keys of ``worst_state``): views of the one
+#: table, :data:`zrp.validation.quantities.TABLE`
+QUANTITIES = CHAIN
 QUANTITY_INPUTS = {q.name: q.inputs for q in TABLE.values()}
 
 # A state's magnitude counts as at least this fraction of the quantity's median magnitude over
@@ -237,6 +238,10 @@ class ModelInfo:
         joint_types: e.g. ``"RRRRRR"``.
         notes: how each engine got the model (converters, locked joints, restored inertias, ...).
         warnings: model-check findings (:mod:`zrp.validation.checks`), one line each.
+        nq, nv: sizes of q and of v (a chain's: n, n; None in a run recorded without them).
+        floating_base: whether the base floats (a whole robot's free joint).
+        joints: the joint names, in the order of q and v (after a floating base's).
+        whole: a whole robot (the file without a chain), not a chain.
     """
 
     name: str
@@ -246,6 +251,11 @@ class ModelInfo:
     joint_types: str
     notes: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    nq: int | None = None
+    nv: int | None = None
+    floating_base: bool = False
+    joints: list[str] = field(default_factory=list)
+    whole: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -608,7 +618,7 @@ class Accumulator:
     def __init__(self, quantity: str, engine_a: str, engine_b: str, *, model: str,
                  tolerance: float, seed: int):
         if quantity not in QUANTITY_INPUTS:
-            raise ValueError(f"unknown quantity {quantity!r}; valid: {list(QUANTITIES)}")
+            raise ValueError(f"unknown quantity {quantity!r}; valid: {list(TABLE)}")
         self.quantity, self.engine_a, self.engine_b = quantity, engine_a, engine_b
         self.model, self.tolerance, self.seed = model, float(tolerance), int(seed)
         self.floor: float | None = None

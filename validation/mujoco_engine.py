@@ -626,3 +626,238 @@ def _set_inertial(body, mass: float, com: np.ndarray, inertia: np.ndarray) -> No
     body.iquat = quat
     body.inertia = np.maximum(moments, 0.0)  # principal moments, as the compiler stores them
     body.fullinertia = [np.nan] * 6  # (unset: the compiler would check it again)
+
+
+def _rigid_body_notes(m: mujoco.MjModel, name: str) -> list[str]:
+    """What a whole model has that the rigid-body comparison cannot hold (all switched off by
+    :func:`rigid_body_only`'s flags), one note for each kind present."""
+    kinds = [(m.neq, "equality constraints (closed loops, coupled joints, welds)"),
+             (m.ntendon, "tendons"), (m.nu, "actuators"), (m.ngeom and m.npair, "contact pairs"),
+             (m.nkey, "keyframes")]
+    found = [f"{k} {what}" for k, what in kinds if k]
+    if not found:
+        return []
+    return [f"{name}: the model has " + ", ".join(found) + "; switched off (equality, "
+            "constraint, contact, actuation, spring and damper flags disabled): rigid-body "
+            "dynamics only"]
+
+
+class MujocoRobotEngine:
+    """MuJoCo on a whole robot, read from the user's file by its own URDF importer or MJCF
+    compiler, in zrp's coordinates, which are MuJoCo's own: q = (p, quaternion w x y z,
+    joints), v = (pdot in world axes, omega in base axes, rates). Only the order of the
+    coordinates (joints matched by name) and an MJCF joint's ``ref`` (zrp's zero is the model
+    as written: ``qpos = q + qpos0``) are mapped. Frames are the bodies (``fusestatic`` off
+    keeps a URDF's fixed links), their Jacobians ``mj_jac`` at the body origin; the centroidal
+    momentum matrix is summed from MuJoCo's body Jacobians at the mass centres and its
+    world-axes body inertias (MuJoCo has no function of its own for it). MuJoCo is called
+    once per state.
+
+    Args:
+        model: the compiled model (rigid-body dynamics only is switched on here).
+        robot: zrp's robot of the same file (joint names and order, its base link).
+        name, model_name, notes: see :class:`zrp.validation.engine.Engine`.
+    """
+
+    def __init__(self, model: mujoco.MjModel, robot, *, name: str = "mujoco",
+                 model_name: str = "", notes: list[str] | None = None):
+        self.mj_model = model
+        self.name, self.model = name, model_name
+        self.notes = list(notes or []) + _rigid_body_notes(model, name) + rigid_body_only(
+            model, name)
+        self.warnings: list[str] = []
+        self.data = mujoco.MjData(model)
+        self.version = mujoco.__version__
+        self.nq, self.nv = robot.nq, robot.nv
+        self.n = self.nv
+        if model.nv != robot.nv:
+            raise ValueError(f"MuJoCo's model has {model.nv} velocities, zrp's {robot.nv}")
+        missing = [j for j in robot.joint_names
+                   if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) < 0]
+        if missing:
+            raise ModelError(f"MuJoCo's model has no joint {missing[0]!r}")
+        ids = [model.joint(j).id for j in robot.joint_names]
+        base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.base_link)
+        self._base_body = base if base >= 0 else 1
+        iq, iv = [], []
+        if robot.floating:
+            free = [j for j in range(model.njnt)
+                    if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+            if len(free) != 1:
+                raise ValueError(f"MuJoCo's model has {len(free)} free joints, zrp's robot one "
+                                 "floating base")
+            iq += range(model.jnt_qposadr[free[0]], model.jnt_qposadr[free[0]] + 7)
+            iv += range(model.jnt_dofadr[free[0]], model.jnt_dofadr[free[0]] + 6)
+        self._iq = np.r_[iq, model.jnt_qposadr[ids]].astype(int)
+        self._iv = np.r_[iv, model.jnt_dofadr[ids]].astype(int)
+        self._q0 = model.qpos0[self._iq].copy()
+        if robot.floating:
+            self._q0[:7] = 0.0  # the free joint's q is the base's pose itself
+        self.available_frames = [model.body(i).name for i in range(1, model.nbody)]
+        self.frames = list(self.available_frames)
+
+    def use_frames(self, names: list[str]) -> None:
+        """Compute the frame quantities of these bodies."""
+        self.frames = list(names)
+
+    @contextlib.contextmanager
+    def _watch(self):
+        with mujoco_warnings() as said:
+            yield
+        self.warnings.extend(w for w in dict.fromkeys(said) if w not in self.warnings)
+
+    def _each(self, q, *more):
+        """Per state: MjData holding q (and the first of ``more`` as qvel when given), then
+        the rows of ``more``."""
+        q = np.asarray(q, dtype=float)
+        more = [np.asarray(x, dtype=float) for x in more]
+        d = self.data
+        with self._watch():
+            for k in range(len(q)):
+                d.qpos[self._iq] = q[k] + self._q0
+                d.qvel[:] = 0.0
+                if more:
+                    d.qvel[self._iv] = more[0][k]
+                yield (*(x[k] for x in more),)
+
+    def inverse_dynamics(self, q, qd, qdd):
+        m, d = self.mj_model, self.data
+        out = []
+        for _, a in self._each(q, qd, qdd):
+            d.qacc[:] = 0.0
+            d.qacc[self._iv] = a
+            mujoco.mj_inverse(m, d)
+            out.append(d.qfrc_inverse[self._iv].copy())
+        return np.array(out).reshape(-1, self.nv)
+
+    def bias_forces(self, q, qd):
+        m, d = self.mj_model, self.data
+        out = []
+        for _ in self._each(q, qd):
+            mujoco.mj_fwdPosition(m, d)
+            mujoco.mj_fwdVelocity(m, d)
+            out.append(d.qfrc_bias[self._iv].copy())
+        return np.array(out).reshape(-1, self.nv)
+
+    def forward_dynamics(self, q, qd, tau):
+        m, d = self.mj_model, self.data
+        out = []
+        for _, t in self._each(q, qd, tau):
+            d.qfrc_applied[:] = 0.0
+            d.qfrc_applied[self._iv] = t
+            mujoco.mj_forward(m, d)
+            out.append(d.qacc[self._iv].copy())
+        d.qfrc_applied[:] = 0.0
+        return np.array(out).reshape(-1, self.nv)
+
+    def mass_matrix(self, q):
+        m, d = self.mj_model, self.data
+        full = np.zeros((m.nv, m.nv))
+        out = []
+        for _ in self._each(q):
+            mujoco.mj_fwdPosition(m, d)
+            mujoco.mj_fullM(m, d, full)
+            out.append(full[np.ix_(self._iv, self._iv)])
+        return np.array(out).reshape(-1, self.nv, self.nv)
+
+    def _bodies(self) -> list[int]:
+        return [self.mj_model.body(f).id for f in self.frames]
+
+    def frame_poses(self, q):
+        m, d = self.mj_model, self.data
+        ids = self._bodies()
+        Rs, ps = [], []
+        for _ in self._each(q):
+            mujoco.mj_kinematics(m, d)
+            Rs.append(d.xmat[ids].copy())
+            ps.append(d.xpos[ids].copy())
+        return np.array(Rs).reshape(-1, len(ids), 3, 3), np.array(ps).reshape(-1, len(ids), 3)
+
+    def _jac(self, point: np.ndarray, body: int) -> np.ndarray:
+        """(6, nv): MuJoCo's point Jacobian (translational, rotational) in zrp's columns."""
+        m, d = self.mj_model, self.data
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jac(m, d, jacp, jacr, point, body)
+        return np.concatenate([jacp, jacr])[:, self._iv]
+
+    def frame_jacobians(self, q):
+        m, d = self.mj_model, self.data
+        ids = self._bodies()
+        out = []
+        for _ in self._each(q):
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            out.append([self._jac(d.xpos[b].copy(), b) for b in ids])
+        return np.array(out).reshape(-1, len(ids), 6, self.nv)
+
+    def center_of_mass(self, q):
+        m, d = self.mj_model, self.data
+        out = []
+        for _ in self._each(q):
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            out.append(d.subtree_com[self._base_body].copy())
+        return np.array(out).reshape(-1, 3)
+
+    def centroidal_momentum_matrix(self, q):
+        """sum over bodies b of [m_b Jp_b; R_b I_b R_b^T Jr_b + m_b (c_b - c) x Jp_b], Jp_b the
+        Jacobian of b's mass centre, Jr_b its rotational one (Orin and Goswami's A_g)."""
+        m, d = self.mj_model, self.data
+        bodies = [b for b in range(1, m.nbody) if m.body_mass[b] > 0]
+        out = []
+        for _ in self._each(q):
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            c = d.subtree_com[self._base_body]
+            A = np.zeros((6, self.nv))
+            for b in bodies:
+                J = self._jac(d.xipos[b].copy(), b)
+                R = d.ximat[b].reshape(3, 3)
+                mass = m.body_mass[b]
+                r = d.xipos[b] - c
+                A[:3] += mass * J[:3]
+                A[3:] += (R * m.body_inertia[b]) @ R.T @ J[3:] + mass * np.cross(
+                    r, J[:3], axis=0)
+            out.append(A)
+        return np.array(out).reshape(-1, 6, self.nv)
+
+
+def from_robot(robot, path: str | Path | None, *, gravity=None, name: str = "mujoco",
+               model_name: str = "") -> MujocoRobotEngine:
+    """MuJoCo reading a whole robot's file itself: its URDF importer (visual and collision
+    elements dropped, ``fusestatic`` off so every link stays a body, a free joint added to the
+    root body where zrp's robot floats: ``--floating-base``; the importer's mimic equalities
+    deleted) or its MJCF compiler (a free joint is the floating base).
+
+    Args:
+        robot: zrp's robot of the file.
+        path: the user's URDF or MJCF file.
+        gravity: world axes, SI; None: the file's (MJCF).
+    """
+    if path is None:
+        raise ModelError("MuJoCo compares a whole robot read from its file")
+    path = Path(path)
+    urdf = path.suffix.lower() == ".urdf"
+    with mujoco_warnings() as said:
+        if urdf:
+            spec = mujoco.MjSpec.from_string(_strip_urdf_geometry(path))
+            spec.compiler.fusestatic = False
+            spec.compiler.discardvisual = True
+            mimics = list(spec.equalities)
+            for e in mimics:
+                spec.delete(e)
+            if robot.floating:
+                spec.worldbody.first_body().add_freejoint()
+        else:
+            spec = mujoco.MjSpec.from_file(str(path))
+        model = spec.compile()
+    notes = [f"{name}: {path.name} read by MuJoCo's "
+             + ("URDF importer (visual and collision elements dropped, fusestatic off"
+                + (", a free joint added to the root body" if robot.floating else "") + ")"
+                if urdf else "MJCF compiler")]
+    if urdf and mimics:
+        notes.append(f"{name}: the importer's {len(mimics)} mimic equalities deleted")
+    notes.extend(f"{name}: MuJoCo warned: {w}" for w in dict.fromkeys(said))
+    if gravity is not None:
+        model.opt.gravity[:] = gravity
+    return MujocoRobotEngine(model, robot, name=name, model_name=model_name, notes=notes)

@@ -20,7 +20,7 @@ from zrp.converters.urdf import pinocchio_configuration
 
 from zrp.errors import ModelError, one_line
 
-from .engine import BaseFrame, states_2d
+from .engine import BaseFrame, states_2d, urdf_for_dynamics
 
 
 class PinocchioEngine:
@@ -312,11 +312,7 @@ def from_mjcf(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
         notes.append(f"{name}: the model has armature (up to {np.abs(full.armature).max():.3g})"
                      "; set to zero for the comparison")
         full.armature[:] = 0.0
-    world = None
-    if gravity is None:  # the file's, in world axes (MuJoCo's default when it has none)
-        option = ET.parse(path).getroot().find("option")
-        g = option.get("gravity") if option is not None else None
-        world = [float(x) for x in g.split()] if g else [0.0, 0.0, -9.81]
+    world = mjcf_gravity(path) if gravity is None else None  # the file's, world axes
     return _chain_engine(full, path, notes, joint_names=joint_names, tip_link=tip_link,
                          base_link=base_link, gravity=gravity, world_gravity=world, name=name,
                          model_name=model_name,
@@ -337,3 +333,234 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
         return from_urdf(path, gravity=(0.0, 0.0, -9.80665) if gravity is None else gravity,
                          **kw)
     return from_mjcf(path, gravity=gravity, **kw)
+
+
+class PinocchioRobotEngine:
+    """Pinocchio on a whole robot, read from the user's file by its own parser, in zrp's
+    coordinates (see :mod:`zrp.validation.engine`).
+
+    Pinocchio's free flyer differs from zrp's (MuJoCo's) floating base, and is mapped here
+    both ways: its quaternion is (x, y, z, w); its base velocity is the base origin's velocity
+    in base axes (zrp's: world axes), so ``v_pin = T v`` with ``T = diag(R^T, 1, ...)`` and
+    generalized forces ``tau = T^T tau_pin``, mass matrix ``T^T M_pin T``, Jacobians
+    ``J_pin T``; its acceleration is spatial (the derivative of the base-axes velocity), so
+    ``a_pin[:3] = R^T pddot - omega x v_pin[:3]``. A continuous joint's configuration is
+    (cos, sin). Joints are matched by name; Pinocchio is called once per state.
+
+    Args:
+        model: Pinocchio's model of the file (gravity set).
+        robot: zrp's robot of the same file (its joint names and order, its floating base).
+        name, model_name, notes: see :class:`zrp.validation.engine.Engine`.
+    """
+
+    def __init__(self, model: pin.Model, robot, *, name: str = "pinocchio",
+                 model_name: str = "", notes: list[str] | None = None):
+        self.pin_model = model
+        self.data = model.createData()
+        self.name, self.model, self.notes = name, model_name, list(notes or [])
+        self.version = pin.__version__
+        self.floating = bool(robot.floating)
+        self.nq, self.nv = robot.nq, robot.nv
+        self.n = self.nv
+        if model.nv != robot.nv:
+            raise ValueError(f"Pinocchio's model has {model.nv} velocities, zrp's {robot.nv}")
+        missing = [j for j in robot.joint_names if not model.existJointName(j)]
+        if missing:
+            raise ModelError(f"Pinocchio's model has no joint {missing[0]!r}")
+        joints = [model.joints[model.getJointId(j)] for j in robot.joint_names]
+        base = 7 * self.floating
+        self._iq = np.array([j.idx_q for j in joints], dtype=int)
+        self._two = np.array([j.nq == 2 for j in joints])  # continuous: (cos, sin)
+        self._vidx = np.r_[np.arange(6 * self.floating), [j.idx_v for j in joints]].astype(int)
+        self._base = base
+        frames = [f for f in model.frames if f.type == pin.FrameType.BODY]
+        self._frame_ids = {f.name: model.getFrameId(f.name, pin.FrameType.BODY) for f in frames}
+        self.available_frames = list(self._frame_ids)
+        self.frames = list(self.available_frames)
+
+    def use_frames(self, names: list[str]) -> None:
+        """Compute the frame quantities of these frames (BODY frames of these names)."""
+        self.frames = list(names)
+
+    # -- coordinates ----------------------------------------------------------------------
+
+    def _R(self, q: np.ndarray) -> np.ndarray:
+        """The base's rotation matrix from zrp's q (w, x, y, z at 3:7)."""
+        w, x, y, z = q[3:7] / np.linalg.norm(q[3:7])
+        return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+    def _q(self, q: np.ndarray) -> np.ndarray:
+        qp = pin.neutral(self.pin_model)
+        if self.floating:
+            qp[:3], qp[3:6], qp[6] = q[:3], q[4:7], q[3]
+        joints = q[self._base:]
+        one = ~self._two
+        qp[self._iq[one]] = joints[one]
+        qp[self._iq[self._two]] = np.cos(joints[self._two])
+        qp[self._iq[self._two] + 1] = np.sin(joints[self._two])
+        return qp
+
+    def _v(self, q: np.ndarray, v: np.ndarray, R: np.ndarray | None) -> np.ndarray:
+        out = np.zeros(self.pin_model.nv)
+        out[self._vidx] = v
+        if R is not None:
+            out[:3] = R.T @ v[:3]
+        return out
+
+    def _a(self, a: np.ndarray, vp: np.ndarray, R: np.ndarray | None) -> np.ndarray:
+        out = np.zeros(self.pin_model.nv)
+        out[self._vidx] = a
+        if R is not None:
+            out[:3] = R.T @ a[:3] - np.cross(vp[3:6], vp[:3])
+        return out
+
+    def _each(self, q, *more):
+        """Per state: (pinocchio q, base rotation or None, the other arrays' rows)."""
+        q = np.asarray(q, dtype=float)
+        more = [np.asarray(x, dtype=float) for x in more]
+        for k in range(len(q)):
+            R = self._R(q[k]) if self.floating else None
+            yield (self._q(q[k]), R, *(x[k] for x in more))
+
+    def _force(self, tau_pin: np.ndarray, R: np.ndarray | None) -> np.ndarray:
+        tau = tau_pin[self._vidx].copy()
+        if R is not None:
+            tau[:3] = R @ tau[:3]
+        return tau
+
+    def _T(self, R: np.ndarray | None) -> np.ndarray:
+        """d v_pin / d v (the velocity columns in zrp's order)."""
+        T = np.eye(self.nv)
+        if R is not None:
+            T[:3, :3] = R.T
+        return T
+
+    # -- quantities -----------------------------------------------------------------------
+
+    def inverse_dynamics(self, q, qd, qdd):
+        m, d = self.pin_model, self.data
+        out = []
+        for qp, R, v, a in self._each(q, qd, qdd):
+            vp = self._v(None, v, R)
+            out.append(self._force(pin.rnea(m, d, qp, vp, self._a(a, vp, R)), R))
+        return np.array(out).reshape(-1, self.nv)
+
+    def bias_forces(self, q, qd):
+        return self.inverse_dynamics(q, qd, np.zeros_like(np.asarray(qd, dtype=float)))
+
+    def forward_dynamics(self, q, qd, tau):
+        m, d = self.pin_model, self.data
+        out = []
+        for qp, R, v, t in self._each(q, qd, tau):
+            vp = self._v(None, v, R)
+            tp = self._v(None, t, R)  # tau_pin = T^-T tau: the force rotated into base axes
+            ap = pin.aba(m, d, qp, vp, tp)[self._vidx]
+            if R is not None:
+                ap[:3] = R @ (ap[:3] + np.cross(vp[3:6], vp[:3]))
+            out.append(ap)
+        return np.array(out).reshape(-1, self.nv)
+
+    def mass_matrix(self, q):
+        m, d = self.pin_model, self.data
+        out = []
+        for qp, R in self._each(q):
+            H = pin.crba(m, d, qp)
+            H = (np.triu(H) + np.triu(H, 1).T)[np.ix_(self._vidx, self._vidx)]
+            T = self._T(R)
+            out.append(T.T @ H @ T)
+        return np.array(out).reshape(-1, self.nv, self.nv)
+
+    def frame_poses(self, q):
+        m, d = self.pin_model, self.data
+        ids = [self._frame_ids[f] for f in self.frames]
+        Rs, ps = [], []
+        for qp, _ in self._each(q):
+            pin.framesForwardKinematics(m, d, qp)
+            Rs.append([d.oMf[i].rotation.copy() for i in ids])
+            ps.append([d.oMf[i].translation.copy() for i in ids])
+        return (np.array(Rs).reshape(-1, len(ids), 3, 3), np.array(ps).reshape(-1, len(ids), 3))
+
+    def frame_jacobians(self, q):
+        m, d = self.pin_model, self.data
+        ids = [self._frame_ids[f] for f in self.frames]
+        out = []
+        for qp, R in self._each(q):
+            pin.computeJointJacobians(m, d, qp)
+            pin.updateFramePlacements(m, d)
+            T = self._T(R)
+            out.append([pin.getFrameJacobian(m, d, i, pin.LOCAL_WORLD_ALIGNED)[:, self._vidx] @ T
+                        for i in ids])
+        return np.array(out).reshape(-1, len(ids), 6, self.nv)
+
+    def _with_fixed_base(self, com: np.ndarray) -> np.ndarray:
+        """The mass centre with a fixed base's own link counted, as zrp counts it:
+        Pinocchio keeps a fixed root link's inertia on the universe, which its centre of
+        mass leaves out."""
+        base = self.pin_model.inertias[0]
+        if self.floating or base.mass == 0:
+            return com
+        moving = pin.computeTotalMass(self.pin_model)  # the universe's not counted
+        return (moving * com + base.mass * base.lever) / (moving + base.mass)
+
+    def center_of_mass(self, q):
+        m, d = self.pin_model, self.data
+        return np.array([self._with_fixed_base(pin.centerOfMass(m, d, qp).copy())
+                         for qp, _ in self._each(q)])
+
+    def centroidal_momentum_matrix(self, q):
+        """Pinocchio's ``ccrba`` (momentum about its mass centre), moved to zrp's mass centre
+        where they differ (a fixed base's link, :meth:`_with_fixed_base`): h_c = h_c' + (c' -
+        c) x p."""
+        m, d = self.pin_model, self.data
+        zero = np.zeros(m.nv)
+        out = []
+        for qp, R in self._each(q):
+            A = pin.ccrba(m, d, qp, zero)[:, self._vidx] @ self._T(R)
+            c_pin = d.com[0].copy()
+            shift = c_pin - self._with_fixed_base(c_pin)
+            A[3:] += np.cross(shift, A[:3], axis=0)
+            out.append(A)
+        return np.array(out).reshape(-1, 6, self.nv)
+
+
+def mjcf_gravity(path: str | Path) -> list[float]:
+    """An MJCF file's ``<option gravity>`` in world axes (MuJoCo's default when it has none)."""
+    option = ET.parse(path).getroot().find("option")
+    g = option.get("gravity") if option is not None else None
+    return [float(x) for x in g.split()] if g else [0.0, 0.0, -9.81]
+
+
+def from_robot(robot, path: str | Path | None, *, gravity=None, name: str = "pinocchio",
+               model_name: str = "") -> PinocchioRobotEngine:
+    """Pinocchio reading a whole robot's file itself: ``buildModelFromUrdf`` (with
+    ``JointModelFreeFlyer`` as its root joint where zrp's robot floats: ``--floating-base``)
+    or ``buildModelFromMJCF`` (whose free joint is a free flyer); armature (MJCF) set to zero.
+
+    Args:
+        robot: zrp's robot of the file (joint names and order; floating or not).
+        path: the user's URDF or MJCF file.
+        gravity: world axes, SI; None: the file's (MJCF).
+    """
+    if path is None:
+        raise ModelError("Pinocchio compares a whole robot read from its file")
+    path = Path(path)
+    notes = []
+    if path.suffix.lower() == ".urdf":
+        text, changed = urdf_for_dynamics(path)
+        args = (pin.JointModelFreeFlyer(),) if robot.floating else ()
+        model = pin.buildModelFromXML(text, *args)
+        notes.append(f"{name}: {path.name} read by pinocchio.buildModelFromXML"
+                     + (" with a free flyer as its root joint" if robot.floating else "")
+                     + (f" ({changed})" if changed else ""))
+    else:
+        model = pin.buildModelFromMJCF(str(path))
+        notes.append(f"{name}: {path.name} read by pinocchio.buildModelFromMJCF")
+        if np.any(model.armature != 0):
+            notes.append(f"{name}: the model has armature (up to "
+                         f"{np.abs(model.armature).max():.3g}); set to zero for the comparison")
+            model.armature[:] = 0.0
+    g = np.asarray(mjcf_gravity(path) if gravity is None else gravity, float)
+    model.gravity = pin.Motion(g, np.zeros(3))
+    return PinocchioRobotEngine(model, robot, name=name, model_name=model_name, notes=notes)

@@ -8,6 +8,12 @@ acceleration, and a quantity with a ``weight`` is compared after multiplying by 
 quantity's values (forward dynamics through the mass matrix). Adding a quantity is one entry
 here plus the engine method of its name.
 
+A quantity belongs to chains, to whole robots or to both (``scope``): a chain has a hand, a
+whole robot (:class:`zrp.Robot`, ``nq`` coordinates, ``nv`` velocities) has named frames, a
+mass centre and a centroidal momentum; its efforts, accelerations and mass matrix are of size
+``nv`` (in zrp's floating-base coordinates, MuJoCo's). A run compares the quantities of its
+models' scope only (:data:`CHAIN`, :data:`ROBOT`).
+
 >>> [q.name for q in TABLE.values() if "qd" in q.inputs][:3]
 ['inverse_dynamics', 'forward_dynamics', 'bias_forces']
 >>> TABLE["hand_pose"].components(12)[-3:]
@@ -64,6 +70,26 @@ def _derivative_names(output: str, inputs: tuple[str, ...]) -> Callable[[int], l
     return names
 
 
+def _frames_pose(result) -> np.ndarray:
+    """(R (N, k, 3, 3), p (N, k, 3)) of k frames -> (N, 12 k): per frame R row by row, then p."""
+    R, p = (np.asarray(x, dtype=float) for x in result)
+    return np.concatenate([R.reshape(*p.shape[:2], 9), p], axis=2).reshape(len(p), -1)
+
+
+def _frame_pose_names(size: int) -> list[str]:
+    return [f"X[{k + 1}].{c}" for k in range(size // 12) for c in _pose_names(12)]
+
+
+def _rows(symbol: str, rows: tuple[str, ...]) -> Callable[[int], list[str]]:
+    """Names ``symbol[row,j]`` of a matrix with the given rows, flattened row by row."""
+    return lambda size: [f"{symbol}[{r},{j + 1}]" for r in rows
+                         for j in range(size // len(rows))]
+
+
+#: rows of a Jacobian: the point's velocity, then the angular velocity
+_TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
+
+
 def _jacobian(size: int) -> list[str]:
     rows = ("vx", "vy", "vz", "wx", "wy", "wz")
     return [f"J[{r},{j + 1}]" for r in rows for j in range(size // 6)]
@@ -82,6 +108,8 @@ class Quantity:
         effort: judged also against the effort of a unit acceleration (joint efforts).
         weight: a quantity whose per-state matrices (N, m, m) multiply the vectors before the
             relative error is taken (forward dynamics: ``"mass_matrix"``), or None.
+        scope: ``"both"``, ``"chain"`` (an arm's hand) or ``"robot"`` (a whole robot's frames,
+            mass centre and momentum).
     """
 
     name: str
@@ -91,6 +119,7 @@ class Quantity:
     components: Callable[[int], list[str]] = _indexed("x")
     effort: bool = False
     weight: str | None = None
+    scope: str = "both"
 
 
 #: quantity name -> :class:`Quantity`, in report order
@@ -103,9 +132,19 @@ TABLE: dict[str, Quantity] = {q.name: q for q in (
     Quantity("bias_forces", ("q", "qd"), "h (n,): Coriolis, centrifugal and gravity efforts",
              components=_indexed("h"), effort=True),
     Quantity("hand_pose", ("q",), "tool frame R (3, 3) and hand point p (3,)",
-             flatten=_pose, components=_pose_names),
+             flatten=_pose, components=_pose_names, scope="chain"),
     Quantity("hand_jacobian", ("q",), "J (6, n): hand point velocity, angular velocity",
-             components=_jacobian),
+             components=_jacobian, scope="chain"),
+    Quantity("frame_poses", ("q",), "every shared frame's R (3, 3) and origin p (3,), world "
+             "axes", flatten=_frames_pose, components=_frame_pose_names, scope="robot"),
+    Quantity("frame_jacobians", ("q",), "every shared frame's J (6, nv): origin velocity, "
+             "angular velocity, world axes (stacked frame by frame, then row by row: Jf[k])",
+             components=_indexed("Jf"), scope="robot"),
+    Quantity("center_of_mass", ("q",), "the whole robot's mass centre (3,), world",
+             components=lambda size: ["cx", "cy", "cz"][:size], scope="robot"),
+    Quantity("centroidal_momentum_matrix", ("q",), "A_g (6, nv): linear momentum, then "
+             "angular momentum about the mass centre, world axes",
+             components=_rows("A", _TWIST), scope="robot"),
     Quantity("inverse_dynamics_derivatives", ("q", "qd", "qdd"),
              "d tau / d q and d tau / d qd (n, n) each", flatten=_stacked,
              components=_derivative_names("tau", ("q", "qd")), effort=True),
@@ -119,7 +158,16 @@ TABLE: dict[str, Quantity] = {q.name: q for q in (
 #: differentiates its dynamics); a run compares them when at least two of its engines do
 DERIVATIVES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
 
+#: the quantities of a chain (an arm with a hand), and of a whole robot, in the table's order
+CHAIN = tuple(q.name for q in TABLE.values() if q.scope != "robot")
+ROBOT = tuple(q.name for q in TABLE.values() if q.scope != "chain")
 
+
+def of_scope(names, robot: bool) -> tuple[str, ...]:
+    """The quantities of ``names`` a chain's run (``robot`` false) or a whole robot's
+    compares."""
+    keep = ROBOT if robot else CHAIN
+    return tuple(q for q in names if q in keep)
 
 
 def order(names) -> list[str]:

@@ -41,15 +41,19 @@ class RawWriter:
     Args:
         path: the ``.npz`` file to write.
         count: number of states N.
-        n: number of joints.
+        n: number of joints (a whole robot's nv).
+        nq: a whole robot's nq (the size of q), when not ``n``.
         comparisons: the comparisons' names, in the order of the columns of ``rel_errors``.
     """
 
-    def __init__(self, path: str | Path, count: int, n: int, comparisons: list[str]):
+    def __init__(self, path: str | Path, count: int, n: int, comparisons: list[str], *,
+                 nq: int | None = None):
         self.path = Path(path)
         self._dir = tempfile.TemporaryDirectory(prefix="zrp-states-")
         self._files = {}
         shapes = {k: (count, n) for k in STATE_KEYS} | {"rel_errors": (count, len(comparisons))}
+        if nq is not None:  # a whole robot's q: nq coordinates, the others nv
+            shapes["q"] = (count, nq)
         for key, shape in shapes.items():
             f = open(Path(self._dir.name) / f"{key}.npy", "wb")  # noqa: SIM115 (closed in close)
             np.lib.format.write_array_header_1_0(

@@ -25,7 +25,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
 
-from .quantities import DERIVATIVES, TABLE
+from .quantities import CHAIN, DERIVATIVES, ROBOT
 
 #: the entry-point group third-party engines register in
 ENTRY_POINT_GROUP = "zrp.engines"
@@ -47,8 +47,13 @@ class EngineSpec:
             -> Engine`` on a user's file of a format in ``readers`` (``gravity``: base axes, SI,
             or None for the file's own); None when the engine reads no files.
         readers: file format (``"urdf"``, ``"mjcf"``) -> the library's parser that reads it.
-        quantities: the quantities it computes (default: every one in the table but the
-            derivatives, which an engine computes only when listed).
+        quantities: the quantities it computes on a chain (default: every one of a chain in
+            the table but the derivatives, which an engine computes only when listed).
+        from_robot: ``(robot, path, *, gravity, name, model_name) -> Engine`` on a whole robot
+            (:class:`zrp.Robot` as zrp reads the file, SI; ``path`` the user's file, read with
+            the library's own parser); None: the adapter compares chains only, and a
+            whole-robot run leaves it out, saying so in its notes and coverage.
+        robot_quantities: the quantities it computes on a whole robot (same default rule).
         tolerances: quantity -> least relative tolerance of its comparisons.
         tolerance_note: why those tolerances (stated in the report).
         extra: the pip extra of zrp that installs the library (``pip install 'zrp[drake]'``).
@@ -63,7 +68,9 @@ class EngineSpec:
     arm_format: str = "urdf"
     from_file: Callable | None = None
     readers: Mapping[str, str] = field(default_factory=dict)
-    quantities: tuple[str, ...] = tuple(q for q in TABLE if q not in DERIVATIVES)
+    quantities: tuple[str, ...] = tuple(q for q in CHAIN if q not in DERIVATIVES)
+    from_robot: Callable | None = None
+    robot_quantities: tuple[str, ...] = tuple(q for q in ROBOT if q not in DERIVATIVES)
     tolerances: Mapping[str, float] = field(default_factory=dict)
     tolerance_note: str = ""
     extra: str | None = None
@@ -121,25 +128,39 @@ def _zrp_paper(arm, *, name: str, model_name: str):
     return ZrpPaperEngine(arm, name=name, model=model_name)
 
 
+def _zrp_robot(robot, path, *, gravity, name: str, model_name: str):
+    from .zrp_engine import ZrpRobotEngine
+
+    return ZrpRobotEngine(robot, name=name, model=model_name)
+
+
+def _zrp_paper_robot(robot, path, *, gravity, name: str, model_name: str):
+    from .zrp_engine import ZrpPaperRobotEngine
+
+    return ZrpPaperRobotEngine(robot, name=name, model=model_name)
+
+
 def builtin() -> list[EngineSpec]:
     """The engines shipped with zrp, in report order."""
     return [
         EngineSpec(
             "zrp", "zrp", None, _zrp, "zrp's own algorithms on the arm, converted to SI",
-            quantities=tuple(TABLE)),
+            quantities=CHAIN, from_robot=_zrp_robot),
         EngineSpec(
             "pinocchio", "Pinocchio", "pin", _lazy("zrp.validation.pinocchio_engine:from_arm"),
             "zrp.converters.to_urdf, then pinocchio.buildModelFromXML",
             from_file=_lazy("zrp.validation.pinocchio_engine:from_file"),
             readers={"urdf": "pinocchio.buildModelFromUrdf",
                      "mjcf": "pinocchio.buildModelFromMJCF"},
-            quantities=tuple(TABLE)),
+            quantities=CHAIN,
+            from_robot=_lazy("zrp.validation.pinocchio_engine:from_robot")),
         EngineSpec(
             "mujoco", "MuJoCo", "mujoco", _lazy("zrp.validation.mujoco_engine:from_arm"),
             "zrp.converters.to_mjcf, then MuJoCo's compiler (exact inertias restored)", "mjcf",
             from_file=_lazy("zrp.validation.mujoco_engine:from_file"),
             readers={"urdf": "MuJoCo's URDF importer", "mjcf": "MuJoCo's MJCF compiler"},
-            quantities=tuple(TABLE),
+            quantities=CHAIN,
+            from_robot=_lazy("zrp.validation.mujoco_engine:from_robot"),
             tolerances={q: MUJOCO_FD_TOLERANCE for q in DERIVATIVES},
             tolerance_note=MUJOCO_FD_NOTE),
         EngineSpec(
@@ -175,7 +196,9 @@ def builtin() -> list[EngineSpec]:
             "the paper's method on the arm, converted to SI: H and C + g by eqs 39-44 "
             "(zrp.mass_matrix_and_bias), qdd by the LDL^T solve of H "
             "(zrp.forward_dynamics, method=\"paper\")",
-            quantities=("forward_dynamics", "mass_matrix", "bias_forces")),
+            quantities=("forward_dynamics", "mass_matrix", "bias_forces"),
+            # on a robot the paper's method is its qdd; H is zrp's, the weight qdd is judged by
+            from_robot=_zrp_paper_robot, robot_quantities=("forward_dynamics", "mass_matrix")),
     ]
 
 

@@ -2,8 +2,9 @@
 quantity compared for every engine pair, throughput measured, converter round trips checked.
 
 >>> from zrp.validation.run import validate
+>>> from zrp.validation.quantities import CHAIN
 >>> run = validate([], states=50, progress=False, worked=False)
->>> run.passed, sorted({c.quantity for c in run.comparisons}) == sorted(TABLE)
+>>> run.passed, sorted({c.quantity for c in run.comparisons}) == sorted(CHAIN)
 (True, True)
 
 How a model reaches an engine (:func:`build_engines`; each engine's ``reader`` in the run and
@@ -15,6 +16,14 @@ by zrp's converters (its ``arm_reader``).
 
 Several models are taken to describe the same arm: every engine of every model is compared with
 every other on the same states (drawn on the first model).
+
+A file argument without a chain (no ``PATH::BASE..TIP``, no ``base_link``/``tip_link``) whose
+file is a tree, or that is floated (``floating_base``, ``PATH::floating``), is a *whole
+robot* (:class:`zrp.Robot`): every engine whose registry entry has ``from_robot`` reads the
+whole file with its own parser; zrp and zrp-paper compute on the robot as zrp reads it; the
+run compares the quantities of a whole robot (:data:`zrp.validation.quantities.ROBOT`), the
+frame quantities on every frame all its engines have. An engine that compares chains only is
+left out of such a run, said in the notes and in the coverage.
 """
 
 from __future__ import annotations
@@ -36,6 +45,7 @@ import numpy as np
 from zrp import formats
 from zrp.arm import Arm
 from zrp.errors import ModelError, NonPhysicalInertiaWarning, one_line
+from zrp.robot import Robot
 
 from . import registry
 from .checks import check_arm
@@ -52,7 +62,7 @@ from .compare import (
 )
 from .coverage import coverage_of, engine_kind
 from .engine import Engine
-from .quantities import DERIVATIVES, TABLE
+from .quantities import DERIVATIVES, TABLE, of_scope
 from .raw import RawWriter
 from .registry import EngineSpec
 from .states import CHUNK, StateSet, state_chunk
@@ -69,17 +79,31 @@ class _Model:
     name: str
     source: str
     kind: str
-    arm: Arm
+    arm: Arm | None
     path: Path | None = None
     chain: object | None = None  # converters' Chain (base, tip, joints) for URDF/MJCF files
     notes: list[str] = field(default_factory=list)
     refused: dict[str, str] = field(default_factory=dict)  # engine name -> why it has none
+    robot: Robot | None = None  # a whole robot (then arm is None)
+
+    @property
+    def described(self) -> Arm | Robot:
+        """What the states are drawn on and the sizes come from: the arm or the robot, SI."""
+        return (self.arm if self.robot is None else self.robot).to_si()
 
     def info(self) -> ModelInfo:
+        if self.robot is not None:
+            r = self.robot
+            return ModelInfo(
+                name=self.name, source=self.source, kind=self.kind, n=r.n,
+                joint_types="".join(r.joint_types), notes=list(self.notes),
+                warnings=list(r.triangle_violations()), nq=r.nq, nv=r.nv,
+                floating_base=bool(r.floating), joints=list(r.joint_names), whole=True)
         return ModelInfo(
             name=self.name, source=self.source, kind=self.kind, n=self.arm.n,
             joint_types="".join(self.arm.joint_types), notes=list(self.notes),
-            warnings=[str(w) for w in check_arm(self.arm)],
+            warnings=[str(w) for w in check_arm(self.arm)], nq=self.arm.n, nv=self.arm.n,
+            joints=list(self.arm.joint_names or ()),
         )
 
 
@@ -102,36 +126,84 @@ class ModelFile:
     path: Path
     base_link: str | None = None
     tip_link: str | None = None
+    floating_base: bool = False
 
 
-def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None) -> _Model:
-    """A model argument -> its ZRP arm and kind.
+#: the model argument's suffix that floats a URDF's root (``PATH::floating``)
+FLOATING = "floating"
+
+
+def split_model(arg) -> tuple[Path, str | None, str | None, bool]:
+    """A model argument -> (path, base, tip, floating): ``PATH``, ``PATH::BASE..TIP`` or
+    ``PATH::floating`` (the whole robot, its root given a free joint)."""
+    from zrp.converters import split_chain
+
+    if isinstance(arg, ModelFile):
+        return Path(arg.path), arg.base_link, arg.tip_link, arg.floating_base
+    text = str(arg)
+    suffix = formats.CHAIN_SEPARATOR + FLOATING
+    if text.endswith(suffix):
+        return Path(text[:-len(suffix)]), None, None, True
+    return (*split_chain(text), False)
+
+
+def _whole_robot(path: Path, kind: str, floating: bool) -> _Model | None:
+    """The file as a whole robot (:func:`zrp.load` without a chain), or None where its
+    joints are one serial chain on a fixed base (fixed frames may branch off it, as a UR's
+    ``base`` and ``tool0``): compared as a chain, as before."""
+    import zrp
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        warnings.simplefilter("ignore", NonPhysicalInertiaWarning)
+        model = zrp.load(path, floating_base=floating)
+    if not isinstance(model, Robot) or model.is_serial:
+        return None
+    said = [f"zrp[{path.name}]: {w.message}" for w in caught]
+    base = ("a floating base (a free joint on the root link "
+            + ("given by --floating-base" if floating and kind == "urdf" else "of the file")
+            + ")") if model.floating else "a fixed base (a URDF's root is fixed unless "\
+        "--floating-base or PATH::floating)" if kind == "urdf" else "a fixed base"
+    note = (f"zrp[{path.name}]: the whole robot (no chain given): {model.n} joints, nq "
+            f"{model.nq}, nv {model.nv}, {base}; read by zrp.load")
+    return _Model(path.name, str(path), kind, None, path, notes=[note, *said], robot=model)
+
+
+def load_model(arg, *, base_link: str | None = None, tip_link: str | None = None,
+               floating_base: bool = False) -> _Model:
+    """A model argument -> its ZRP arm (or whole robot) and kind.
 
     Args:
-        arg: a path (``PATH::BASE..TIP`` gives its own chain), a :class:`ModelFile`, an Arm,
-            or None for the paper's arm.
+        arg: a path (``PATH::BASE..TIP`` gives its own chain, ``PATH::floating`` floats its
+            root), a :class:`ModelFile`, an Arm, or None for the paper's arm.
         base_link, tip_link: the chain's ends, unless ``arg`` names its own; the rule is
-            :func:`zrp.converters.import_model`'s, the same for every command.
+            :func:`zrp.converters.import_model`'s, the same for every command. Without
+            either, a file that is a tree is the whole robot.
+        floating_base: a URDF's root gets a free joint (the whole robot; an MJCF says itself).
 
     Raises:
         ModelError: missing file, unknown format, or whatever the reader finds wrong.
     """
-    from zrp.converters import import_model, split_chain
+    from zrp.converters import import_model
 
     if arg is None:
         return _builtin()
     if isinstance(arg, Arm):
         return _Model(arg.name, arg.source, "zrp", arg)
-    if isinstance(arg, ModelFile):
-        path, base, tip = arg.path, arg.base_link, arg.tip_link
-    else:
-        path, base, tip = split_chain(arg)
+    path, base, tip, floating = split_model(arg)
+    floating = floating or floating_base
     base = base if base is not None else base_link
     tip = tip if tip is not None else tip_link
-    path = Path(path)
     kind = formats.of(path).name
     if not path.is_file():
         raise ModelError(f"{path}: no such file")
+    if base is None and tip is None:
+        whole = _whole_robot(path, kind, floating)
+        if whole is not None:
+            return whole
+    elif floating:
+        raise ModelError(f"{path}: a chain's base is fixed; --floating-base (PATH::floating) "
+                         "is for the whole robot (no ::BASE..TIP, --base-link or --tip-link)")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         # the triangle inequality is reported with the other model checks
@@ -183,6 +255,8 @@ def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[
     instead, said in a note and its reader.
     """
     specs = registry.builtin() if specs is None else specs
+    if model.robot is not None:
+        return _build_robot_engines(model, specs)
     tag = f"[{model.name}]"
     built: list[_Built] = []
     si = model.arm.to_si()
@@ -232,6 +306,59 @@ def build_engines(model: _Model, specs: list[EngineSpec] | None = None) -> list[
     return built
 
 
+def _build_robot_engines(model: _Model, specs: list[EngineSpec]) -> list[_Built]:
+    """:func:`build_engines` for a whole robot: each engine with ``from_robot`` on the robot
+    (zrp) or on the user's file read by its own parser (where it reads the format); one
+    without, or whose library refuses the file, is left out with a note (and in ``refused``,
+    so that the coverage says so)."""
+    si = model.robot.to_si()
+    built: list[_Built] = []
+    reads = model.path is not None
+    # URDF has no gravity: every engine uses zrp's reading of it; MJCF: each its own
+    gravity = si.gravity if model.kind != "mjcf" else None
+    for spec in specs:
+        name = f"{spec.name}[{model.name}]"
+        if spec.from_robot is None:
+            why = (f"{spec.library}'s adapter compares chains only; a whole robot needs "
+                   "PATH::BASE..TIP for it")
+        elif spec.distribution is not None and not (reads and spec.reads(model.kind)):
+            why = f"{spec.library} reads no {model.kind.upper()} file"
+        else:
+            path = model.path if spec.distribution is not None else None
+            try:
+                engine = spec.from_robot(si, path, gravity=gravity, name=name,
+                                         model_name=model.name)
+            except Exception as exc:  # ModelError is a ValueError; a library's own errors
+                why = f"{spec.library} refuses {model.path.name}: {_said(exc)}"
+            else:
+                reader = (f"{spec.readers[model.kind]} on {model.path.name}"
+                          if path is not None else spec.arm_reader.replace("the arm", "the robot"))
+                built.append(_Built(engine, spec, reader))
+                continue
+        model.refused[name] = why
+        model.notes.append(f"{name}: NOT COMPARED (whole robot): {why}")
+    if model.kind == "urdf":
+        model.notes.append(f"URDF has no gravity element: all engines use "
+                           f"{np.round(si.gravity, 6).tolist()} m/s^2")
+    for b in built:
+        model.notes.extend(b.engine.notes)
+    return built
+
+
+def share_frames(built: list[_Built]) -> list[str]:
+    """The frames every whole-robot engine of a run has (zrp's order: links, then named
+    frames), set on each (``use_frames``) for the frame quantities; a note on the first
+    engine lists them and what was left out."""
+    robots = [b.engine for b in built if hasattr(b.engine, "use_frames")]
+    if not robots:
+        return []
+    shared = [f for f in robots[0].available_frames
+              if all(f in e.available_frames for e in robots[1:])]
+    for e in robots:
+        e.use_frames(shared)
+    return shared
+
+
 def _has_zrp_gravity(path: Path) -> bool:
     """Whether a URDF carries zrp's ``<zrp gravity="..."/>`` extension element."""
     from lxml import etree
@@ -276,11 +403,14 @@ def arm_difference(a: Arm, b: Arm) -> tuple[float, str]:
 
 
 def round_trips(model: _Model) -> list[RoundTrip]:
-    """ZRP -> URDF -> ZRP and ZRP -> MJCF -> ZRP of the model's arm, through the converters."""
+    """ZRP -> URDF -> ZRP and ZRP -> MJCF -> ZRP of the model's arm, through the converters
+    (none for a whole robot: the converters write chains)."""
     from zrp.converters.mjcf import from_mjcf, to_mjcf
     from zrp.converters.urdf import from_urdf, to_urdf
 
     out = []
+    if model.robot is not None:
+        return out
     for fmt, write, read in (("URDF", to_urdf, from_urdf), ("MJCF", to_mjcf, from_mjcf)):
         name = f"{model.name}: ZRP -> {fmt} -> ZRP"
         try:
@@ -426,12 +556,13 @@ class _Engines:
     built: list[_Built]
     pairs: list[_Pair]
     scales: list[float]
-    arm: Arm
+    arm: Arm | Robot
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     @classmethod
     def of(cls, loaded: list[_Model], built: list[_Built], tolerance: float) -> _Engines:
-        scale_of = {m.name: arm_effort_scale(m.arm) for m in loaded}
+        scale_of = {m.name: arm_effort_scale(m.arm) if m.robot is None else 0.0
+                    for m in loaded}
         pairs = []
         for q in TABLE:
             for (i, x), (j, y) in itertools.combinations(enumerate(built), 2):
@@ -443,7 +574,7 @@ class _Engines:
                     max(x.spec.tolerance(q, tolerance), y.spec.tolerance(q, tolerance))))
         scales = [max(scale_of[built[p.a].engine.model], scale_of[built[p.b].engine.model])
                   for p in pairs]
-        return cls(built, pairs, scales, loaded[0].arm.to_si())
+        return cls(built, pairs, scales, loaded[0].described)
 
 
 @dataclass(frozen=True)
@@ -456,6 +587,7 @@ class _Job:
     models: tuple
     base_link: str | None
     tip_link: str | None
+    floating_base: bool
     specs: tuple[EngineSpec, ...]
     tolerance: float
     states: int
@@ -482,13 +614,22 @@ class _ChunkResult:
 
 
 def _load(args: list, base_link: str | None, tip_link: str | None,
-          unpaired: list[str]) -> list[_Model]:
-    """The run's models, named uniquely, with the same joint count."""
-    loaded = [load_model(a, base_link=base_link, tip_link=tip_link) for a in args]
+          unpaired: list[str], floating_base: bool = False) -> list[_Model]:
+    """The run's models, named uniquely, with the same joint count (chains) or the same sizes
+    (whole robots); not chains and whole robots together."""
+    loaded = [load_model(a, base_link=base_link, tip_link=tip_link,
+                         floating_base=floating_base) for a in args]
     _unique_names(loaded)
-    if len({m.arm.n for m in loaded}) > 1:
+    if len({m.robot is None for m in loaded}) > 1:
+        raise ModelError("a run compares chains or whole robots, not both: "
+                         + ", ".join(f"{m.name} is " + ("a chain" if m.robot is None
+                                                       else "a whole robot") for m in loaded))
+    if len({m.arm.n for m in loaded if m.arm is not None}) > 1:
         raise ModelError("models describe different arms: "
                          + ", ".join(f"{m.name} has {m.arm.n} joints" for m in loaded))
+    if len({(m.robot.nq, m.robot.nv) for m in loaded if m.robot is not None}) > 1:
+        raise ModelError("models describe different robots: " + ", ".join(
+            f"{m.name} has nq {m.robot.nq}, nv {m.robot.nv}" for m in loaded))
     for m in loaded:
         m.notes.extend(unpaired)
     return loaded
@@ -544,8 +685,9 @@ def _worker_engines(job: _Job) -> _Engines:
         _WORKER_ENGINES.clear()  # a finished run's engines go
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # said by the run's own process
-            loaded = _load(list(job.models), job.base_link, job.tip_link, [])
+            loaded = _load(list(job.models), job.base_link, job.tip_link, [], job.floating_base)
             built = [b for m in loaded for b in build_engines(m, list(job.specs))]
+            share_frames(built)
         mine = tuple((b.engine.name, b.engine.version) for b in built)
         if mine != job.engines:
             raise RuntimeError(f"a Dask worker built other engines than the run: {mine} "
@@ -621,6 +763,7 @@ def validate(
     save_states: str | Path | None = None,
     workers: int = 1,
     client=None,
+    floating_base: bool = False,
 ) -> ValidationRun:
     """Run the engines on the same random states and compare them, every pair, every quantity.
 
@@ -659,6 +802,8 @@ def validate(
         client: a ``dask.distributed.Client``: the chunks after the first go to its cluster
             (whose workers must be able to import zrp and the engines' libraries and read the
             model files), instead of ``workers``.
+        floating_base: every URDF file without a chain is the whole robot with a free joint
+            on its root link (per model: ``PATH::floating``).
 
     Where the chunks are evaluated changes nothing but the time: each is drawn from the seed
     where it is evaluated (:func:`zrp.validation.states.state_chunk`), its comparisons' floors
@@ -689,24 +834,35 @@ def validate(
         specs, unavailable = registry.engines()
     else:
         specs, unavailable = registry.select(engines), {}
-    specs, unpaired = _pair_optional(specs)
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     bar = progress if hasattr(progress, "update") else progress_bar(states, not progress)
     bar.set_description_str("zrp validate: loading models")
     args = list(models) or [None]
-    loaded = _load(args, base_link, tip_link, unpaired)
+    loaded = _load(args, base_link, tip_link, [], floating_base)
+    whole = loaded[0].robot is not None
+    # the quantities of the run's scope, a chain's or a whole robot's
+    specs = [replace(sp, quantities=of_scope(sp.robot_quantities if whole else sp.quantities,
+                                             whole)) for sp in specs]
+    specs, unpaired = _pair_optional(specs)
+    for m in loaded:
+        m.notes.extend(unpaired)
     bar.set_description_str("zrp validate: building engines")
     built_of = {m.name: build_engines(m, specs) for m in loaded}
     built = [b for m in loaded for b in built_of[m.name]]
+    frames = share_frames(built)
+    if whole:
+        loaded[0].notes.append(
+            f"frames compared (pose and Jacobian, X[k] in frame_poses, in this order): "
+            f"{', '.join(frames) or 'none'}")
     own = _Engines.of(loaded, built, tolerance)
     notes_of = {m.name: m.notes for m in loaded}
     by_name = {b.engine.name: b.engine for b in built}
     raw = None
     if save_states is not None:
-        raw = RawWriter(save_states, states, loaded[0].arm.n,
+        raw = RawWriter(save_states, states, own.arm.nv if whole else own.arm.n,
                         [f"{p.quantity}: {built[p.a].engine.name} vs {built[p.b].engine.name}"
-                         for p in own.pairs])
+                         for p in own.pairs], nq=own.arm.nq if whole else None)
     elapsed = {b.engine.name: {} for b in built}
     warned = {b.engine.name: [] for b in built}  # what each library warned, in chunk order
     reasons: dict = {}  # (engine name, quantity) -> why it has no values (said once)
@@ -729,7 +885,8 @@ def validate(
             raw.add(r.arrays, r.rel)
         bar.update(r.count)
 
-    job = _Job(uuid.uuid4().hex, tuple(args), base_link, tip_link, tuple(specs), tolerance,
+    job = _Job(uuid.uuid4().hex, tuple(args), base_link, tip_link, floating_base,
+               tuple(specs), tolerance,
                states, seed, tuple((b.engine.name, b.engine.version) for b in built),
                raw is not None)
     chunks = -(-states // CHUNK)
@@ -798,8 +955,11 @@ def validate(
                       and (b.engine.name, "inverse_dynamics") not in reasons]
                   for m, bs in built_of.items()}
     # black boxes: those other than zrp's own recursion; identified on the first chunk
-    causes = find_causes(loaded, {m: [b.engine for b in bs if b.spec.name != "zrp"]
-                                  for m, bs in torques_of.items()}, first, comparisons)
+    # a whole robot's causes are not looked for yet: its disagreements are "not found"
+    causes = find_causes([] if whole else loaded,
+                         {} if whole else {m: [b.engine for b in bs if b.spec.name != "zrp"]
+                                           for m, bs in torques_of.items()},
+                         first, comparisons)
 
     expected = {f"{sp.name}[{m.name}]": sp.quantities for m in loaded for sp in specs}
     # the quantities no engine of the run computes (the derivatives without two engines that

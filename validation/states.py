@@ -23,6 +23,7 @@ import numpy as np
 
 from zrp.arm import Arm
 from zrp.errors import StateError
+from zrp.robot import Robot
 
 
 def random_states(arm: Arm, count: int, seed: int = 0, scale: float = 1.0):
@@ -44,11 +45,18 @@ def random_states(arm: Arm, count: int, seed: int = 0, scale: float = 1.0):
 def sampling_ranges(arm: Arm) -> tuple[np.ndarray, np.ndarray]:
     """The ranges joint values are drawn from (see :func:`random_states`): ``(lo, hi)``, each
     ``(n,)``, in the arm's units."""
-    default = np.where(arm.prismatic, 0.5 / arm.units.length_to_si, np.pi)
-    lo = np.where(np.isfinite(arm.limits[:, 0]), arm.limits[:, 0], -default)
-    hi = np.where(np.isfinite(arm.limits[:, 1]), arm.limits[:, 1], default)
+    return _ranges(arm.prismatic, arm.limits, 1.0 / arm.units.length_to_si)
+
+
+def _ranges(prismatic: np.ndarray, limits: np.ndarray, metre: float
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`sampling_ranges` of joints with these types and limits (``metre``: one metre in
+    the model's length unit)."""
+    default = np.where(prismatic, 0.5 * metre, np.pi)
+    lo = np.where(np.isfinite(limits[:, 0]), limits[:, 0], -default)
+    hi = np.where(np.isfinite(limits[:, 1]), limits[:, 1], default)
     # one turn, centred on zero if the range allows, else at the range's nearer end
-    wide = ~arm.prismatic & (hi - lo > 2.0 * np.pi)
+    wide = ~prismatic & (hi - lo > 2.0 * np.pi)
     centre = np.clip(0.0, lo + np.pi, hi - np.pi)
     return np.where(wide, centre - np.pi, lo), np.where(wide, centre + np.pi, hi)
 
@@ -128,12 +136,51 @@ def _check(count: int, seed: int) -> None:
         raise StateError(f"seed: must be a whole number >= 0, got {seed!r}")
 
 
-def state_chunk(arm: Arm, count: int, seed: int, k: int) -> StateSet:
+def robot_states(robot: Robot, count: int, rng: np.random.Generator):
+    """Random (q, v, a) of a whole robot in zrp's coordinates: ``q`` (count, nq), ``v`` and
+    ``a`` (count, nv).
+
+    Joints as :func:`random_states` draws an arm's (within their limits, one turn of a wide
+    revolute range; normal rates and accelerations); a floating base at a position uniform in
+    [-1, 1] m per axis with a uniformly random orientation (a normal 4-vector normalised: a unit
+    quaternion, w first), its velocity and acceleration normal like the joints'.
+    """
+    lo, hi = _ranges(robot.prismatic, robot.limits, 1.0 / robot.units.length_to_si)
+    joints = lo + (hi - lo) * rng.random((count, robot.n))
+    if robot.floating:
+        p = rng.uniform(-1.0, 1.0, (count, 3))
+        quat = rng.standard_normal((count, 4))
+        quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+        q = np.concatenate([p, quat, joints], axis=1)
+    else:
+        q = joints
+    return q, rng.standard_normal((count, robot.nv)), rng.standard_normal((count, robot.nv))
+
+
+def robot_effort_scale(robot: Robot) -> np.ndarray:
+    """Typical generalized force per velocity coordinate, (nv,), SI: what holds the robot at
+    its zero position against gravity and gives it a unit acceleration there, ``|g(q0)| +
+    diag H(q0)`` (zrp's own tree recursions, once); at least the largest of them where one is
+    0 (a massless leaf), as :func:`effort_scale` does for an arm."""
+    import zrp
+
+    q0 = robot.neutral()
+    scale = np.abs(zrp.bias_forces(robot, q0, np.zeros(robot.nv)))
+    scale = scale + np.diag(zrp.mass_matrix(robot, q0))
+    return np.where(scale > 0, scale, max(float(scale.max(initial=0.0)), 1.0))
+
+
+def state_chunk(arm: Arm | Robot, count: int, seed: int, k: int) -> StateSet:
     """Chunk ``k`` of the set of ``count`` states of ``seed`` (module docstring), drawn from
     its own generator alone: any process draws any chunk, the same wherever it is drawn (a run
-    spread over processes draws each chunk where it is evaluated)."""
+    spread over processes draws each chunk where it is evaluated). On a whole robot
+    (:class:`zrp.Robot`), :func:`robot_states` and :func:`robot_effort_scale`."""
     rng = np.random.default_rng(seed if k == 0 else [seed, k])
     size = min(CHUNK, count - k * CHUNK)
+    if isinstance(arm, Robot):
+        q, qd, qdd = robot_states(arm, size, rng)
+        tau = robot_effort_scale(arm) * rng.standard_normal((size, arm.nv))
+        return StateSet(seed=int(seed), q=q, qd=qd, qdd=qdd, tau=tau)
     # Same draws, same order as random_states, so that its q, qd, qdd are reproduced exactly.
     q, qd, qdd = _draw(arm, size, rng)
     tau = effort_scale(arm) * rng.standard_normal((size, arm.n))

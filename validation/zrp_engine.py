@@ -13,12 +13,14 @@ from __future__ import annotations
 import numpy as np
 
 import zrp
+from zrp import trees
 from zrp.arm import Arm
 from zrp.derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
 from zrp.direct_dynamics import bias_forces, forward_dynamics, mass_matrix, mass_matrix_and_bias
 from zrp.inverse_dynamics import inverse_dynamics
 from zrp.jacobian import jacobian
 from zrp.kinematics import tool_pose
+from zrp.robot import Robot
 
 
 class ZrpEngine:
@@ -93,3 +95,71 @@ class ZrpPaperEngine(ZrpEngine):
 
     def bias_forces(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return mass_matrix_and_bias(self.arm, q, qd)[1]
+
+
+class ZrpRobotEngine:
+    """zrp's tree algorithms (:mod:`zrp.trees`) on a whole robot, converted to SI; every call
+    one batched call over all states.
+
+    The robot's frames are its links and its named frames (:attr:`available_frames`); a run
+    compares those every engine has (:meth:`use_frames`).
+
+    Args:
+        robot: the robot, in any units.
+        name, model, notes: as for :class:`ZrpEngine`.
+    """
+
+    kind = "zrp"
+
+    def __init__(self, robot: Robot, *, name: str | None = None, model: str | None = None,
+                 notes: list[str] | None = None):
+        self.robot = robot.to_si()
+        self.name = self.kind if name is None else name
+        self.version = zrp.__version__
+        self.model = robot.name if model is None else model
+        self.n = self.nv = self.robot.nv
+        self.nq = self.robot.nq
+        self.notes = list(notes or [])
+        self.available_frames = list(dict.fromkeys(
+            [*self.robot.links, *(f.name for f in self.robot.frames)]))
+        self.frames = list(self.available_frames)
+
+    def use_frames(self, names: list[str]) -> None:
+        """Compute :meth:`frame_poses` and :meth:`frame_jacobians` of these frames, in order."""
+        self.frames = list(names)
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        return trees.inverse_dynamics(self.robot, q, qd, qdd)
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return trees.forward_dynamics(self.robot, q, qd, tau)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        return trees.mass_matrix(self.robot, q)
+
+    def bias_forces(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return trees.bias_forces(self.robot, q, qd)
+
+    def frame_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return trees.frame_poses(self.robot, q, self.frames)
+
+    def frame_jacobians(self, q: np.ndarray) -> np.ndarray:
+        return trees.frame_jacobian(self.robot, q, self.frames)
+
+    def center_of_mass(self, q: np.ndarray) -> np.ndarray:
+        return trees.center_of_mass(self.robot, q)
+
+    def centroidal_momentum_matrix(self, q: np.ndarray) -> np.ndarray:
+        return trees.centroidal_momentum_matrix(self.robot, q)
+
+
+class ZrpPaperRobotEngine(ZrpRobotEngine):
+    """The paper's method on a whole robot: qdd from H and C + g (eqs 39-44 on the tree)
+    solved by a factorisation keeping the tree's sparsity (``forward_dynamics(...,
+    method="paper")``). The registry lists forward dynamics and the mass matrix it is weighted
+    by (zrp's composite-rigid-body H, the same as :class:`ZrpRobotEngine`'s)."""
+
+    kind = "zrp-paper"
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return trees.forward_dynamics(self.robot, q, qd, tau, method="paper")

@@ -77,8 +77,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("models", nargs="*", metavar="MODEL",
                    help="ZRP, URDF or MJCF descriptions of the same arm (default: the paper's); "
-                   "PATH::BASE..TIP gives a model its own chain")
+                   "PATH::BASE..TIP gives a model its own chain; a PATH without one whose file "
+                   "is a tree is the whole robot (PATH::floating: its URDF root floats)")
     p.add_argument("--robot", help="a robot from example-robot-data (ur5, panda, ...)")
+    p.add_argument("--floating-base", action="store_true",
+                   help="whole robots: a URDF's root link gets a free joint (an MJCF's free "
+                        "joint floats its base by itself)")
     p.add_argument("--states", type=whole_number, default=10_000,
                    help="random states, e.g. 10000 or 1e4 (default 10000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
