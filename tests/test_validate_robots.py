@@ -25,7 +25,7 @@ FILES = {
     "solo12": "solo_description/robots/solo12.urdf",
     "go2": "go2_description/urdf/go2.urdf",
 }
-ENGINES = ("zrp", "pinocchio", "mujoco")
+ENGINES = ("zrp", "pinocchio", "mujoco", "drake")
 #: the whole-robot quantities every one of ENGINES computes
 COMPARED = tuple(q for q in ROBOT if q not in DERIVATIVES)
 

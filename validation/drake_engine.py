@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +43,14 @@ from zrp.converters.tree import TreeBody
 
 from zrp.errors import ModelError
 
-from .engine import BaseFrame, states_2d, urdf_for_dynamics, urdf_inertials, urdf_root_and_joints
+from .engine import (
+    BaseFrame,
+    mjcf_gravity,
+    states_2d,
+    urdf_for_dynamics,
+    urdf_inertials,
+    urdf_root_and_joints,
+)
 
 
 def _version() -> str:
@@ -257,9 +263,11 @@ class DrakeEngine:
 # -- building engines -----------------------------------------------------------------------
 
 
-def _plant(text: str, fmt: str, name: str, source: str) -> tuple[MultibodyPlant, list[str]]:
-    """A finalized plant of URDF or MJCF text, roots welded, damping and rotor inertia zeroed;
-    and the notes saying what was changed or warned about."""
+def _plant(text: str, fmt: str, name: str, source: str, *, weld: bool = True
+           ) -> tuple[MultibodyPlant, list[str]]:
+    """A finalized plant of URDF or MJCF text, roots welded (unless not ``weld``: then Drake
+    gives each a quaternion floating joint), damping and rotor inertia zeroed; and the notes
+    saying what was changed or warned about."""
     notes, said = [], []
     plant = MultibodyPlant(0.0)
     with _drake_log(said):
@@ -271,7 +279,7 @@ def _plant(text: str, fmt: str, name: str, source: str) -> tuple[MultibodyPlant,
     children = {plant.get_joint(j).child_body().index() for j in plant.GetJointIndices()}
     welded = []
     for b in map(BodyIndex, range(1, plant.num_bodies())):  # 0 is the world
-        if b not in children:
+        if weld and b not in children:
             body = plant.get_body(b)
             plant.WeldFrames(plant.world_frame(), body.body_frame())
             welded.append(body.name())
@@ -377,13 +385,6 @@ def plant_gravity(plant: MultibodyPlant, g_world) -> None:
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(g_world, dtype=float))
 
 
-def _mjcf_gravity(path: Path) -> np.ndarray:
-    """The gravity of an MJCF file's ``<option>`` (MuJoCo's default when absent), world axes."""
-    option = ET.parse(path).getroot().find("option")
-    g = option.get("gravity") if option is not None else None
-    return np.array([float(x) for x in g.split()]) if g else np.array([0.0, 0.0, -9.81])
-
-
 #: the mass Drake's copy of an MJCF file gives its massless bodies' inertials, kg: Drake's
 #: parser needs a positive one (a zero aborts the process), and 1e-300 kg changes no digit of
 #: any result (it is 1e-290 of the lightest real link)
@@ -440,6 +441,23 @@ def _mjcf_for_drake(path: Path) -> tuple[str, str]:
     return etree.tostring(root, encoding="unicode"), "; ".join(changed)
 
 
+def _parsed(path: Path, name: str, *, weld: bool = True
+            ) -> tuple[MultibodyPlant, list[str], str, bool]:
+    """A user's file parsed by Drake's own URDF or MJCF parser (:func:`_plant`): the plant,
+    the notes, the text parsed, and whether the parser replaced an inertia it finds
+    non-physical (said in the notes for MJCF)."""
+    urdf = path.suffix.lower() == ".urdf"
+    text, changed = urdf_for_dynamics(path) if urdf else _mjcf_for_drake(path)
+    plant, notes = _plant(text, "urdf" if urdf else "xml", name, str(path), weld=weld)
+    notes = [f"{name}: {path.name} parsed by Drake's {'URDF' if urdf else 'MJCF'} parser"
+             + (f" ({changed})" if changed else "")] + notes
+    replaced = any("CouldBePhysicallyValid" in n or "'mass > 0' failed" in n for n in notes)
+    if replaced and not urdf:
+        notes.append(f"{name}: Drake's parser replaced an inertia it finds non-physical (its "
+                     "warning above): Drake's model is NOT the file's there")
+    return plant, notes, text, replaced
+
+
 def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | None = None,
               gravity=None, name: str = "drake", model_name: str = "") -> DrakeEngine:
     """Drake parsing a user's URDF or MJCF file with its own parser.
@@ -453,20 +471,7 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
     """
     path = Path(path)
     urdf = path.suffix.lower() == ".urdf"
-    if urdf:
-        text, changed = urdf_for_dynamics(path)
-        plant, notes = _plant(text, "urdf", name, str(path))
-        notes = [f"{name}: {path.name} parsed by Drake's URDF parser"
-                 + (f" ({changed})" if changed else "")] + notes
-    else:
-        text, changed = _mjcf_for_drake(path)
-        plant, notes = _plant(text, "xml", name, str(path))
-        notes = [f"{name}: {path.name} parsed by Drake's MJCF parser"
-                 + (f" ({changed})" if changed else "")] + notes
-    replaced = any("CouldBePhysicallyValid" in n or "'mass > 0' failed" in n for n in notes)
-    if replaced and not urdf:
-        notes.append(f"{name}: Drake's parser replaced an inertia it finds non-physical (its "
-                     "warning above): Drake's model is NOT the file's there")
+    plant, notes, text, replaced = _parsed(path, name)
     names = {plant.get_joint(j).name() for j in plant.GetJointIndices()}
     missing = [j for j in joint_names if j not in names]
     if missing:
@@ -486,7 +491,7 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
                                         plant.GetFrameByName(base_link))
         base = BaseFrame(X.rotation().matrix(), X.translation())
     if gravity is None:
-        g = np.array([0.0, 0.0, -9.80665]) if urdf else _mjcf_gravity(path)
+        g = np.array([0.0, 0.0, -9.80665]) if urdf else mjcf_gravity(path)
     else:
         g = base.to_world(gravity)
     plant_gravity(plant, g)
@@ -497,3 +502,187 @@ def from_file(path: str | Path, *, joint_names, tip_link: str, base_link: str | 
 
         _set_inertias(engine, urdf_inertials(etree.fromstring(text.encode())))
     return engine
+
+
+class DrakeRobotEngine:
+    """Drake on a whole robot parsed from the user's file, in zrp's coordinates.
+
+    Drake's floating body (the quaternion floating joint it gives an unwelded root) orders its
+    coordinates (quaternion w x y z, position) and its velocities (angular velocity in world
+    axes, then the origin's velocity in world axes) otherwise than zrp (position, quaternion;
+    pdot in world axes, omega in base axes), so ``v_drake = T v`` with T a permutation with the
+    base's rotation R in it, orthogonal: generalized forces ``T^T tau_drake``, the mass matrix
+    ``T^T M T``, Jacobians and the momentum matrix ``X T``, accelerations ``T^T vdot`` (the
+    derivative of ``R omega`` is ``R omega_dot``). Forward dynamics is ``M^-1 (tau - h)`` from
+    Drake's mass matrix and bias terms; the centroidal momentum matrix is Drake's spatial
+    momentum about the mass centre for each unit velocity. Drake is called once per state.
+
+    Args:
+        plant: the finalized plant (gravity set).
+        robot: zrp's robot of the same file (joint names and order, floating or not).
+        name, model_name, notes: see :class:`zrp.validation.engine.Engine`.
+    """
+
+    def __init__(self, plant: MultibodyPlant, robot, *, name: str = "drake",
+                 model_name: str = "", notes: list[str] | None = None):
+        self.plant = plant
+        self.context = plant.CreateDefaultContext()
+        self.name, self.model, self.notes = name, model_name, list(notes or [])
+        self.version = _version()
+        self.nq, self.nv = robot.nq, robot.nv
+        self.n = self.nv
+        if plant.num_velocities() != robot.nv:
+            raise ValueError(f"Drake's plant has {plant.num_velocities()} velocities, zrp's "
+                             f"{robot.nv}")
+        names = {plant.get_joint(j).name() for j in plant.GetJointIndices()}
+        missing = [j for j in robot.joint_names if j not in names]
+        if missing:
+            raise ModelError(f"Drake's model has no joint {missing[0]!r}")
+        joints = [plant.GetJointByName(j) for j in robot.joint_names]
+        self._jq = np.array([j.position_start() for j in joints], dtype=int)
+        self._jv = np.array([j.velocity_start() for j in joints], dtype=int)
+        self.floating = bool(robot.floating)
+        self._bq = self._bv = 0
+        if self.floating:
+            free = [plant.get_body(b) for b in plant.GetFloatingBaseBodies()]
+            if len(free) != 1:
+                raise ValueError(f"Drake's plant has {len(free)} floating bodies, zrp's robot "
+                                 "one floating base")
+            self._bq = free[0].floating_positions_start()
+            self._bv = free[0].floating_velocities_start_in_v()
+        bodies = [plant.get_body(BodyIndex(b)) for b in range(1, plant.num_bodies())]
+        self._frames = {b.name(): b.body_frame() for b in bodies}
+        self.available_frames = list(self._frames)
+        self.frames = list(self.available_frames)
+
+    def use_frames(self, names: list[str]) -> None:
+        """Compute the frame quantities of these bodies' frames."""
+        self.frames = list(names)
+
+    def _each(self, q, *more):
+        """Per state: Drake's context at q (velocities zero), T, the rows of ``more``."""
+        q = np.asarray(q, dtype=float)
+        more = [np.asarray(x, dtype=float) for x in more]
+        p, c = self.plant, self.context
+        for k in range(len(q)):
+            x = q[k]
+            qd = np.zeros(p.num_positions())
+            T = np.zeros((self.nv, self.nv))
+            j = 0
+            if self.floating:
+                w, xyz = x[3:7] / np.linalg.norm(x[3:7]), x[:3]
+                qd[self._bq:self._bq + 4], qd[self._bq + 4:self._bq + 7] = w, xyz
+                R = _quat_matrix(w)
+                T[self._bv:self._bv + 3, 3:6] = R
+                T[self._bv + 3:self._bv + 6, 0:3] = np.eye(3)
+                j = 7
+            qd[self._jq] = x[j:]
+            T[self._jv, np.arange(6 * self.floating, self.nv)] = 1.0
+            p.SetPositions(c, qd)
+            p.SetVelocities(c, np.zeros(self.nv))
+            yield (T, *(m[k] for m in more))
+
+    def _h(self) -> np.ndarray:
+        p, c = self.plant, self.context
+        return p.CalcBiasTerm(c) - p.CalcGravityGeneralizedForces(c)
+
+    def inverse_dynamics(self, q, qd, qdd):
+        p, c = self.plant, self.context
+        out = []
+        f = MultibodyForces(p)
+        for T, v, a in self._each(q, qd, qdd):
+            p.SetVelocities(c, T @ v)
+            p.CalcForceElementsContribution(c, f)  # gravity (damping is zero)
+            out.append(T.T @ p.CalcInverseDynamics(c, T @ a, f))
+        return np.array(out).reshape(-1, self.nv)
+
+    def bias_forces(self, q, qd):
+        out = []
+        for T, v in self._each(q, qd):
+            self.plant.SetVelocities(self.context, T @ v)
+            out.append(T.T @ self._h())
+        return np.array(out).reshape(-1, self.nv)
+
+    def forward_dynamics(self, q, qd, tau):
+        p, c = self.plant, self.context
+        out = []
+        for T, v, t in self._each(q, qd, tau):
+            p.SetVelocities(c, T @ v)
+            out.append(T.T @ np.linalg.solve(p.CalcMassMatrix(c), T @ t - self._h()))
+        return np.array(out).reshape(-1, self.nv)
+
+    def mass_matrix(self, q):
+        p, c = self.plant, self.context
+        return np.array([T.T @ p.CalcMassMatrix(c) @ T for (T,) in self._each(q)]
+                        ).reshape(-1, self.nv, self.nv)
+
+    def frame_poses(self, q):
+        p, c = self.plant, self.context
+        Rs, ps = [], []
+        for _ in self._each(q):
+            X = [p.CalcRelativeTransform(c, p.world_frame(), self._frames[f])
+                 for f in self.frames]
+            Rs.append([x.rotation().matrix() for x in X])
+            ps.append([x.translation() for x in X])
+        k = len(self.frames)
+        return np.array(Rs).reshape(-1, k, 3, 3), np.array(ps).reshape(-1, k, 3)
+
+    def frame_jacobians(self, q):
+        p, c = self.plant, self.context
+        world = p.world_frame()
+        out = []
+        for (T,) in self._each(q):
+            Js = []
+            for f in self.frames:
+                J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, self._frames[f],
+                                                  np.zeros(3), world, world)
+                Js.append(np.concatenate([J[3:], J[:3]]) @ T)  # Drake's rows: angular first
+            out.append(Js)
+        return np.array(out).reshape(-1, len(self.frames), 6, self.nv)
+
+    def center_of_mass(self, q):
+        p, c = self.plant, self.context
+        return np.array([p.CalcCenterOfMassPositionInWorld(c).copy() for _ in self._each(q)]
+                        ).reshape(-1, 3)
+
+    def centroidal_momentum_matrix(self, q):
+        p, c = self.plant, self.context
+        out = []
+        for (T,) in self._each(q):
+            com = p.CalcCenterOfMassPositionInWorld(c)
+            A = np.empty((6, self.nv))
+            for j in range(self.nv):
+                p.SetVelocities(c, T[:, j])
+                h = p.CalcSpatialMomentumInWorldAboutPoint(c, com)
+                A[:3, j], A[3:, j] = h.translational(), h.rotational()
+            out.append(A)
+        return np.array(out).reshape(-1, 6, self.nv)
+
+
+def _quat_matrix(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (w, x, y, z)."""
+    from pydrake.common.eigen_geometry import Quaternion
+
+    return Quaternion(w).rotation()
+
+
+def from_robot(robot, path: str | Path, *, gravity=None, name: str = "drake",
+               model_name: str = "") -> DrakeRobotEngine:
+    """Drake parsing a whole robot's file with its own URDF or MJCF parser: a fixed base's
+    root welded to the world; a floating one left unwelded, so that Drake gives it its
+    quaternion floating joint (an MJCF free joint is read so too).
+
+    Args:
+        robot: zrp's robot of the file.
+        path: the user's URDF or MJCF file.
+        gravity: world axes, SI; None: the file's (MJCF).
+    """
+    path = Path(path)
+    plant, notes, _, replaced = _parsed(path, name, weld=not robot.floating)
+    if robot.floating:
+        notes.append(f"{name}: the root body left unwelded: Drake's quaternion floating joint")
+    if replaced and path.suffix.lower() == ".urdf":
+        notes.append(f"{name}: Drake's parser replaced an inertia it finds non-physical (its "
+                     "warning above): Drake's model is NOT the file's there")
+    plant_gravity(plant, mjcf_gravity(path) if gravity is None else gravity)
+    return DrakeRobotEngine(plant, robot, name=name, model_name=model_name, notes=notes)

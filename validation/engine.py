@@ -1,4 +1,5 @@
-"""The engine interface every dynamics library is wrapped in for comparison.
+"""The engine interface every dynamics library is wrapped in for comparison: on a serial arm
+(:class:`Engine`) and on a whole robot (:class:`RobotEngine`).
 
 An engine computes six quantities for a batch of N states of an n-joint serial arm, all in SI
 units (rad, m, s, kg, N, N m) and in the arm's base axes:
@@ -74,6 +75,52 @@ class Engine(Protocol):
 
     def hand_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J (N, 6, n) from q (N, n)."""
+        ...
+
+
+@runtime_checkable
+class RobotEngine(Protocol):
+    """A dynamics library wrapped for comparison on a whole robot (:class:`zrp.Robot`).
+
+    States are in zrp's coordinates, MuJoCo's: ``q`` (N, nq) is, for a floating base, its
+    position, its unit quaternion (w, x, y, z) and the joints; ``qd``, ``qdd``, ``tau`` (N, nv)
+    the base origin's velocity in world axes, the base's angular velocity in base axes, the
+    joint rates (and their derivatives, and the generalized forces dual to them). A fixed
+    base has the joints alone (nq = nv). Each adapter maps its library's floating-base
+    convention to these. The efforts, accelerations and mass matrix are as for
+    :class:`Engine` with n = nv; the hand is replaced by frames:
+
+    ==========================  ==========================  =================================
+    method                      returns                     meaning
+    ==========================  ==========================  =================================
+    frame_poses                 R (N, k, 3, 3), p (N, k, 3) each frame in world axes
+    frame_jacobians             J (N, k, 6, nv)             each frame origin's velocity,
+                                                            then angular velocity, world axes
+    center_of_mass              c (N, 3)                    the whole robot's, base included
+    centroidal_momentum_matrix  A (N, 6, nv)                linear, then angular momentum
+                                                            about c, world axes
+    ==========================  ==========================  =================================
+
+    Attributes:
+        nq, nv: sizes of q and of v; ``n`` is nv.
+        available_frames: the frame names the engine can compute (its links, bodies, named
+            frames).
+        frames: the k frames computed, set by the run with :meth:`use_frames` to those every
+            engine of the run has.
+    """
+
+    name: str
+    version: str
+    model: str
+    n: int
+    nq: int
+    nv: int
+    notes: list[str]
+    available_frames: list[str]
+    frames: list[str]
+
+    def use_frames(self, names: list[str]) -> None:
+        """Compute the frame quantities of these frames, in this order."""
         ...
 
 
@@ -157,6 +204,16 @@ def urdf_for_dynamics(path, movable=None) -> tuple[str, str]:
             changed.append("made fixed (locked at zero): "
                            + ", ".join(j.get("name") for j in fixed))
     return etree.tostring(root, encoding="unicode"), "; ".join(changed)
+
+
+def mjcf_gravity(path) -> np.ndarray:
+    """The gravity of an MJCF file's ``<option>`` in world axes, SI (MuJoCo's default when
+    absent): what a parser other than MuJoCo's is given, as MuJoCo reads the file."""
+    import xml.etree.ElementTree as ET
+
+    option = ET.parse(path).getroot().find("option")
+    g = option.get("gravity") if option is not None else None
+    return np.array([float(x) for x in g.split()]) if g else np.array([0.0, 0.0, -9.81])
 
 
 def urdf_root_and_joints(text: str) -> tuple[str, list[str]]:

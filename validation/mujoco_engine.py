@@ -822,7 +822,7 @@ class MujocoRobotEngine:
         return np.array(out).reshape(-1, 6, self.nv)
 
 
-def from_robot(robot, path: str | Path | None, *, gravity=None, name: str = "mujoco",
+def from_robot(robot, path: str | Path, *, gravity=None, name: str = "mujoco",
                model_name: str = "") -> MujocoRobotEngine:
     """MuJoCo reading a whole robot's file itself: its URDF importer (visual and collision
     elements dropped, ``fusestatic`` off so every link stays a body, a free joint added to the
@@ -834,8 +834,6 @@ def from_robot(robot, path: str | Path | None, *, gravity=None, name: str = "muj
         path: the user's URDF or MJCF file.
         gravity: world axes, SI; None: the file's (MJCF).
     """
-    if path is None:
-        raise ModelError("MuJoCo compares a whole robot read from its file")
     path = Path(path)
     urdf = path.suffix.lower() == ".urdf"
     with mujoco_warnings() as said:

@@ -10,7 +10,6 @@ except for inverse dynamics, which has a batched entry point.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,7 @@ from zrp.converters.urdf import pinocchio_configuration
 
 from zrp.errors import ModelError, one_line
 
-from .engine import BaseFrame, states_2d, urdf_for_dynamics
+from .engine import BaseFrame, mjcf_gravity, states_2d, urdf_for_dynamics
 
 
 class PinocchioEngine:
@@ -525,14 +524,7 @@ class PinocchioRobotEngine:
         return np.array(out).reshape(-1, 6, self.nv)
 
 
-def mjcf_gravity(path: str | Path) -> list[float]:
-    """An MJCF file's ``<option gravity>`` in world axes (MuJoCo's default when it has none)."""
-    option = ET.parse(path).getroot().find("option")
-    g = option.get("gravity") if option is not None else None
-    return [float(x) for x in g.split()] if g else [0.0, 0.0, -9.81]
-
-
-def from_robot(robot, path: str | Path | None, *, gravity=None, name: str = "pinocchio",
+def from_robot(robot, path: str | Path, *, gravity=None, name: str = "pinocchio",
                model_name: str = "") -> PinocchioRobotEngine:
     """Pinocchio reading a whole robot's file itself: ``buildModelFromUrdf`` (with
     ``JointModelFreeFlyer`` as its root joint where zrp's robot floats: ``--floating-base``)
@@ -543,8 +535,6 @@ def from_robot(robot, path: str | Path | None, *, gravity=None, name: str = "pin
         path: the user's URDF or MJCF file.
         gravity: world axes, SI; None: the file's (MJCF).
     """
-    if path is None:
-        raise ModelError("Pinocchio compares a whole robot read from its file")
     path = Path(path)
     notes = []
     if path.suffix.lower() == ".urdf":

@@ -168,6 +168,7 @@ def builtin() -> list[EngineSpec]:
             "zrp.converters.to_urdf, then Drake's URDF parser (exact inertias in its context)",
             from_file=_lazy("zrp.validation.drake_engine:from_file"),
             readers={"urdf": "Drake's URDF parser", "mjcf": "Drake's MJCF parser"},
+            from_robot=_lazy("zrp.validation.drake_engine:from_robot"),
             extra="drake"),
         EngineSpec(
             "idyntree", "iDynTree", "idyntree", _lazy("zrp.validation.idyntree_engine:from_arm"),
