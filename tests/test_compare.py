@@ -27,6 +27,7 @@ from zrp.validation.compare import (
     relative_errors,
     unit_acceleration_effort,
 )
+from zrp.validation.quantities import TABLE
 from zrp.validation.states import (
     CHUNK,
     effort_scale,
@@ -110,7 +111,8 @@ def test_compare_values_names_the_worst_state_and_its_inputs():
 
 
 def test_every_quantity_has_its_inputs():
-    assert set(QUANTITIES) == set(QUANTITY_INPUTS)
+    # a chain's quantities are QUANTITIES; a whole robot's have their inputs too
+    assert set(QUANTITIES) < set(QUANTITY_INPUTS) == set(TABLE)
     with pytest.raises(ValueError, match="unknown quantity"):
         compare_values("torque", np.ones((1, 1)), np.ones((1, 1)), engine_a="a", engine_b="b",
                        model="m", tolerance=0, states=_states(1, 1), seed=0)

@@ -86,8 +86,8 @@ def test_changed_base_mass_is_seen(tmp_path):
             "centroidal_momentum_matrix"} <= across
     assert "frame_poses" not in across and "frame_jacobians" not in across
     assert all(c["passed"] for c in summary["comparisons"] if " vs " not in c["model"])
-    assert summary["causes"] and all(c.startswith("cause: not found")
-                                     for c in summary["causes"]), summary["causes"]
+    [cause] = summary["causes"]  # none named, and said to be not looked for
+    assert cause.startswith("cause: not found: ") and "not looked for" in cause
 
 
 def test_chain_only_engine_left_out_in_the_open():

@@ -955,11 +955,11 @@ def validate(
                       and (b.engine.name, "inverse_dynamics") not in reasons]
                   for m, bs in built_of.items()}
     # black boxes: those other than zrp's own recursion; identified on the first chunk
-    # a whole robot's causes are not looked for yet: its disagreements are "not found"
-    causes = find_causes([] if whole else loaded,
-                         {} if whole else {m: [b.engine for b in bs if b.spec.name != "zrp"]
-                                           for m, bs in torques_of.items()},
-                         first, comparisons)
+    if whole:
+        causes = _whole_robot_causes(comparisons)
+    else:
+        causes = find_causes(loaded, {m: [b.engine for b in bs if b.spec.name != "zrp"]
+                                      for m, bs in torques_of.items()}, first, comparisons)
 
     expected = {f"{sp.name}[{m.name}]": sp.quantities for m in loaded for sp in specs}
     # the quantities no engine of the run computes (the derivatives without two engines that
@@ -988,6 +988,20 @@ def validate(
         requested=names, unavailable=unavailable, coverage=coverage,
         causes=causes,
     )
+
+
+def _whole_robot_causes(comparisons: list[QuantityComparison]) -> list[str]:
+    """The ``cause:`` line of a whole-robot run that disagrees: causes are looked for on
+    chains only (:mod:`zrp.validation.causes`), so none is named, and the line says that
+    they were not looked for (not that nothing explains them)."""
+    failed = [c for c in comparisons if not c.passed]
+    if not failed:
+        return []
+    worst = max(failed, key=lambda c: c.max_rel)
+    return [f"cause: not found: {len(failed)} disagreements of whole robots (worst "
+            f"{worst.quantity} {worst.max_rel:.2e}, {worst.engine_a} vs {worst.engine_b}); "
+            "causes are not looked for on whole robots yet: validate their chains "
+            "(PATH::BASE..TIP) for them"]
 
 
 def _pair_optional(specs: list[EngineSpec]) -> tuple[list[EngineSpec], list[str]]:
