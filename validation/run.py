@@ -156,10 +156,14 @@ def _whole_robot(path: Path, kind: str, floating: bool) -> _Model | None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         warnings.simplefilter("ignore", NonPhysicalInertiaWarning)
-        model = zrp.load(path, floating_base=floating)
+        # an MJCF (a ZRP file) says itself whether its base floats: a free joint
+        model = zrp.load(path, floating_base=floating and kind == "urdf")
     if not isinstance(model, Robot) or model.is_serial:
         return None
     said = [f"zrp[{path.name}]: {w.message}" for w in caught]
+    if floating and kind != "urdf":
+        said.append(f"zrp[{path.name}]: --floating-base (PATH::floating) floats a URDF's root "
+                    f"only; a {kind.upper()} file's own joints say whether its base floats")
     base = ("a floating base (a free joint on the root link "
             + ("given by --floating-base" if floating and kind == "urdf" else "of the file")
             + ")") if model.floating else "a fixed base (a URDF's root is fixed unless "\
