@@ -129,3 +129,17 @@ def test_mjcf_tree_without_a_chain_is_the_whole_robot(tmp_path):
     assert code == 0, summary.get("incomplete")
     [model] = summary["models"]
     assert (model["nq"], model["nv"], model["floating_base"]) == (11, 10, True)
+
+
+def test_whole_robot_on_dask_workers_is_the_run_of_one_process():
+    """A whole-robot run of two chunks on two workers: the workers read the robot as the run
+    does (its floating base, its shared frames), so the results are the single process's."""
+    from zrp.validation.states import CHUNK
+
+    kw = {"states": CHUNK + 2, "progress": False, "floating_base": True,
+          "engines": ["zrp", "pinocchio"]}
+    one = validate([path("solo12")], workers=1, **kw)
+    two = validate([path("solo12")], workers=2, **kw)
+    assert one.exit_code == two.exit_code == 0
+    assert [(c.quantity, c.max_rel, c.worst_index) for c in one.comparisons] == [
+        (c.quantity, c.max_rel, c.worst_index) for c in two.comparisons]
