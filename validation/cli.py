@@ -41,6 +41,7 @@ from zrp.cli import BadInput
 from zrp.errors import printable
 
 from .compare import QUANTITIES, QuantityComparison, ValidationRun, _jsonable
+from .quantities import DERIVATIVES, ROBOT
 from .quantities import order as quantity_order
 from .report import fmt_exact
 
@@ -467,6 +468,17 @@ def engines_command(args: argparse.Namespace) -> int:
         if k == 0:
             print("  ".join("-" * w for w in widths))
     print(f"quantities: {', '.join(QUANTITIES)}")
+    # whole robots: the engines with a whole-robot adapter, and what each computes there
+    every = [q for q in ROBOT if q not in DERIVATIVES]
+    whole = [s.name + ("" if set(s.robot_quantities) >= set(every)
+                       else f" ({', '.join(s.robot_quantities)})")
+             for s in usable if s.from_robot is not None]
+    if whole:
+        print(f"whole robots (a file without a chain): {'; '.join(whole)}; quantities: "
+              f"{', '.join(every)}")
+    chains = [s.name for s in usable if s.from_robot is None]
+    if chains:
+        print(f"chains only: {', '.join(chains)}")
     for s in usable:
         if s.tolerance_note:
             print(f"tolerance of {s.name}: {s.tolerance_note}")
