@@ -5,12 +5,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+import tree_engines as E
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from zrp.validation.strategies import trees
 
 import zrp
-from tests import tree_engines as E
 from zrp import trees as trees_api
 from zrp.robot import Robot
 from zrp.tree_simulate import FREE_BASE
