@@ -123,7 +123,7 @@ def _mujoco_floating(path: Path):
     """MuJoCo's own URDF compiler on the file, a free joint added to the root (MjSpec),
     fixed links kept as bodies; mass properties set to 1 (this checks the structure and the
     kinematics: MuJoCo refuses hyq's and romeo's inertias, which the masses above check)."""
-    from validation.mujoco_engine import _strip_urdf_geometry
+    from zrp.validation.mujoco_engine import _strip_urdf_geometry
 
     spec = mujoco.MjSpec.from_string(_strip_urdf_geometry(path))
     spec.compiler.fusestatic = False
@@ -364,7 +364,7 @@ def test_urdf_joints_a_robot_cannot_hold_are_named(tmp_path, kind, message):
 def test_talos_as_mjcf_with_a_free_joint_is_the_floating_urdf(tmp_path):
     """talos_reduced through MuJoCo's URDF compiler and a free joint (MjSpec), written as MJCF:
     the same robot as the floating URDF, in the same order."""
-    from validation.mujoco_engine import _strip_urdf_geometry
+    from zrp.validation.mujoco_engine import _strip_urdf_geometry
 
     spec = mujoco.MjSpec.from_string(_strip_urdf_geometry(_path("talos")))
     spec.compiler.fusestatic = False

@@ -11,6 +11,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pinocchio as pin
+from zrp.converters.mjcf import set_mass_properties
 
 from zrp.robot import Robot
 
@@ -52,7 +53,17 @@ def mujoco_model(robot: Robot) -> mujoco.MjModel:
         body.add_joint(name=robot.joint_names[j], type=kind, axis=robot.axes[j])
         _inertial(body, robot.mass[j], robot.com[j] - robot.centres[j], robot.inertia[j])
         bodies.append(body)
-    return spec.compile()
+    m = spec.compile()
+    # MuJoCo's compiler diagonalises each inertia with an iterative eigensolver whose
+    # round-off reaches 1e-8 for nearly equal principal moments; the project's exact
+    # properties set back (as zrp's own MJCF converter does)
+    exact = {m.body(robot.link_names[j]).id: (robot.mass[j], robot.com[j] - robot.centres[j],
+                                              robot.inertia[j])
+             for j in range(robot.n) if robot.mass[j] > 0}
+    if robot.base_mass > 0:
+        exact[m.body(robot.base_link).id] = (robot.base_mass, robot.base_com, robot.base_inertia)
+    set_mass_properties(m, exact)
+    return m
 
 
 def pinocchio_model(robot: Robot) -> pin.Model:
